@@ -1,0 +1,11 @@
+"""Friction-induced vibrations under time-delayed feedback: symbolic model to compiled analysis.
+
+Architecture (one-way at build time): ``models`` <- ``derive`` (SymPy) <- ``emit``
+(CasADi, Jinja2 -> ``generated/``) <- ``build`` (CMake).  At run time: CLI ->
+driver -> compiled extension.
+"""
+
+from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
+from . import models
+
+__all__ = ["Constraint", "DDEModel", "Param", "delayed_symbol", "models", "param_symbol", "state_symbol"]

@@ -1,0 +1,5 @@
+"""Command line: ``python -m codegen <command> ...``."""
+
+from .cli import main
+
+raise SystemExit(main())

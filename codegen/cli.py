@@ -1,0 +1,37 @@
+"""The ``python -m codegen`` command line.
+
+Commands: ``build`` (derive -> emit -> compile; ``--check`` for staleness).
+"""
+
+from __future__ import annotations
+
+import sys
+
+__all__ = ["main"]
+
+_COMMANDS = {
+    "build": "derive formulas, emit kernels and compile (--check: is generated/ stale?)",
+}
+
+
+def _usage() -> str:
+    lines = ["usage: python -m codegen <command> [options]", "", "commands:"]
+    lines += [f"  {k:10s} {v}" for k, v in _COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0 if argv else 2
+    cmd, rest = argv[0], argv[1:]
+    try:
+        if cmd == "build":
+            from .build import main as build_main
+            return build_main(rest)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"unknown command {cmd!r}\n\n{_usage()}", file=sys.stderr)
+    return 2

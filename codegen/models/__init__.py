@@ -1,0 +1,63 @@
+"""Model library: the flagship friction oscillator, its friction laws, check models.
+
+``get_model(name)`` returns a model by its registry name::
+
+    friction_lugre, friction_lugre_vdamp, friction_stribeck, wright, delayed_duffing
+
+Users register their own with :func:`register_model` (or pass a
+:class:`~codegen.model.DDEModel` directly wherever a model is accepted).
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from ..model import DDEModel
+from .checks import delayed_duffing, wright
+from .friction import FRICTION_LAWS, FrictionLaw, friction_law, register_friction_law, stribeck_curve
+from .oscillator import DIMENSIONAL_NAMES, dimensionalize, friction_oscillator, nondimensionalize
+
+__all__ = [
+    "BUILTIN_MODELS",
+    "DIMENSIONAL_NAMES",
+    "FRICTION_LAWS",
+    "FrictionLaw",
+    "delayed_duffing",
+    "dimensionalize",
+    "friction_law",
+    "friction_oscillator",
+    "get_model",
+    "nondimensionalize",
+    "register_friction_law",
+    "register_model",
+    "stribeck_curve",
+    "wright",
+]
+
+_REGISTRY: dict[str, Callable[[], DDEModel]] = {
+    "friction_lugre": lambda: friction_oscillator("lugre"),
+    "friction_lugre_vdamp": lambda: friction_oscillator("lugre_vdamp"),
+    "friction_stribeck": lambda: friction_oscillator("stribeck"),
+    "wright": wright,
+    "delayed_duffing": delayed_duffing,
+}
+
+#: Models built into the package (derived, emitted and compiled by ``codegen build``).
+BUILTIN_MODELS: tuple[str, ...] = tuple(_REGISTRY)
+
+
+def register_model(name: str, factory: Callable[[], DDEModel]) -> None:
+    """Register ``factory`` (returning a DDEModel named ``name``) for :func:`get_model`."""
+    if not name.isidentifier():
+        raise ValueError(f"model name must be an identifier, got {name!r}")
+    _REGISTRY[name] = factory
+
+
+def get_model(model: str | DDEModel) -> DDEModel:
+    """A model by registry name (a DDEModel is passed through)."""
+    if isinstance(model, DDEModel):
+        return model
+    try:
+        return _REGISTRY[model]()
+    except KeyError:
+        raise ValueError(f"unknown model {model!r}; known: {', '.join(sorted(_REGISTRY))}") from None

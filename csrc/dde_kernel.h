@@ -1,0 +1,47 @@
+/*
+ * dde_kernel.h -- the tiny stable interface between emitted model kernels and
+ * the integration core.
+ *
+ * Emitted kernels (generated/<model>_kernels.c) implement `dde_kernel` functions
+ * and describe themselves with one `dde_model` table.  They never allocate, do
+ * no I/O and never touch Python: the caller owns every buffer.
+ *
+ * Layout conventions (all row-major, all double):
+ *   u[n]            current state
+ *   ud[nd*n]        delayed states, ud[k*n + i] = u_i(t - tau_k)
+ *   p[np]           parameters, in the model's parameter order
+ *   rhs   out[n]
+ *   jac_u out[n*n]       out[i*n + j]         = d f_i / d u_j
+ *   jac_ud out[nd*n*n]   out[k*n*n + i*n + j] = d f_i / d u_j(t - tau_k)
+ */
+#ifndef DDE_KERNEL_H
+#define DDE_KERNEL_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Returns 0 on success, non-zero when the kernel could not evaluate. */
+typedef int (*dde_kernel)(double t, const double *u, const double *ud,
+                          const double *p, double *out);
+
+typedef struct dde_model {
+    const char *name;
+    int n;                       /* number of states */
+    int np;                      /* number of parameters */
+    int nd;                      /* number of constant delays */
+    const int *delay_index;      /* nd entries: tau_k = p[delay_index[k]] */
+    const char *const *state_names;
+    const char *const *param_names;
+    const double *param_defaults;
+    int autonomous;              /* 1: f has no explicit dependence on t */
+    dde_kernel rhs;
+    dde_kernel jac_u;
+    dde_kernel jac_ud;
+} dde_model;
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* DDE_KERNEL_H */

@@ -1,0 +1,961 @@
+/*
+ * test_dde_core.c -- standalone checks of the C integration core.
+ *
+ *   gcc -O2 -std=c99 -Wall -Wextra -Icsrc csrc/dde_solver.c csrc/dde_history.c \
+ *       csrc/dde_linalg.c csrc/dde_dopri5.c csrc/dde_rodas.c \
+ *       tests/c/test_dde_core.c -lm -o /tmp/test_dde_core && /tmp/test_dde_core
+ *
+ * One line per check; exit status 0 when all pass.  Optional argument: a
+ * method name to restrict the per-method checks.  DDE_TEST_QUICK=1 (used for
+ * valgrind runs) shortens the long-horizon run and skips wall-clock limits.
+ *
+ * Model kernels are written by hand here, in the layout of dde_kernel.h.
+ */
+#define _POSIX_C_SOURCE 199309L
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "dde_solver.h"
+
+static int g_fail = 0, g_checks = 0, g_quick = 0;
+
+static void check(int ok, const char *name, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+#include <stdarg.h>
+static void check(int ok, const char *name, const char *fmt, ...)
+{
+    va_list ap;
+    g_checks++;
+    if (!ok)
+        g_fail++;
+    printf("%s %-44s ", ok ? "PASS" : "FAIL", name);
+    va_start(ap, fmt);
+    vprintf(fmt, ap);
+    va_end(ap);
+    printf("\n");
+    fflush(stdout);
+}
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* ================================================================ models */
+
+/* A: y' = -y(t - tau), p = {tau} */
+static int a_rhs(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)u; (void)p;
+    out[0] = -ud[0];
+    return 0;
+}
+static int a_jac(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = 0.0;
+    return 0;
+}
+static int a_jacd(double t, const double *u, const double *ud,
+                  const double *p, double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = -1.0;
+    return 0;
+}
+static const int idx0[] = {0}, idx01[] = {0, 1};
+static const dde_model model_a = {"delay1", 1, 1, 1, idx0, NULL, NULL, NULL,
+                                  1, a_rhs, a_jac, a_jacd};
+
+/* A with a kernel that fails for t > 2.5 */
+static int afail_rhs(double t, const double *u, const double *ud,
+                     const double *p, double *out)
+{
+    if (t > 2.5)
+        return 1;
+    return a_rhs(t, u, ud, p, out);
+}
+static const dde_model model_afail = {"fail", 1, 1, 1, idx0, NULL, NULL, NULL,
+                                      1, afail_rhs, a_jac, a_jacd};
+
+/* A variants producing non-finite values / a broken Jacobian */
+static int anan0_rhs(double t, const double *u, const double *ud,
+                     const double *p, double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = NAN;
+    return 0;
+}
+static int anan2_rhs(double t, const double *u, const double *ud,
+                     const double *p, double *out)
+{
+    (void)u; (void)p;
+    out[0] = t > 2.0 ? NAN : -ud[0];
+    return 0;
+}
+static int anan_jac(double t, const double *u, const double *ud,
+                    const double *p, double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = NAN;
+    return 0;
+}
+static const dde_model model_anan0 = {"nan0", 1, 1, 1, idx0, NULL, NULL, NULL,
+                                      1, anan0_rhs, a_jac, a_jacd};
+static const dde_model model_anan2 = {"nan2", 1, 1, 1, idx0, NULL, NULL, NULL,
+                                      1, anan2_rhs, a_jac, a_jacd};
+static const dde_model model_abadjac = {"badjac", 1, 1, 1, idx0, NULL, NULL,
+                                        NULL, 1, a_rhs, anan_jac, a_jacd};
+
+/* O: plain ODE (no delays), y' = -y */
+static int o_rhs(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)ud; (void)p;
+    out[0] = -u[0];
+    return 0;
+}
+static int o_jac(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = -1.0;
+    return 0;
+}
+static const dde_model model_o = {"ode", 1, 0, 0, NULL, NULL, NULL, NULL, 1,
+                                  o_rhs, o_jac, NULL};
+
+/* B: y' = a y + b y(t - 1), p = {tau, a, b}; with a = lam - b exp(-lam) the
+ * function exp(lam t) is an exact, smooth solution for all t. */
+static int b_rhs(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t;
+    out[0] = p[1] * u[0] + p[2] * ud[0];
+    return 0;
+}
+static int b_jac(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)u; (void)ud;
+    out[0] = p[1];
+    return 0;
+}
+static int b_jacd(double t, const double *u, const double *ud,
+                  const double *p, double *out)
+{
+    (void)t; (void)u; (void)ud;
+    out[0] = p[2];
+    return 0;
+}
+static const dde_model model_b = {"expsol", 1, 3, 1, idx0, NULL, NULL, NULL,
+                                  1, b_rhs, b_jac, b_jacd};
+#define LAM 0.5
+static int exp_hist(void *ctx, double t, double *u)
+{
+    (void)ctx;
+    u[0] = exp(LAM * t);
+    return 0;
+}
+
+/* C: y' = -0.5 y(t - 1) - 0.3 y(t - 1.5), p = {1, 1.5} */
+static int c_rhs(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)u; (void)p;
+    out[0] = -0.5 * ud[0] - 0.3 * ud[1];
+    return 0;
+}
+static int c_jacd(double t, const double *u, const double *ud,
+                  const double *p, double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = -0.5;
+    out[1] = -0.3;
+    return 0;
+}
+static const dde_model model_c = {"twodelay", 1, 2, 2, idx01, NULL, NULL,
+                                  NULL, 1, c_rhs, a_jac, c_jacd};
+
+/* S: stiff, non-autonomous
+ *   u1' = -1e5 (u1 - cos t),  u2' = u1(t - 1) - u2,  p = {tau} */
+static int s_rhs(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)p;
+    out[0] = -1e5 * (u[0] - cos(t));
+    out[1] = ud[0] - u[1];
+    return 0;
+}
+static int s_jac(double t, const double *u, const double *ud, const double *p,
+                 double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = -1e5; out[1] = 0.0;
+    out[2] = 0.0;  out[3] = -1.0;
+    return 0;
+}
+static int s_jacd(double t, const double *u, const double *ud,
+                  const double *p, double *out)
+{
+    (void)t; (void)u; (void)ud; (void)p;
+    out[0] = 0.0; out[1] = 0.0;
+    out[2] = 1.0; out[3] = 0.0;
+    return 0;
+}
+static const dde_model model_s = {"stiff2", 2, 1, 1, idx0, NULL, NULL, NULL,
+                                  0, s_rhs, s_jac, s_jacd};
+
+/* L: friction oscillator on a moving belt with LuGre bristle state z and
+ * delayed position feedback (non-smooth: |v_r|).
+ *   x' = v,  m v' = -k x - c v - F - kd x(t - tau),  z' = zd
+ *   v_r = v - vb,  g = Fc + (Fs - Fc) exp(-(v_r/vs)^2)
+ *   zd = v_r - sigma0 |v_r| z / g,  F = sigma0 z + sigma1 zd + sigma2 v_r
+ * p = {tau, m, k, c, kd, sigma0, sigma1, sigma2, Fc, Fs, vs, vb} */
+enum { L_TAU, L_M, L_K, L_C, L_KD, L_S0, L_S1, L_S2, L_FC, L_FS, L_VS, L_VB,
+       L_NP };
+static const double lugre_p[L_NP] = {0.5, 1.0, 1.0, 0.05, 0.2, 1e5, 316.0,
+                                     0.4, 1.0, 1.5, 0.05, 0.2};
+static int l_rhs(double t, const double *u, const double *ud,
+                 const double *p, double *out)
+{
+    double vr = u[1] - p[L_VB];
+    double g = p[L_FC] + (p[L_FS] - p[L_FC]) * exp(-(vr / p[L_VS]) *
+                                                   (vr / p[L_VS]));
+    double zd = vr - p[L_S0] * fabs(vr) * u[2] / g;
+    double F = p[L_S0] * u[2] + p[L_S1] * zd + p[L_S2] * vr;
+    (void)t;
+    out[0] = u[1];
+    out[1] = (-p[L_K] * u[0] - p[L_C] * u[1] - F - p[L_KD] * ud[0]) / p[L_M];
+    out[2] = zd;
+    return 0;
+}
+static int l_jac(double t, const double *u, const double *ud,
+                 const double *p, double *J)
+{
+    double vr = u[1] - p[L_VB], s = (vr > 0) - (vr < 0);
+    double e = exp(-(vr / p[L_VS]) * (vr / p[L_VS]));
+    double g = p[L_FC] + (p[L_FS] - p[L_FC]) * e;
+    double gp = (p[L_FS] - p[L_FC]) * e * (-2.0 * vr / (p[L_VS] * p[L_VS]));
+    double a = fabs(vr) / g, dadv = s / g - fabs(vr) * gp / (g * g);
+    double dzdv = 1.0 - p[L_S0] * u[2] * dadv, dzdz = -p[L_S0] * a;
+    double dFdv = p[L_S1] * dzdv + p[L_S2], dFdz = p[L_S0] + p[L_S1] * dzdz;
+    (void)t; (void)ud;
+    J[0] = 0.0; J[1] = 1.0; J[2] = 0.0;
+    J[3] = -p[L_K] / p[L_M];
+    J[4] = (-p[L_C] - dFdv) / p[L_M];
+    J[5] = -dFdz / p[L_M];
+    J[6] = 0.0; J[7] = dzdv; J[8] = dzdz;
+    return 0;
+}
+static int l_jacd(double t, const double *u, const double *ud,
+                  const double *p, double *J)
+{
+    int i;
+    (void)t; (void)u; (void)ud;
+    for (i = 0; i < 9; ++i)
+        J[i] = 0.0;
+    J[3] = -p[L_KD] / p[L_M];
+    return 0;
+}
+static const dde_model model_l = {"lugre", 3, L_NP, 1, idx0, NULL, NULL,
+                                  lugre_p, 1, l_rhs, l_jac, l_jacd};
+
+/* T: cheap 3-state linear system for the overhead measurement,
+ * u' = A u + B u(t - 1) */
+static int t_rhs(double t, const double *u, const double *ud,
+                 const double *p, double *out)
+{
+    (void)t; (void)p;
+    out[0] = -u[0] + 0.5 * u[1] - 0.2 * ud[2];
+    out[1] = -0.3 * u[0] - u[1] + 0.1 * ud[0];
+    out[2] = 0.2 * u[1] - 0.5 * u[2] - 0.1 * ud[1];
+    return 0;
+}
+static int t_jac(double t, const double *u, const double *ud,
+                 const double *p, double *J)
+{
+    static const double A[9] = {-1, 0.5, 0, -0.3, -1, 0, 0, 0.2, -0.5};
+    (void)t; (void)u; (void)ud; (void)p;
+    memcpy(J, A, sizeof(A));
+    return 0;
+}
+static int t_jacd(double t, const double *u, const double *ud,
+                  const double *p, double *J)
+{
+    static const double B[9] = {0, 0, -0.2, 0.1, 0, 0, 0, -0.1, 0};
+    (void)t; (void)u; (void)ud; (void)p;
+    memcpy(J, B, sizeof(B));
+    return 0;
+}
+static const dde_model model_t = {"lin3", 3, 1, 1, idx0, NULL, NULL, NULL, 1,
+                                  t_rhs, t_jac, t_jacd};
+
+/* ============================================================== helpers */
+
+static double exact_a(double t)
+{
+    /* method of steps for y' = -y(t-1), phi = 1 */
+    int m, k;
+    double s = 0.0, fact = 1.0;
+    if (t <= 0.0)
+        return 1.0;
+    m = (int)ceil(t);
+    for (k = 0; k <= m; ++k) {
+        if (k > 0)
+            fact *= k;
+        s += ((k & 1) ? -1.0 : 1.0) * pow(t - k + 1.0, k) / fact;
+    }
+    return s;
+}
+
+static dde_options opts(int method, double rtol, const double *atol)
+{
+    dde_options o;
+    memset(&o, 0, sizeof(o));
+    o.rtol = rtol;
+    o.atol = atol;
+    o.first_step = 0.0;
+    o.max_step = INFINITY;
+    o.max_steps = 10000000L;
+    o.method = method;
+    o.dense = 0;
+    o.disc_order = -1;
+    o.n_eval = 0;
+    o.t_eval = NULL;
+    return o;
+}
+
+static dde_history_spec hist_const(const double *u0)
+{
+    dde_history_spec h;
+    memset(&h, 0, sizeof(h));
+    h.kind = DDE_HIST_CONSTANT;
+    h.u0 = u0;
+    return h;
+}
+
+static double slope_fit(int m, const double *x, const double *y)
+{
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    int i;
+    for (i = 0; i < m; ++i) {
+        sx += x[i]; sy += y[i]; sxx += x[i] * x[i]; sxy += x[i] * y[i];
+    }
+    return (m * sxy - sx * sy) / (m * sxx - sx * sx);
+}
+
+/* ================================================================ checks */
+
+static void test_api(void)
+{
+    int m, ok = dde_method_count() >= 2;
+    for (m = 0; m < dde_method_count(); ++m)
+        ok = ok && dde_method_lookup(dde_method_name(m)) == m &&
+             dde_method_order(m) > 0;
+    ok = ok && dde_method_lookup("nope") == -1 && dde_method_name(-1) == NULL
+         && dde_method_order(99) == -1 && dde_method_lookup(NULL) == -1;
+    check(ok, "method table", "%d methods: dopri5 order %d, rodas4 order %d",
+          dde_method_count(), dde_method_order(dde_method_lookup("dopri5")),
+          dde_method_order(dde_method_lookup("rodas4")));
+}
+
+/* (1) y' = -y(t-1), phi = 1, against the exact piecewise polynomial */
+static void test_exact(int method)
+{
+    const char *name = dde_method_name(method);
+    const double p[] = {1.0}, u0[] = {1.0}, atol[] = {1e-10};
+    dde_history_spec hs = hist_const(u0);
+    dde_options o = opts(method, 1e-7, atol);
+    dde_result r;
+    char lbl[64];
+    double e5, emax = 0.0;
+    long i, k;
+    int st;
+    memset(&r, 0, sizeof(r));
+    o.dense = 1;
+    st = dde_solve(&model_a, p, 0.0, 5.0, &hs, &o, &r);
+    e5 = fabs(r.y_final[0] - exact_a(5.0));
+    /* dense pieces at interior points */
+    for (i = 0; i < r.npieces; ++i)
+        for (k = 1; k < 4; ++k) {
+            double th = k / 4.0, c = 0.0, pw = 1.0;
+            int j;
+            for (j = 0; j < DDE_NCOEF; ++j) {
+                c += r.piece_c[i * DDE_NCOEF + j] * pw;
+                pw *= th;
+            }
+            emax = fmax(emax, fabs(c - exact_a(r.piece_t[i] + th * r.piece_h[i])));
+        }
+    snprintf(lbl, sizeof lbl, "[%s] exact y'=-y(t-1) at t=5", name);
+    check(st == DDE_OK && e5 < 1e-6 && r.t_final == 5.0, lbl,
+          "err=%.2e steps=%ld rej=%ld nfev=%ld (rtol 1e-7)", e5, r.nsteps,
+          r.nreject, r.nfev);
+    snprintf(lbl, sizeof lbl, "[%s] dense output accuracy", name);
+    check(st == DDE_OK && emax < 1e-6 && r.npieces == r.nsteps, lbl,
+          "max err over %ld pieces=%.2e", r.npieces, emax);
+    /* output at every step: t strictly increasing, breakpoints hit */
+    {
+        int okb = 1, hit[6] = {0};
+        for (i = 0; i < r.nout; ++i) {
+            if (i > 0 && !(r.tout[i] > r.tout[i - 1]))
+                okb = 0;
+            for (k = 1; k <= 5; ++k)
+                if (r.tout[i] == (double)k)
+                    hit[k] = 1;
+        }
+        snprintf(lbl, sizeof lbl, "[%s] breakpoints 1..5 hit exactly", name);
+        check(okb && hit[1] && hit[2] && hit[3] && hit[4] && hit[5] &&
+                  r.nout == r.nsteps + 1 && r.tout[0] == 0.0,
+              lbl, "nout=%ld", r.nout);
+    }
+    dde_result_free(&r);
+
+    /* t_eval output matches exact */
+    {
+        double te[11];
+        for (k = 0; k <= 10; ++k)
+            te[k] = 0.5 * k;
+        o = opts(method, 1e-7, atol);
+        o.n_eval = 11;
+        o.t_eval = te;
+        st = dde_solve(&model_a, p, 0.0, 5.0, &hs, &o, &r);
+        emax = 0.0;
+        for (k = 0; k < r.nout; ++k)
+            emax = fmax(emax, fabs(r.yout[k] - exact_a(r.tout[k])));
+        snprintf(lbl, sizeof lbl, "[%s] t_eval output", name);
+        check(st == DDE_OK && r.nout == 11 && emax < 1e-6 && r.tout[0] == 0.0,
+              lbl, "nout=%ld max err=%.2e", r.nout, emax);
+        dde_result_free(&r);
+    }
+}
+
+/* (2) observed order.  Fixed steps (first_step = max_step = h, rtol = atol =
+ * 1e10 so every step is accepted) on y' = a y + b y(t-1) whose exact solution
+ * exp(0.5 t) is smooth (y' = -y(t-1) with phi = 1 is piecewise polynomial
+ * and dopri5 integrates it exactly).  Then adaptive: slope of log err vs
+ * log nsteps over rtol = 1e-3 .. 1e-9. */
+static void test_order(int method)
+{
+    const char *name = dde_method_name(method);
+    int order = dde_method_order(method);
+    double lam = LAM, b = -1.0;
+    const double p[] = {1.0, lam - b * exp(-lam), b};
+    double big[] = {1e10}, atol[1];
+    dde_history_spec hs;
+    dde_result r;
+    double errs[8], hs_[8], lx[8], ly[8], exact = exp(LAM * 5.0), sl;
+    char lbl[64], buf[256];
+    int i, m = 0, st, okall = 1;
+    size_t off = 0;
+    memset(&hs, 0, sizeof(hs));
+    hs.kind = DDE_HIST_CALLBACK;
+    hs.fn = exp_hist;
+    for (i = 0; i < 5; ++i) {
+        dde_options o = opts(method, 1e10, big);
+        double h = ldexp(1.0, -(i + 2)); /* 1/4 .. 1/64 */
+        memset(&r, 0, sizeof(r));
+        o.first_step = o.max_step = h;
+        st = dde_solve(&model_b, p, 0.0, 5.0, &hs, &o, &r);
+        okall = okall && st == DDE_OK && r.nsteps == (long)(5.0 / h + 0.5);
+        errs[i] = fabs(r.y_final[0] - exact);
+        hs_[i] = h;
+        dde_result_free(&r);
+    }
+    off += snprintf(buf + off, sizeof buf - off, "fixed h=1/4..1/64 orders:");
+    {
+        double omin = 1e9, omax = -1e9;
+        for (i = 1; i < 5; ++i) {
+            double ob = log(errs[i - 1] / errs[i]) / log(hs_[i - 1] / hs_[i]);
+            off += snprintf(buf + off, sizeof buf - off, " %.2f", ob);
+            if (errs[i] > 1e-12) { /* above rounding */
+                omin = fmin(omin, ob);
+                omax = fmax(omax, ob);
+            }
+        }
+        snprintf(lbl, sizeof lbl, "[%s] fixed-step order %d", name, order);
+        check(okall && omin > order - 0.4 && omax < order + 0.6, lbl,
+              "%s (err %.1e..%.1e)", buf, errs[0], errs[4]);
+    }
+    for (i = 0; i < 7; ++i) {
+        double rtol = pow(10.0, -3.0 - i);
+        dde_options o;
+        atol[0] = rtol * 1e-2;
+        o = opts(method, rtol, atol);
+        memset(&r, 0, sizeof(r));
+        st = dde_solve(&model_b, p, 0.0, 5.0, &hs, &o, &r);
+        if (st == DDE_OK && fabs(r.y_final[0] - exact) > 1e-13) {
+            lx[m] = log((double)r.nsteps);
+            ly[m] = log(fabs(r.y_final[0] - exact));
+            m++;
+        }
+        dde_result_free(&r);
+    }
+    sl = slope_fit(m, lx, ly);
+    snprintf(lbl, sizeof lbl, "[%s] adaptive err~nsteps^-p", name);
+    check(m >= 5 && -sl > order - 1.0 && -sl < order + 1.5, lbl,
+          "fitted p=%.2f over %d tolerances (method order %d)", -sl, m, order);
+}
+
+/* (3) two delays against a tight reference run */
+static void test_two_delays(int method)
+{
+    const char *name = dde_method_name(method);
+    const double p[] = {1.0, 1.5}, u0[] = {1.0}, atol_ref[] = {1e-14},
+                 atol[] = {1e-9};
+    dde_history_spec hs = hist_const(u0);
+    dde_options o = opts(0, 1e-12, atol_ref);
+    dde_result ref, r;
+    double te[41], emax = 0.0;
+    int k, st0, st;
+    char lbl[64];
+    for (k = 0; k <= 40; ++k)
+        te[k] = 0.25 * k;
+    memset(&ref, 0, sizeof(ref));
+    memset(&r, 0, sizeof(r));
+    o.n_eval = 41;
+    o.t_eval = te;
+    st0 = dde_solve(&model_c, p, 0.0, 10.0, &hs, &o, &ref);
+    o = opts(method, 1e-6, atol);
+    o.n_eval = 41;
+    o.t_eval = te;
+    st = dde_solve(&model_c, p, 0.0, 10.0, &hs, &o, &r);
+    for (k = 0; k < 41 && st == DDE_OK && st0 == DDE_OK; ++k)
+        emax = fmax(emax, fabs(r.yout[k] - ref.yout[k]));
+    snprintf(lbl, sizeof lbl, "[%s] two delays vs reference", name);
+    check(st0 == DDE_OK && st == DDE_OK && emax < 2e-5, lbl,
+          "max err=%.2e steps=%ld (rtol 1e-6), y(10)=%.8f", emax, r.nsteps,
+          r.y_final[0]);
+    dde_result_free(&ref);
+    dde_result_free(&r);
+}
+
+/* (4) bounded history memory over a very long run */
+static void test_memory(int method)
+{
+    const char *name = dde_method_name(method);
+    const double p[] = {1.0}, u0[] = {1.0}, atol[] = {1e-8};
+    double t1 = g_quick ? 1e5 : 1e6, te[1], t0w, dt;
+    dde_history_spec hs = hist_const(u0);
+    dde_options o = opts(method, 1e-6, atol);
+    dde_result r;
+    char lbl[64];
+    int st;
+    te[0] = t1;
+    o.n_eval = 1;
+    o.t_eval = te;
+    memset(&r, 0, sizeof(r));
+    t0w = now();
+    st = dde_solve(&model_a, p, 0.0, t1, &hs, &o, &r);
+    dt = now() - t0w;
+    snprintf(lbl, sizeof lbl, "[%s] bounded history, t1=%.0e", name, t1);
+    check(st == DDE_OK && r.hist_peak < 200 && r.nout == 1 &&
+              r.tout[0] == t1 && (g_quick || dt < 2.0),
+          lbl, "hist_peak=%ld steps=%ld time=%.3fs y=%.3g", r.hist_peak,
+          r.nsteps, dt, r.y_final[0]);
+    dde_result_free(&r);
+}
+
+/* (5) the three history kinds agree when they describe the same phi */
+static int cos_hist(void *ctx, double t, double *u)
+{
+    (void)ctx;
+    u[0] = cos(t);
+    return 0;
+}
+static int one_hist(void *ctx, double t, double *u)
+{
+    (void)ctx; (void)t;
+    u[0] = 1.0;
+    return 0;
+}
+static void run_te(int method, const dde_model *m, const double *p,
+                   const dde_history_spec *hs, const double *te, long ne,
+                   dde_result *r)
+{
+    const double atol[] = {1e-10, 1e-10, 1e-10};
+    dde_options o = opts(method, 1e-8, atol);
+    o.n_eval = ne;
+    o.t_eval = te;
+    memset(r, 0, sizeof(*r));
+    dde_solve(m, p, 0.0, 5.0, hs, &o, r);
+}
+static double max_diff(const dde_result *a, const dde_result *b)
+{
+    double d = 0.0;
+    long k;
+    if (a->status != DDE_OK || b->status != DDE_OK || a->nout != b->nout)
+        return INFINITY;
+    for (k = 0; k < a->nout; ++k)
+        d = fmax(d, fabs(a->yout[k] - b->yout[k]));
+    return d;
+}
+static void test_histories(int method)
+{
+    const char *name = dde_method_name(method);
+    const double p[] = {1.0}, u0[] = {1.0};
+    double te[21], ts[401], us[401], dus[401];
+    dde_history_spec hc = hist_const(u0), hsmp, hcb;
+    dde_result rc, rs, rb, rs2;
+    double d1, d2, d3, d4;
+    char lbl[64];
+    int k;
+    for (k = 0; k <= 20; ++k)
+        te[k] = 0.25 * k;
+    /* phi = 1 three ways */
+    for (k = 0; k < 11; ++k) {
+        ts[k] = -1.5 + 0.15 * k;
+        us[k] = 1.0;
+        dus[k] = 0.0;
+    }
+    ts[10] = 0.0;
+    memset(&hsmp, 0, sizeof(hsmp));
+    hsmp.kind = DDE_HIST_SAMPLES;
+    hsmp.nsamples = 11;
+    hsmp.ts = ts;
+    hsmp.us = us;
+    hsmp.dus = dus;
+    memset(&hcb, 0, sizeof(hcb));
+    hcb.kind = DDE_HIST_CALLBACK;
+    hcb.fn = one_hist;
+    run_te(method, &model_a, p, &hc, te, 21, &rc);
+    run_te(method, &model_a, p, &hsmp, te, 21, &rs);
+    run_te(method, &model_a, p, &hcb, te, 21, &rb);
+    d1 = max_diff(&rc, &rs);
+    d2 = max_diff(&rc, &rb);
+    snprintf(lbl, sizeof lbl, "[%s] const == samples == callback", name);
+    check(d1 < 1e-13 && d2 < 1e-13, lbl, "diff samples=%.1e callback=%.1e",
+          d1, d2);
+    dde_result_free(&rc);
+    dde_result_free(&rs);
+    dde_result_free(&rb);
+
+    /* phi = cos t: Hermite samples (with and without derivatives) vs
+     * callback */
+    for (k = 0; k <= 400; ++k) {
+        ts[k] = -1.0 + k / 400.0;
+        us[k] = cos(ts[k]);
+        dus[k] = -sin(ts[k]);
+    }
+    ts[400] = 0.0;
+    hsmp.nsamples = 401;
+    hcb.fn = cos_hist;
+    run_te(method, &model_a, p, &hsmp, te, 21, &rs);
+    run_te(method, &model_a, p, &hcb, te, 21, &rb);
+    hsmp.dus = NULL;
+    run_te(method, &model_a, p, &hsmp, te, 21, &rs2);
+    d3 = max_diff(&rs, &rb);
+    d4 = max_diff(&rs2, &rb);
+    snprintf(lbl, sizeof lbl, "[%s] phi=cos: samples vs callback", name);
+    check(d3 < 1e-7 && d4 < 1e-6 && rs.status == DDE_OK, lbl,
+          "diff=%.1e (no dus: %.1e), y(5)=%.10f", d3, d4,
+          rs.status == DDE_OK ? rs.yout[20] : NAN);
+    dde_result_free(&rs);
+    dde_result_free(&rb);
+    dde_result_free(&rs2);
+
+    /* samples that do not reach back far enough */
+    {
+        double ts2[] = {-0.5, 0.0}, us2[] = {1.0, 1.0};
+        dde_history_spec h2;
+        dde_result r;
+        memset(&h2, 0, sizeof(h2));
+        h2.kind = DDE_HIST_SAMPLES;
+        h2.nsamples = 2;
+        h2.ts = ts2;
+        h2.us = us2;
+        run_te(method, &model_a, p, &h2, te, 21, &r);
+        snprintf(lbl, sizeof lbl, "[%s] samples too short -> HISTORY", name);
+        check(r.status == DDE_ERR_HISTORY, lbl, "status=%d \"%s\"", r.status,
+              r.message);
+        dde_result_free(&r);
+    }
+}
+
+/* (6) invalid arguments */
+static int fail_hist(void *ctx, double t, double *u)
+{
+    (void)ctx;
+    u[0] = 1.0;
+    return t < -0.5 ? 1 : 0;
+}
+static void test_bad_input(void)
+{
+    const double p[] = {1.0}, pneg[] = {-1.0}, u0[] = {1.0}, atol[] = {1e-8},
+                 atolbad[] = {0.0}, te_bad[] = {0.0, 2.0, 1.0},
+                 te_out[] = {6.0};
+    double ts[] = {-1.0, -0.5, 0.5}, us[] = {1, 1, 1};
+    dde_history_spec hs = hist_const(u0), hbad;
+    dde_options o;
+    dde_result r;
+    dde_model m2 = model_a;
+    int ok = 1, cnt = 0, st;
+#define EXPECT_BAD(expr)                                                    \
+    do {                                                                    \
+        memset(&r, 0, sizeof(r));                                           \
+        st = (expr);                                                        \
+        cnt++;                                                              \
+        if (st != DDE_ERR_BAD_INPUT || r.status != st || r.message[0] == 0)  \
+            ok = 0;                                                         \
+        printf("     bad input: %-40s -> %d \"%s\"\n", #expr, st, r.message); \
+        dde_result_free(&r);                                                \
+    } while (0)
+    o = opts(0, 1e-6, atol);
+    EXPECT_BAD(dde_solve(NULL, p, 0, 1, &hs, &o, &r));
+    EXPECT_BAD(dde_solve(&model_a, NULL, 0, 1, &hs, &o, &r));
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, NULL, &o, &r));
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, NULL, &r));
+    EXPECT_BAD(dde_solve(&model_a, p, NAN, 1, &hs, &o, &r));
+    EXPECT_BAD(dde_solve(&model_a, p, 0, INFINITY, &hs, &o, &r));
+    EXPECT_BAD(dde_solve(&model_a, p, 1, 1, &hs, &o, &r));
+    EXPECT_BAD(dde_solve(&model_a, pneg, 0, 1, &hs, &o, &r));
+    m2.n = 0;
+    EXPECT_BAD(dde_solve(&m2, p, 0, 1, &hs, &o, &r));
+    o.rtol = 0.0;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, &o, &r));
+    o = opts(0, 1e-6, atolbad);
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, &o, &r));
+    o = opts(0, 1e-6, NULL);
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, &o, &r));
+    o = opts(0, 1e-6, atol);
+    o.max_step = 0.0;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, &o, &r));
+    o = opts(0, 1e-6, atol);
+    o.max_steps = 0;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, &o, &r));
+    o = opts(dde_method_count(), 1e-6, atol);
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hs, &o, &r));
+    o = opts(0, 1e-6, atol);
+    o.n_eval = 3;
+    o.t_eval = te_bad;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 2, &hs, &o, &r));
+    o.n_eval = 1;
+    o.t_eval = te_out;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 2, &hs, &o, &r));
+    o = opts(0, 1e-6, atol);
+    memset(&hbad, 0, sizeof(hbad));
+    hbad.kind = DDE_HIST_SAMPLES;
+    hbad.nsamples = 3;
+    hbad.ts = ts;
+    hbad.us = us;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hbad, &o, &r)); /* last != t0 */
+    ts[2] = -0.7;
+    EXPECT_BAD(dde_solve(&model_a, p, -0.7, 1, &hbad, &o, &r)); /* not incr. */
+    hbad.kind = 7;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hbad, &o, &r));
+    hbad.kind = DDE_HIST_CONSTANT;
+    hbad.u0 = NULL;
+    EXPECT_BAD(dde_solve(&model_a, p, 0, 1, &hbad, &o, &r));
+    m2 = model_a;
+    m2.jac_u = NULL;
+    o = opts(dde_method_lookup("rodas4"), 1e-6, atol);
+    EXPECT_BAD(dde_solve(&m2, p, 0, 1, &hs, &o, &r));
+    st = dde_solve(&model_a, p, 0, 1, &hs, &o, NULL);
+    ok = ok && st == DDE_ERR_BAD_INPUT;
+    check(ok, "bad input -> DDE_ERR_BAD_INPUT", "%d cases + NULL result",
+          cnt);
+
+    /* history callback failing -> DDE_ERR_HISTORY */
+    memset(&hbad, 0, sizeof(hbad));
+    hbad.kind = DDE_HIST_CALLBACK;
+    hbad.fn = fail_hist;
+    o = opts(0, 1e-6, atol);
+    memset(&r, 0, sizeof(r));
+    st = dde_solve(&model_a, p, 0, 3, &hbad, &o, &r);
+    check(st == DDE_ERR_HISTORY && r.nout >= 1, "failing history callback",
+          "status=%d \"%s\" nout=%ld", st, r.message, r.nout);
+    dde_result_free(&r);
+#undef EXPECT_BAD
+}
+
+/* (7) kernel failure and max_steps keep the partial solution */
+static void test_failures(int method)
+{
+    const char *name = dde_method_name(method);
+    const double p[] = {1.0}, u0[] = {1.0}, atol[] = {1e-8};
+    dde_history_spec hs = hist_const(u0);
+    dde_options o = opts(method, 1e-6, atol);
+    dde_result r;
+    char lbl[64];
+    int st;
+    long k;
+    double emax = 0.0;
+    memset(&r, 0, sizeof(r));
+    st = dde_solve(&model_afail, p, 0.0, 5.0, &hs, &o, &r);
+    for (k = 0; k < r.nout; ++k)
+        emax = fmax(emax, fabs(r.yout[k] - exact_a(r.tout[k])));
+    snprintf(lbl, sizeof lbl, "[%s] failing kernel -> KERNEL", name);
+    check(st == DDE_ERR_KERNEL && r.nout > 2 && r.t_final <= 2.5 &&
+              r.t_final > 1.0 && r.tout[r.nout - 1] == r.t_final &&
+              r.y_final[0] == r.yout[r.nout - 1] && emax < 1e-5 &&
+              strstr(r.message, "rhs") != NULL,
+          lbl, "\"%s\" nout=%ld t_final=%.4f", r.message, r.nout, r.t_final);
+    dde_result_free(&r);
+
+    o.max_steps = 4;
+    st = dde_solve(&model_a, p, 0.0, 5.0, &hs, &o, &r);
+    snprintf(lbl, sizeof lbl, "[%s] max_steps -> MAX_STEPS", name);
+    check(st == DDE_ERR_MAX_STEPS && r.nsteps == 4 && r.nout == 5 &&
+              r.t_final == r.tout[4] && r.t_final < 5.0,
+          lbl, "\"%s\" nout=%ld", r.message, r.nout);
+    dde_result_free(&r);
+
+    o = opts(method, 1e-6, atol);
+    st = dde_solve(&model_anan0, p, 0.0, 5.0, &hs, &o, &r);
+    snprintf(lbl, sizeof lbl, "[%s] NaN rhs at t0 -> NONFINITE", name);
+    check(st == DDE_ERR_NONFINITE && r.nout == 1 && r.t_final == 0.0, lbl,
+          "\"%s\"", r.message);
+    dde_result_free(&r);
+
+    st = dde_solve(&model_anan2, p, 0.0, 5.0, &hs, &o, &r);
+    snprintf(lbl, sizeof lbl, "[%s] NaN rhs after t=2 -> rejections", name);
+    check(st == DDE_ERR_STEP_UNDERFLOW && r.t_final == 2.0 &&
+              r.tout[r.nout - 1] == 2.0 && r.nreject > 10,
+          lbl, "\"%s\" rejections=%ld", r.message, r.nreject);
+    dde_result_free(&r);
+
+    if (strcmp(name, "rodas4") == 0) {
+        st = dde_solve(&model_abadjac, p, 0.0, 5.0, &hs, &o, &r);
+        check(st == DDE_ERR_LINSOLVE && r.nout == 1 && r.nlu == 10,
+              "[rodas4] NaN Jacobian -> LINSOLVE", "\"%s\" nlu=%ld",
+              r.message, r.nlu);
+        dde_result_free(&r);
+    }
+
+    /* no delays at all: a plain ODE */
+    {
+        const double u1[] = {1.0};
+        double e;
+        dde_history_spec h1 = hist_const(u1);
+        o = opts(method, 1e-8, atol);
+        st = dde_solve(&model_o, NULL, 0.0, 3.0, &h1, &o, &r);
+        e = st == DDE_OK ? fabs(r.y_final[0] - exp(-3.0)) : INFINITY;
+        snprintf(lbl, sizeof lbl, "[%s] ODE without delays", name);
+        check(st == DDE_OK && e < 1e-7 && r.hist_peak <= 2, lbl,
+              "err=%.1e steps=%ld hist_peak=%ld", e, r.nsteps, r.hist_peak);
+        dde_result_free(&r);
+    }
+}
+
+/* (8) stiff problems */
+static void stiff_run(int method, double rtol, dde_result *r,
+                      const dde_model *m, const double *p, const double *y0,
+                      double t1)
+{
+    const double atol[] = {1e-9, 1e-9, 1e-9};
+    dde_history_spec hs = hist_const(y0);
+    dde_options o = opts(method, rtol, atol);
+    double at[3];
+    int i;
+    for (i = 0; i < 3; ++i)
+        at[i] = atol[i] * (rtol / 1e-6);
+    o.atol = at;
+    memset(r, 0, sizeof(*r));
+    dde_solve(m, p, 0.0, t1, &hs, &o, r);
+}
+static void test_stiff(void)
+{
+    int ro = dde_method_lookup("rodas4"), dp = dde_method_lookup("dopri5");
+    const double p[] = {1.0}, y0[] = {1.0, 0.0};
+    dde_result rr, rd, ref;
+    double e;
+    stiff_run(dp, 1e-11, &ref, &model_s, p, y0, 10.0);
+    stiff_run(ro, 1e-6, &rr, &model_s, p, y0, 10.0);
+    stiff_run(dp, 1e-6, &rd, &model_s, p, y0, 10.0);
+    e = (ref.status || rr.status) ? INFINITY
+        : fmax(fabs(rr.y_final[0] - ref.y_final[0]),
+               fabs(rr.y_final[1] - ref.y_final[1]));
+    check(rr.status == DDE_OK && rd.status == DDE_OK && e < 1e-5 &&
+              rr.nsteps < 300 && rd.nsteps > 20 * rr.nsteps,
+          "[rodas4] stiff 2-state (lambda=-1e5)",
+          "rodas4 steps=%ld rej=%ld njev=%ld nlu=%ld err=%.1e; dopri5 "
+          "steps=%ld", rr.nsteps, rr.nreject, rr.njev, rr.nlu, e, rd.nsteps);
+    check(rr.njev == rr.nsteps + rr.nreject && rr.nlu == rr.njev,
+          "[rodas4] one njev and one LU per attempt",
+          "njev=%ld nlu=%ld attempts=%ld", rr.njev, rr.nlu,
+          rr.nsteps + rr.nreject);
+    dde_result_free(&rr);
+    dde_result_free(&rd);
+    dde_result_free(&ref);
+
+    /* LuGre friction oscillator: kinks at v_r = 0, stiffness ~1e4 */
+    {
+        const double x0[] = {0.0, 0.0, 0.0};
+        double t1 = 20.0;
+        stiff_run(dp, 1e-10, &ref, &model_l, lugre_p, x0, t1);
+        stiff_run(ro, 1e-6, &rr, &model_l, lugre_p, x0, t1);
+        stiff_run(dp, 1e-6, &rd, &model_l, lugre_p, x0, t1);
+        e = (ref.status || rr.status) ? INFINITY
+            : fmax(fabs(rr.y_final[0] - ref.y_final[0]),
+                   fabs(rr.y_final[1] - ref.y_final[1]));
+        check(rr.status == DDE_OK && rd.status == DDE_OK && e < 1e-3 &&
+                  rd.nsteps > 5 * rr.nsteps,
+              "[rodas4] LuGre friction oscillator",
+              "rodas4 steps=%ld rej=%ld err(x,v)=%.1e; dopri5 steps=%ld; "
+              "x(20)=%.6f", rr.nsteps, rr.nreject, e, rd.nsteps,
+              ref.status == DDE_OK ? ref.y_final[0] : NAN);
+        dde_result_free(&rr);
+        dde_result_free(&rd);
+        dde_result_free(&ref);
+    }
+}
+
+/* per-step cost on a cheap 3-state model */
+static void test_speed(int method)
+{
+    const char *name = dde_method_name(method);
+    const double p[] = {1.0}, u0[] = {1.0, -0.5, 0.25},
+                 atol[] = {1e-300, 1e-300, 1e-300};
+    double t1 = g_quick ? 2e3 : 1e5, te[1], t0w, dt, per;
+    dde_history_spec hs = hist_const(u0);
+    dde_options o = opts(method, 1e-6, atol);
+    dde_result r;
+    char lbl[64];
+    int st;
+    te[0] = t1;
+    o.n_eval = 1;
+    o.t_eval = te;
+    o.max_step = 0.05; /* many steps of equal size */
+    memset(&r, 0, sizeof(r));
+    t0w = now();
+    st = dde_solve(&model_t, p, 0.0, t1, &hs, &o, &r);
+    dt = now() - t0w;
+    per = dt / (double)(r.nsteps > 0 ? r.nsteps : 1);
+    snprintf(lbl, sizeof lbl, "[%s] cost per step (3 states)", name);
+    check(st == DDE_OK && (g_quick || per < 3e-6), lbl,
+          "%.0f ns/step incl. %.1f rhs calls/step (%ld steps)", per * 1e9,
+          (double)r.nfev / r.nsteps, r.nsteps);
+    dde_result_free(&r);
+}
+
+int main(int argc, char **argv)
+{
+    int m;
+    const char *only = argc > 1 ? argv[1] : NULL;
+    g_quick = getenv("DDE_TEST_QUICK") != NULL &&
+              strcmp(getenv("DDE_TEST_QUICK"), "0") != 0;
+    test_api();
+    test_bad_input();
+    for (m = 0; m < dde_method_count(); ++m) {
+        if (only != NULL && strcmp(only, dde_method_name(m)) != 0)
+            continue;
+        test_exact(m);
+        test_order(m);
+        test_two_delays(m);
+        test_memory(m);
+        test_histories(m);
+        test_failures(m);
+        test_speed(m);
+    }
+    if (only == NULL || strcmp(only, "rodas4") == 0)
+        test_stiff();
+    printf("%d/%d checks passed\n", g_checks - g_fail, g_checks);
+    return g_fail == 0 ? 0 : 1;
+}

@@ -1,0 +1,52 @@
+"""Shared fixtures: model names, numeric evaluation of committed formulas."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from codegen.build import GENERATED
+from codegen.emit.formulas import load_formula
+from codegen.models import BUILTIN_MODELS, get_model
+
+REPO = Path(__file__).resolve().parent.parent
+FRICTION_MODELS = [m for m in BUILTIN_MODELS if m.startswith("friction_")]
+
+
+@functools.lru_cache(maxsize=None)
+def formula(model: str, name: str) -> sp.Basic:
+    return load_formula(GENERATED, model, name)
+
+
+@functools.lru_cache(maxsize=None)
+def numeric(model: str, name: str, extra: tuple = ()):
+    """``fn(params_dict, *extra_values)`` evaluating a committed formula with NumPy."""
+    m = get_model(model)
+    expr = formula(model, name)
+    args = list(m.param_symbols) + list(extra)
+    fn = sp.lambdify(args, expr, modules="numpy")
+
+    def call(values, *xs):
+        return np.asarray(fn(*m.param_vector(values), *xs), dtype=complex if xs else float)
+    return call
+
+
+def random_params(model: str, rng: np.random.Generator) -> dict[str, float]:
+    """Random valid parameters around P0 (every parameter perturbed by up to +-40 %)."""
+    m = get_model(model)
+    vals = m.defaults
+    for k in vals:
+        base = vals[k] if vals[k] != 0 else 0.3
+        vals[k] = base * rng.uniform(0.6, 1.4)
+    if "mu_s" in vals:
+        vals["mu_s"] = vals["mu_k"] * rng.uniform(1.2, 2.0)
+    return m.resolve(vals, scope="equilibrium")
+
+
+@pytest.fixture(params=BUILTIN_MODELS)
+def model_name(request) -> str:
+    return request.param
