@@ -7,5 +7,7 @@ driver -> compiled extension.
 
 from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 from . import models
+from .drive import DDEResult, integrate
 
-__all__ = ["Constraint", "DDEModel", "Param", "delayed_symbol", "models", "param_symbol", "state_symbol"]
+__all__ = ["Constraint", "DDEModel", "DDEResult", "Param", "delayed_symbol", "integrate", "models",
+           "param_symbol", "state_symbol"]

@@ -13,6 +13,8 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Iterable
 
+from .emit.kernels import registry_file
+from .model import DDEModel
 from .models import BUILTIN_MODELS, get_model
 
 __all__ = ["REPO_ROOT", "GENERATED", "generate_files", "write_files", "stale_files", "main"]
@@ -21,12 +23,15 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 GENERATED = REPO_ROOT / "generated"
 
 
-def _model_files(name: str) -> dict[str, str]:
+def _model_files(name: str | DDEModel) -> dict[str, str]:
     from .derive.formulas import linear_formulas
     from .emit.formulas import formula_files
+    from .emit.kernels import kernel_files
 
     model = get_model(name)
-    return formula_files(model, linear_formulas(model))
+    files = formula_files(model, linear_formulas(model))
+    files.update(kernel_files(model))
+    return files
 
 
 def generate_files(models: Iterable[str] = BUILTIN_MODELS, jobs: int | None = None) -> dict[str, str]:
@@ -41,6 +46,7 @@ def generate_files(models: Iterable[str] = BUILTIN_MODELS, jobs: int | None = No
             parts = list(ex.map(_model_files, models))
     for p in parts:
         files.update(p)
+    files.update(registry_file([get_model(m).name for m in models]))
     return dict(sorted(files.items()))
 
 
@@ -62,41 +68,139 @@ def stale_files(files: dict[str, str], out: Path, models: Iterable[str]) -> list
     stale = [rel for rel, text in files.items()
              if not (out / rel).is_file() or (out / rel).read_text() != text]
     for m in models:
-        d = out / m / "formulas"
+        d = out / m
         if d.is_dir():
-            for p in sorted(d.iterdir()):
+            for p in sorted(d.rglob("*")):
                 rel = p.relative_to(out).as_posix()
-                if rel not in files:
+                if p.is_file() and rel not in files:
                     stale.append(rel + " (not produced by the derivation)")
     return stale
+
+
+def _source_hash() -> str:
+    """Hash of everything the derivation and emission depend on (sources + tool versions)."""
+    import hashlib
+    import importlib.metadata as md
+
+    pkg = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for dist in ("sympy", "casadi", "jinja2"):
+        h.update(f"{dist}={md.version(dist)};".encode())
+    srcs = [pkg / "model.py"] + sorted((pkg / "models").rglob("*.py")) + sorted(
+        (pkg / "derive").rglob("*.py")) + sorted((pkg / "emit").rglob("*.py")) + sorted(
+        (pkg / "emit" / "templates").glob("*"))
+    for f in srcs:
+        h.update(f.relative_to(pkg).as_posix().encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _tree_hash(out: Path, models: Iterable[str]) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    paths = [out / "registry.c"] + [p for m in models if (out / m).is_dir()
+                                    for p in sorted((out / m).rglob("*")) if p.is_file()]
+    for p in paths:
+        h.update(p.relative_to(out).as_posix().encode())
+        h.update(p.read_bytes() if p.is_file() else b"<missing>")
+    return h.hexdigest()
+
+
+def derive_and_emit(out: Path, models: list, jobs: int | None = None,
+                    stamp: Path | None = None) -> tuple[int, int, bool]:
+    """Write every generated file for ``models`` into ``out``.
+
+    With ``stamp``, the derivation is skipped when neither the sources nor the
+    files in ``out`` changed since the stamp was written.  Returns
+    ``(n_files, n_changed, derived)``.
+    """
+    names = [get_model(m).name for m in models]
+    if stamp is not None and stamp.is_file():
+        src, tree, count = stamp.read_text().split()
+        if src == _source_hash() and tree == _tree_hash(out, names):
+            return int(count), 0, False
+    files = generate_files(models, jobs=jobs)
+    written = write_files(files, out)
+    if stamp is not None:
+        stamp.parent.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(f"{_source_hash()} {_tree_hash(out, names)} {len(files)}\n")
+    return len(files), len(written), True
+
+
+def load_user_model(path: Path) -> DDEModel:
+    """The DDEModel defined in a Python file (``MODEL = ...`` or ``def model(): ...``)."""
+    import importlib.util
+
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"--model file {path} does not exist")
+    spec = importlib.util.spec_from_file_location(f"codegen_user_{path.stem}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    obj = getattr(mod, "MODEL", None) or getattr(mod, "model", None)
+    if callable(obj) and not isinstance(obj, DDEModel):
+        obj = obj()
+    if not isinstance(obj, DDEModel):
+        raise ValueError(f"{path} must define MODEL (a DDEModel) or a function model() returning one")
+    return obj
 
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
     import time
 
+    from .compile import BuildError, compile_extension
+
     ap = argparse.ArgumentParser(prog="python -m codegen build",
                                  description="derive formulas, emit kernels, compile the extension")
     ap.add_argument("--check", action="store_true",
                     help="exit 1 and name each stale file when generated/ differs from a fresh derivation")
-    ap.add_argument("--out", type=Path, default=GENERATED, help="generated/ folder (default: the repo's)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="generated/ folder (default: the repo's; build/models/NAME for --model)")
+    ap.add_argument("--model", type=Path, default=None,
+                    help="a Python file defining MODEL or model(): compile it as extension _dde_NAME")
     ap.add_argument("--jobs", type=int, default=None, help="processes for the derivations")
+    ap.add_argument("--no-compile", action="store_true", help="derive and emit only")
+    ap.add_argument("--force", action="store_true", help="derive and compile even if nothing changed")
     args = ap.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
     t0 = time.perf_counter()
-    models = list(BUILTIN_MODELS)
-    files = generate_files(models, jobs=args.jobs)
+    if args.model is not None:
+        user = load_user_model(args.model)
+        models: list = [user]
+        out = args.out or REPO_ROOT / "build" / "models" / user.name
+        module = f"_dde_{user.name}"
+        stamp = None
+    else:
+        models = list(BUILTIN_MODELS)
+        out = args.out or GENERATED
+        module = "_dde"
+        stamp = None if args.force else REPO_ROOT / "build" / "derive.stamp"
     if args.check:
-        stale = stale_files(files, args.out, models)
+        files = generate_files(models, jobs=args.jobs)
+        stale = stale_files(files, out, [get_model(m).name for m in models])
         if stale:
-            print(f"generated/ is stale ({len(stale)} files); run `python -m codegen build`:", file=sys.stderr)
+            print(f"{out} is stale ({len(stale)} files); run `python -m codegen build`:", file=sys.stderr)
             for s in stale:
                 print(f"  {s}", file=sys.stderr)
             return 1
-        print(f"generated/ is up to date ({len(files)} files, {time.perf_counter() - t0:.1f} s)")
+        print(f"{out.name}/ is up to date ({len(files)} files, {time.perf_counter() - t0:.1f} s)")
         return 0
-    written = write_files(files, args.out)
-    print(f"derived {len(files)} formula files for {len(models)} models "
-          f"({len(written)} changed) in {time.perf_counter() - t0:.1f} s")
+    if args.out is not None and args.model is None:
+        stamp = None  # the stamp describes the repo's generated/
+    nfiles, nchanged, derived = derive_and_emit(out, models, jobs=args.jobs, stamp=stamp)
+    t1 = time.perf_counter()
+    print(f"{'derived and emitted' if derived else 'unchanged since last build:'} {nfiles} files "
+          f"for {len(models)} model(s) ({nchanged} changed) in {t1 - t0:.1f} s")
+    if args.no_compile:
+        return 0
+    try:
+        path, compiled = compile_extension(out, module, force=args.force)
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(f"{'compiled' if compiled else 'up to date:'} {path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path} "
+          f"in {time.perf_counter() - t1:.1f} s")
     return 0
