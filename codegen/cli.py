@@ -11,6 +11,7 @@ __all__ = ["main"]
 
 _COMMANDS = {
     "build": "derive formulas, emit kernels and compile (--check: is generated/ stale?)",
+    "simulate": "integrate from the equilibrium plus a perturbation (--json, --out, --plot)",
 }
 
 
@@ -30,6 +31,9 @@ def main(argv: list[str] | None = None) -> int:
         if cmd == "build":
             from .build import main as build_main
             return build_main(rest)
+        if cmd == "simulate":
+            from .drive.simulate_cli import main as simulate_main
+            return simulate_main(rest)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -16,11 +16,19 @@ import sys
 import sysconfig
 from pathlib import Path
 
-__all__ = ["BuildError", "LIB_DIR", "compile_extension", "input_hash"]
+__all__ = ["BuildError", "LIB_DIR", "compile_extension", "input_hash", "lib_dirs"]
 
 PKG = Path(__file__).resolve().parent
 REPO_ROOT = PKG.parent
 LIB_DIR = PKG / "_lib"
+
+
+def lib_dirs() -> list[Path]:
+    """Where compiled modules are written and searched: ``$CODEGEN_LIB_DIR`` first, if set."""
+    import os
+
+    env = os.environ.get("CODEGEN_LIB_DIR")
+    return ([Path(env)] if env else []) + [LIB_DIR]
 
 
 class BuildError(RuntimeError):
@@ -55,17 +63,18 @@ def _run(cmd: list[str], what: str) -> None:
 
 def compile_extension(generated: Path, module: str = "_dde", build_root: Path | None = None,
                       force: bool = False, jobs: int = 2) -> tuple[Path, bool]:
-    """Build extension ``module`` from ``generated`` into :data:`LIB_DIR`.
+    """Build extension ``module`` from ``generated`` into the first of :func:`lib_dirs`.
 
     Returns
     -------
     (path, compiled) : the module file and whether a compile actually ran.
     """
     generated = Path(generated).resolve()
-    LIB_DIR.mkdir(exist_ok=True)
+    lib = lib_dirs()[0]
+    lib.mkdir(parents=True, exist_ok=True)
     suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    target = LIB_DIR / f"{module}{suffix}"
-    stamp = LIB_DIR / f"{module}.hash"
+    target = lib / f"{module}{suffix}"
+    stamp = lib / f"{module}.hash"
     digest = input_hash(generated, module)
     if not force and target.is_file() and stamp.is_file() and stamp.read_text().strip() == digest:
         return target, False

@@ -13,22 +13,23 @@ import sysconfig
 from functools import lru_cache
 from types import ModuleType
 
-from .compile import LIB_DIR
+from .compile import lib_dirs
 
 __all__ = ["load_extension", "extension_for_model"]
 
 
 @lru_cache(maxsize=None)
 def load_extension(module: str = "_dde") -> ModuleType:
-    """The compiled module ``module`` (``codegen/_lib`` first, then ``codegen.<module>``)."""
+    """The compiled module ``module`` (``$CODEGEN_LIB_DIR``, ``codegen/_lib``, then ``codegen.<module>``)."""
     suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    path = LIB_DIR / f"{module}{suffix}"
-    if path.is_file():
-        loader = importlib.machinery.ExtensionFileLoader(module, str(path))
-        spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
-        mod = importlib.util.module_from_spec(spec)
-        loader.exec_module(mod)
-        return mod
+    for d in lib_dirs():
+        path = d / f"{module}{suffix}"
+        if path.is_file():
+            loader = importlib.machinery.ExtensionFileLoader(module, str(path))
+            spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
+            mod = importlib.util.module_from_spec(spec)
+            loader.exec_module(mod)
+            return mod
     try:
         return importlib.import_module(f"codegen.{module}")
     except ImportError:

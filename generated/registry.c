@@ -10,6 +10,7 @@ extern const dde_model dde_model_friction_lugre_vdamp;
 extern const dde_model dde_model_friction_stribeck;
 extern const dde_model dde_model_wright;
 extern const dde_model dde_model_delayed_duffing;
+extern const dde_model dde_model_linear_dde;
 
 const dde_model *const dde_registry[] = {
     &dde_model_friction_lugre,
@@ -17,5 +18,6 @@ const dde_model *const dde_registry[] = {
     &dde_model_friction_stribeck,
     &dde_model_wright,
     &dde_model_delayed_duffing,
+    &dde_model_linear_dde,
     NULL
 };

@@ -13,7 +13,7 @@ from __future__ import annotations
 from typing import Callable
 
 from ..model import DDEModel
-from .checks import delayed_duffing, wright
+from .checks import delayed_duffing, linear_dde, wright
 from .friction import FRICTION_LAWS, FrictionLaw, friction_law, register_friction_law, stribeck_curve
 from .oscillator import DIMENSIONAL_NAMES, dimensionalize, friction_oscillator, nondimensionalize
 
@@ -27,6 +27,7 @@ __all__ = [
     "friction_law",
     "friction_oscillator",
     "get_model",
+    "linear_dde",
     "nondimensionalize",
     "register_friction_law",
     "register_model",
@@ -40,6 +41,7 @@ _REGISTRY: dict[str, Callable[[], DDEModel]] = {
     "friction_stribeck": lambda: friction_oscillator("stribeck"),
     "wright": wright,
     "delayed_duffing": delayed_duffing,
+    "linear_dde": linear_dde,
 }
 
 #: Models built into the package (derived, emitted and compiled by ``codegen build``).

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from ..model import DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 
-__all__ = ["wright", "delayed_duffing"]
+__all__ = ["wright", "delayed_duffing", "linear_dde"]
 
 
 def wright() -> DDEModel:
@@ -55,4 +55,25 @@ def delayed_duffing() -> DDEModel:
         description="x'' + 2 zeta x' + x + k x(t-T) + gamma x^3 = 0.",
         equilibrium_guess={"x": 0.0, "v": 0.0},
         latex_names={"zeta": r"\zeta", "gamma": r"\gamma"},
+    )
+
+
+def linear_dde() -> DDEModel:
+    """The linear scalar DDE ``y'(t) = b y(t) - a y(t - T)`` (defaults ``a = 1, b = 0``).
+
+    With ``b = 0`` and constant history 1 its solution is the piecewise
+    polynomial ``y(t) = sum_{k=0}^{m} (-a)^k (t - (k - 1) T)^k / k!`` on
+    ``[(m-1) T, m T]``; the integrator's validation problem.
+    """
+    y = state_symbol("y")
+    a, b = param_symbol("a"), param_symbol("b")
+    return DDEModel(
+        name="linear_dde",
+        states=("y",),
+        params=(Param("a", 1.0, doc="delayed feedback"), Param("b", 0.0, doc="instantaneous rate"),
+                Param("T", 1.0, doc="delay")),
+        delays=("T",),
+        rhs=[b * y - a * delayed_symbol("y", "T")],
+        description="Linear scalar DDE y' = b y - a y(t-T).",
+        equilibrium_guess={"y": 0.0},
     )

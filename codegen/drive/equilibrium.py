@@ -1,0 +1,58 @@
+"""Numeric equilibrium from the compiled kernels (Newton), no SymPy needed.
+
+Solves ``f(u, u, ..., u; p) = 0`` with the Jacobian ``A_0 + sum_k A_k`` from the
+emitted ``jac_u``/``jac_ud`` kernels, starting from the model's
+``equilibrium_guess``.  The symbolic closed form (``generated/<model>/formulas/
+equilibrium.srepr``) is the independent check used by the tests.
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+
+from ..extension import extension_for_model
+from ..model import DDEModel
+
+__all__ = ["equilibrium"]
+
+
+def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
+                guess: np.ndarray | None = None, tol: float = 1e-13, maxiter: int = 50) -> np.ndarray:
+    """Equilibrium state ``u*`` (shape (n,)) of a compiled model at ``params``.
+
+    Raises
+    ------
+    ValueError
+        For invalid parameters (equilibrium scope: e.g. ``v_b <= 0`` for the
+        friction oscillator) or when Newton does not converge.
+    """
+    vals = model.resolve(params, scope="equilibrium")
+    p = np.ascontiguousarray(model.param_vector(vals), dtype=float)
+    ext = extension_for_model(model.name)
+    n, nd = model.n, len(model.delays)
+    if guess is None:
+        g = model.equilibrium_guess or {}
+        u = np.array([float(g.get(s, 0.0)) for s in model.states])
+    else:
+        u = np.asarray(guess, dtype=float).copy()
+        if u.shape != (n,):
+            raise ValueError(f"guess must have shape ({n},), got {u.shape}")
+    for _ in range(maxiter):
+        ud = np.ascontiguousarray(np.tile(u, nd))
+        f = np.frombuffer(ext.kernel(model.name, "rhs", 0.0, u, ud, p), dtype=float)
+        J = np.frombuffer(ext.kernel(model.name, "jac_u", 0.0, u, ud, p), dtype=float).reshape(n, n).copy()
+        if nd:
+            J += np.frombuffer(ext.kernel(model.name, "jac_ud", 0.0, u, ud, p),
+                               dtype=float).reshape(nd, n, n).sum(axis=0)
+        if not (np.all(np.isfinite(f)) and np.all(np.isfinite(J))):
+            break
+        try:
+            du = np.linalg.solve(J, -f)
+        except np.linalg.LinAlgError:
+            break
+        u = u + du
+        if np.max(np.abs(du)) <= tol * max(1.0, np.max(np.abs(u))):
+            return u
+    raise ValueError(f"no equilibrium of model {model.name} found by Newton from {list(u)}")

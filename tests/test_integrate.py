@@ -1,0 +1,266 @@
+"""The compiled integration core through the Python driver, parametrised over methods."""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import codegen
+from codegen.drive.equilibrium import equilibrium
+from codegen.drive.reference import reference_kernels
+from codegen.extension import extension_for_model
+from codegen.models import BUILTIN_MODELS, get_model
+
+METHODS = ["dopri5", "rodas4"]
+ORDER = {"dopri5": 5, "rodas4": 4}
+
+
+def exact_linear(t: np.ndarray) -> np.ndarray:
+    """y' = -y(t-1), y = 1 for t <= 0: on [m-1, m], y = sum_{k<=m} (-1)^k (t-k+1)^k / k!."""
+    t = np.atleast_1d(t)
+    out = np.empty_like(t)
+    for i, ti in enumerate(t):
+        m = max(1, math.ceil(ti))
+        out[i] = sum((-1) ** k * (ti - k + 1) ** k / math.factorial(k) for k in range(m + 1))
+    return out
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_linear_dde_matches_exact_piecewise_polynomial(method):
+    te = np.linspace(0, 5, 101)
+    r = codegen.integrate("linear_dde", None, (0, 5), [1.0], method=method, rtol=1e-9, atol=1e-12,
+                          t_eval=te, dense_output=True)
+    assert r.success, r.message
+    err = np.abs(r.y[0] - exact_linear(te)).max()
+    # global error of a tolerance-controlled method: a small multiple of rtol
+    assert err < 1e-7
+    # breakpoints 1..5 are step ends: the dense output is as accurate as the steps there
+    assert np.abs(r.sol(np.arange(6.0)) - exact_linear(np.arange(6.0))).max() < 1e-7
+
+
+def _cos_history_exact():
+    """Exact solution of y' = -y(t-1), y = cos t (t <= 0), by the method of steps (SymPy)."""
+    t = sp.Symbol("t")
+    pieces = [sp.cos(t)]
+    for m in range(1, 6):
+        prev = pieces[-1]
+        start = prev.subs(t, m - 1)
+        s = sp.Symbol("s")
+        pieces.append(sp.simplify(start - sp.integrate(prev.subs(t, s - 1), (s, m - 1, t))))
+    return float(pieces[5].subs(t, 5))
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_observed_order_equals_nominal_order(method):
+    """Fixed steps h = 2^-k (landing on the breakpoints), smooth history cos t.
+
+    Errors at t = 5 for four halvings; the log2 ratio of successive errors
+    must be within 0.35 of the nominal order (asymptotic regime, checked by
+    the last two ratios).
+    """
+    exact = _cos_history_exact()
+    errs = []
+    for k in range(2, 7):
+        h = 2.0 ** -k
+        r = codegen.integrate("linear_dde", None, (0, 5), np.cos, method=method, rtol=1e10, atol=1e10,
+                              first_step=h, max_step=h, t_eval=[5.0])
+        assert r.success and r.nreject == 0
+        errs.append(abs(r.y[0, -1] - exact))
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert abs(orders[-1] - ORDER[method]) < 0.35 and abs(orders[-2] - ORDER[method]) < 0.5, orders
+
+
+def _stick_slip():
+    m = get_model("friction_lugre")
+    vals = m.resolve({"v_b": 0.76})
+    u0 = equilibrium(m, vals) + np.array([1.0, 0.0, 0.0])
+    return m, vals, u0
+
+
+def test_equilibrium_newton_matches_closed_form():
+    from codegen.derive.linear import derive_equilibrium
+    for name in ("friction_lugre", "friction_lugre_vdamp", "friction_stribeck", "delayed_duffing"):
+        m = get_model(name)
+        vals = m.resolve({"v_b": 0.6} if "v_b" in m.param_names else {}, scope="equilibrium")
+        np.testing.assert_allclose(equilibrium(m, vals), derive_equilibrium(m).evaluate(m, vals),
+                                   rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_flagship_uncontrolled_matches_scipy_radau(method):
+    """Kc = 0 is an ODE: compare with solve_ivp(Radau) at tight tolerance over 5 periods of stick-slip.
+
+    Both at rtol 1e-10; stick-slip transitions amplify phase errors, so we
+    compare at 1e-5 absolute (the gap between rtol 1e-8 and 1e-10 runs of ours
+    is ~1e-7, see the convergence assertion below).
+    """
+    from scipy.integrate import solve_ivp
+    m, vals, u0 = _stick_slip()
+    ref = reference_kernels(m)
+    p = m.param_vector(vals)
+    te = np.linspace(0, 30, 301)
+    sp_sol = solve_ivp(lambda t, u: ref["rhs"](t, u, u, p), (0, 30), u0, method="Radau",
+                       rtol=1e-10, atol=1e-12, t_eval=te,
+                       jac=lambda t, u: ref["jac_u"](t, u, u, p).reshape(3, 3))
+    ours = codegen.integrate(m, vals, (0, 30), u0, method=method, rtol=1e-10, atol=1e-12, t_eval=te)
+    loose = codegen.integrate(m, vals, (0, 30), u0, method=method, rtol=1e-8, atol=1e-10, t_eval=te)
+    assert ours.success and sp_sol.success
+    assert np.abs(ours.y[:2] - loose.y[:2]).max() < 1e-5
+    np.testing.assert_allclose(ours.y[:2], sp_sol.y[:2], atol=1e-5)
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_flagship_controlled_matches_jitcdde(method, tmp_path, monkeypatch):
+    """Kc = 0.5, T = 1, v_b = 0.47 (delayed normal control) against JiTCDDE over ~6 periods."""
+    jitcdde = pytest.importorskip("jitcdde")
+    monkeypatch.chdir(tmp_path)  # JiTCDDE compiles with setuptools in the working directory
+    import symengine as se
+    m = get_model("friction_lugre")
+    vals = m.resolve({"Kc": 0.5, "T": 1.0, "v_b": 0.47})
+    u0 = equilibrium(m, vals) + np.array([0.5, 0.0, 0.0])
+    y, t = jitcdde.y, jitcdde.t
+    P = vals
+    vr = P["v_b"] - y(1)
+    g = P["mu_k"] + (P["mu_s"] - P["mu_k"]) * se.exp(-(vr / P["v_s"]) ** 2)
+    dz = vr - P["sigma0"] * abs(vr) * y(2) / g
+    f = P["sigma0"] * y(2) + P["sigma1"] * dz + P["sigma2"] * vr
+    rhs = [y(1), -2 * P["xi"] * y(1) - y(0) + (P["N0"] + P["Kc"] * (y(0, t - P["T"]) - y(0))) * f, dz]
+    dde = jitcdde.jitcdde(rhs, max_delay=P["T"], verbose=False)
+    dde.constant_past(u0, time=0.0)
+    dde.set_integration_parameters(rtol=1e-10, atol=1e-12, first_step=1e-4, max_step=0.01)
+    dde.compile_C(simplify=False, do_cse=False, verbose=False)
+    dde.adjust_diff()
+    te = np.linspace(1.0, 40.0, 391)
+    jy = np.array([dde.integrate(ti) for ti in te]).T
+    ours = codegen.integrate(m, vals, (0, 40), u0, method=method, rtol=1e-10, atol=1e-12, t_eval=te)
+    assert ours.success
+    # adjust_diff smooths the initial kink over a short interval: compare after it has decayed
+    np.testing.assert_allclose(ours.y[:2], jy[:2], atol=2e-4)
+
+
+@pytest.mark.parametrize("model", BUILTIN_MODELS)
+@pytest.mark.parametrize("role", ["rhs", "jac_u", "jac_ud"])
+def test_compiled_kernels_match_numpy_reference(model, role):
+    m = get_model(model)
+    ext = extension_for_model(m.name)
+    ref = reference_kernels(m)[role]
+    rng = np.random.default_rng(20261212)
+    defaults = np.array(m.param_vector(m.defaults))
+    for _ in range(50):
+        u = rng.normal(size=m.n)
+        ud = rng.normal(size=m.n * len(m.delays))
+        p = defaults * rng.uniform(0.5, 1.5, size=len(defaults))
+        t = float(rng.uniform(0, 10))
+        got = np.frombuffer(ext.kernel(m.name, role, t, u, ud, p), dtype=float)
+        want = ref(t, u, ud, p)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * max(1, np.abs(want).max()))
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_history_memory_is_bounded_over_a_long_run(method):
+    r = codegen.integrate("wright", {"a": 1.0}, (0, 1e6), [0.5], method=method, t_eval=[1e6])
+    assert r.success, r.message
+    assert r.hist_peak < 100
+    assert abs(r.y[0, -1]) < 1e-6  # a = 1 < pi/2: the equilibrium is stable
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_history_forms_agree(method):
+    """Constant, sampled (with and without slopes) and callable histories of the same function."""
+    ts = np.linspace(-1.0, 0.0, 201)
+    runs = {
+        "callable": codegen.integrate("linear_dde", None, (0, 4), np.cos, method=method, rtol=1e-10,
+                                      atol=1e-12, t_eval=[4.0]),
+        "samples+slopes": codegen.integrate("linear_dde", None, (0, 4),
+                                            (ts, np.cos(ts)[None, :], -np.sin(ts)[None, :]),
+                                            method=method, rtol=1e-10, atol=1e-12, t_eval=[4.0]),
+        "samples": codegen.integrate("linear_dde", None, (0, 4), (ts, np.cos(ts)[None, :]),
+                                     method=method, rtol=1e-10, atol=1e-12, t_eval=[4.0]),
+    }
+    base = runs["callable"].y[0, 0]
+    assert abs(runs["samples+slopes"].y[0, 0] - base) < 1e-9  # Hermite error O(h^4) ~ 1e-10
+    assert abs(runs["samples"].y[0, 0] - base) < 1e-6      # estimated slopes: O(h^2)
+    c = codegen.integrate("linear_dde", None, (0, 4), [1.0], method=method, t_eval=[4.0])
+    s = codegen.integrate("linear_dde", None, (0, 4), (ts, np.ones((1, len(ts)))), method=method,
+                          t_eval=[4.0])
+    assert abs(c.y[0, 0] - s.y[0, 0]) < 1e-14  # same function, round-off only
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_threads_give_identical_results(method):
+    m, vals, u0 = _stick_slip()
+    cases = [dict(vals, v_b=v) for v in (0.5, 0.6, 0.7, 0.76)]
+    serial = [codegen.integrate(m, c, (0, 200), u0, method=method, t_eval=[200.0]).y_final for c in cases]
+    with ThreadPoolExecutor(max_workers=4) as ex:
+        par = list(ex.map(lambda c: codegen.integrate(m, c, (0, 200), u0, method=method,
+                                                      t_eval=[200.0]).y_final, cases))
+    for a, b in zip(serial, par):
+        assert np.array_equal(a, b)
+
+
+def test_stiff_method_is_default_for_the_flagship():
+    m, vals, u0 = _stick_slip()
+    assert codegen.integrate(m, vals, (0, 1), u0).method == "rodas4"
+    assert codegen.integrate("wright", None, (0, 1), [0.1]).method == "dopri5"
+
+
+def test_failure_keeps_partial_solution():
+    r = codegen.integrate("linear_dde", None, (0, 100), [1.0], max_steps=5)
+    assert r.status == -1 and not r.success and r.status_name == "max_steps"
+    assert len(r.t) >= 2 and r.t_final < 100 and r.t[-1] == r.t_final
+    # softening Duffing blows up in finite time: the step size collapses
+    blow = codegen.integrate("delayed_duffing", {"gamma": -1.0, "k": 0.0}, (0, 50), [3.0, 0.0],
+                             method="dopri5")
+    assert blow.status < 0 and 0 < blow.t_final < 50
+    assert np.all(np.isfinite(blow.y))
+    assert "t=" in blow.message
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(t_span=(0, 0)), "t1 > t0"),
+    (dict(t_span=(5, 1)), "t1 > t0"),
+    (dict(t_span=(0, np.inf)), "t_span must be finite"),
+    (dict(t_span=(0, 1, 2)), "t_span must be"),
+    (dict(rtol=0), "rtol must be > 0"),
+    (dict(rtol=-1e-3), "rtol must be > 0"),
+    (dict(atol=0.0), "atol must be > 0"),
+    (dict(atol=[1e-9, 1e-9]), "atol must have shape"),
+    (dict(max_step=0), "max_step must be > 0"),
+    (dict(first_step=-1), "first_step must be > 0"),
+    (dict(method="euler"), "method must be one of"),
+    (dict(history=[np.nan]), "history must be finite"),
+    (dict(history=[1.0, 2.0]), "history must be a state vector of shape"),
+    (dict(history=None), "history must be given"),
+    (dict(history=(np.array([0.0, -1.0]), np.ones((1, 2)))), "strictly increasing"),
+    (dict(history=(np.array([-0.5, 0.0]), np.ones((1, 2)))), "must cover"),
+    (dict(history=lambda t: [1.0, 2.0]), "history\\(t0\\) must return 1 values"),
+    (dict(t_eval=[2.0, 1.0]), "t_eval must be strictly increasing"),
+    (dict(t_eval=[20.0]), "t_eval must lie in t_span"),
+    (dict(params={"a": np.inf}), "parameter a must be finite"),
+    (dict(params={"q": 1.0}), "unknown parameter 'q'"),
+    (dict(params={"T": -1.0}), "delay T must be > 0, got -1"),
+    (dict(max_steps=0), "max_steps must be a positive integer"),
+])
+def test_bad_input_raises_value_error_naming_the_argument(kwargs, match):
+    args = dict(params=None, t_span=(0, 10), history=[1.0])
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=match):
+        codegen.integrate("linear_dde", args.pop("params"), args.pop("t_span"), args.pop("history"), **args)
+
+
+def test_unknown_model():
+    with pytest.raises(ValueError, match="unknown model"):
+        codegen.integrate("nope", None, (0, 1), [1.0])
+
+
+def test_history_callback_exception_is_a_status_not_a_crash():
+    def bad(t):
+        if t < -0.5:
+            raise RuntimeError("boom")
+        return [1.0]
+    r = codegen.integrate("linear_dde", None, (0, 3), bad, method="dopri5")
+    assert r.status == -6 and "boom" in r.message and r.t_final < 3
