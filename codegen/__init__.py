@@ -5,9 +5,9 @@ Architecture (one-way at build time): ``models`` <- ``derive`` (SymPy) <- ``emit
 driver -> compiled extension.
 """
 
-from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 from . import models
 from .drive import DDEResult, integrate
+from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 
 __all__ = ["Constraint", "DDEModel", "DDEResult", "Param", "delayed_symbol", "integrate", "models",
            "param_symbol", "state_symbol"]

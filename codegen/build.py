@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Iterable
 
 from .emit.kernels import registry_file
 from .model import DDEModel
@@ -201,6 +201,6 @@ def main(argv: list[str] | None = None) -> int:
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
-    print(f"{'compiled' if compiled else 'up to date:'} {path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path} "
-          f"in {time.perf_counter() - t1:.1f} s")
+    shown = path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path
+    print(f"{'compiled' if compiled else 'up to date:'} {shown} in {time.perf_counter() - t1:.1f} s")
     return 0

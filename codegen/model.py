@@ -15,8 +15,8 @@ so models, derivations and emitted code agree on them.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Mapping, Sequence
 
 import sympy as sp
 

@@ -18,7 +18,7 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from codegen.derive.linear import LAM, OMEGA, KIDX
+from codegen.derive.linear import KIDX, LAM, OMEGA
 from codegen.models import BUILTIN_MODELS, get_model
 
 from .conftest import FRICTION_MODELS, formula, numeric, random_params
@@ -90,7 +90,8 @@ def test_char_function_is_det_of_numeric_char_matrix(model, seed, re, im):
     det_num = np.linalg.det(Delta)
     D = numeric(model, "char_function", (LAM,))(vals, lam)
     # det is multilinear in the columns: the FD error per entry times the cofactors
-    cof = np.abs(np.linalg.det(np.abs(lam) * np.eye(n) + np.abs(J0) + np.abs(J1) * abs(np.exp(-lam * vals["T"]))))
+    bound = np.abs(lam) * np.eye(n) + np.abs(J0) + np.abs(J1) * abs(np.exp(-lam * vals["T"]))
+    cof = np.abs(np.linalg.det(bound))
     assert abs(D - det_num) <= 10 * FD_RTOL * cof
 
 

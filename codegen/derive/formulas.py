@@ -33,7 +33,8 @@ def linear_formulas(model: DDEModel) -> list[Formula]:
     out.append(Formula("jacobian_u", "A_0 = df/du(t) at the equilibrium", la.A0))
     for d in model.delays:
         out.append(Formula(f"jacobian_ud_{d}", f"A_{d} = df/du(t - {d}) at the equilibrium", la.A[d]))
-    out.append(Formula("char_matrix", "characteristic matrix Delta(lam) = lam I - A_0 - sum_k A_k exp(-lam T_k)",
+    out.append(Formula("char_matrix",
+                       "characteristic matrix Delta(lam) = lam I - A_0 - sum_k A_k exp(-lam T_k)",
                        la.char_matrix))
     out.append(Formula("char_function", "characteristic function D(lam) = det Delta(lam)",
                        la.char_function_exp()))
@@ -48,8 +49,9 @@ def linear_formulas(model: DDEModel) -> list[Formula]:
                            "|P(i omega)|^2 - |Q(i omega)|^2 (even in omega); its positive roots are "
                            "the crossing frequencies", la.crossing_polynomial))
         out.append(Formula("delay_formula",
-                           "delays of the crossings T_k(omega) = (arg(-Q(i omega)/P(i omega)) + 2 pi k)/omega, "
-                           "the solutions of exp(-i omega T) = -P/Q; atan2 taken in [0, 2 pi)", la.delay_formula))
+                           "delays of the crossings T_k(omega) = (arg(-Q(i omega)/P(i omega)) + 2 pi k)"
+                           "/omega, the solutions of exp(-i omega T) = -P/Q; atan2 taken in [0, 2 pi)",
+                           la.delay_formula))
     if la.gain_delay is not None:
         g, d = model.control_gain, model.delays[0]
         gd = la.gain_delay

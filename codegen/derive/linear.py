@@ -26,8 +26,8 @@ Differential Equations", Springer 1993 (characteristic matrix).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 import sympy as sp
 
@@ -332,8 +332,8 @@ def derive_linear(model: DDEModel, gain: str | None = None) -> LinearAnalysis:
     char_function = sp.Add(*[c * sp.Mul(*[E**mi for E, mi in zip(Es, m)]) for m, c in terms.items()])
     A0 = sp.ImmutableMatrix(A0r.applyfunc(restore))
     A = {d: sp.ImmutableMatrix(M.applyfunc(restore)) for d, M in Ar.items()}
-    char_matrix = sp.ImmutableMatrix((LAM * sp.eye(n) - A0 - sum(
-        (A[d] * sp.exp(-LAM * model.param(d)) for d in model.delays), sp.zeros(n, n))))
+    char_matrix = sp.ImmutableMatrix(LAM * sp.eye(n) - A0 - sum(
+        (A[d] * sp.exp(-LAM * model.param(d)) for d in model.delays), sp.zeros(n, n)))
     la = LinearAnalysis(model, eq, A0, A, char_matrix, char_function, terms)
 
     one = (1,)

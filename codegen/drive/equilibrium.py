@@ -8,7 +8,7 @@ equilibrium.srepr``) is the independent check used by the tests.
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 

@@ -7,7 +7,7 @@ algorithmic differentiation that produced the C kernels.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import sympy as sp
@@ -33,7 +33,11 @@ def reference_kernels(model: DDEModel) -> dict[str, Callable]:
     out = {}
     for role, ex in exprs.items():
         ex = [e.replace(sp.DiracDelta, lambda *a: sp.Integer(0)) for e in ex]
-        fn = sp.lambdify([TIME, u, ud, p], ex, modules=[{"sign": np.sign}, "numpy"])
-        out[role] = (lambda fn: lambda t, uu, uud, pp: np.array(
-            fn(t, list(uu), list(uud), list(pp)), dtype=float).ravel())(fn)
+        out[role] = _wrap(sp.lambdify([TIME, u, ud, p], ex, modules=[{"sign": np.sign}, "numpy"]))
     return out
+
+
+def _wrap(fn: Callable) -> Callable:
+    def call(t, uu, uud, pp):
+        return np.array(fn(t, list(uu), list(uud), list(pp)), dtype=float).ravel()
+    return call

@@ -10,7 +10,7 @@ Users register their own with :func:`register_model` (or pass a
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from ..model import DDEModel
 from .checks import delayed_duffing, linear_dde, wright

@@ -18,8 +18,8 @@ control of systems with friction", IEEE TAC 40 (1995) 419-425.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Callable, Mapping, Sequence
 
 import sympy as sp
 

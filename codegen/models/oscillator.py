@@ -11,10 +11,8 @@ with the friction per unit normal load ``f`` from a :class:`FrictionLaw`
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
-
-
 
 from ..model import Constraint, DDEModel, Param, delayed_symbol, state_symbol
 from .friction import FrictionLaw, friction_law

@@ -1,0 +1,771 @@
+"""Benchmark of the compiled DDE integrators against JiTCDDE and SciPy.
+
+The flagship model ``friction_lugre`` (a block on a moving belt with LuGre
+friction and delayed normal-force feedback) is integrated over ``t in [0, 1000]``
+from the constant history ``equilibrium + (1, 0, 0)`` in two cases:
+
+* **A** -- ``Kc = 0, v_b = 0.76, T = 1`` (parameter set P0): a stick-slip limit
+  cycle; without feedback the model is an ODE.
+* **B** -- ``Kc = 0.5, v_b = 0.47, T = 1``: the controlled case, a genuine DDE.
+
+each for ``sigma0 in {1e3, 1e4, 1e5}`` with ``sigma1 = sqrt(sigma0)`` (the
+stiffness of the bristle dynamics grows with ``sigma0``).
+
+Solvers: ``codegen.integrate`` with ``rodas4`` and ``dopri5``; JiTCDDE (the
+model is built symbolically and compiled once per ``sigma0``, outside the
+timings); SciPy ``solve_ivp`` with the Radau method (case A only, an ODE).
+
+Accuracy is measured on the late limit cycle ``t in [900, 1000]`` sampled on
+``np.linspace(900, 1000, 20001)``: the peak-to-peak amplitude of ``x``
+(extrema refined by a parabola through the three samples around them) and the
+period (mean spacing of the upward zero crossings of ``x - mean(x)``, located
+by linear interpolation), both relative to a reference computed by ``rodas4``
+at ``rtol=1e-10, atol=1e-12`` and cross-checked against ``dopri5`` at the same
+tolerances for ``sigma0 = 1e3``.
+
+Every solver runs over a ladder of relative tolerances (``atol = 1e-3 rtol``),
+from loose to tight.  At matched accuracy each solver is represented by its
+cheapest run whose amplitude error is below a common threshold (``--threshold``,
+default ``1e-3``); a ladder stops at the first run meeting the threshold once a
+run takes longer than ``--cheap`` seconds, so that expensive solvers are not
+run at needlessly tight tolerances.
+
+The share of our wall time spent in the generated kernels and in the dense LU
+is estimated from the evaluation counts (``nfev``, ``njev``, ``nlu``) times the
+per-call costs measured by a small C harness, compiled on the fly with ``gcc``
+against ``csrc/`` and ``generated/friction_lugre/`` with the flags of the
+extension build (timing the kernels through Python would measure the call
+overhead instead).
+
+Usage
+-----
+::
+
+    python benchmarks/bench_integrate.py [--quick] [--repeats N]
+        [--jitc-repeats N] [--threshold EPS] [--json PATH]
+
+``--quick`` skips ``sigma0 >= 1e4`` for JiTCDDE and ``dopri5`` and runs every
+configuration once.  The full run takes about a quarter of an hour, most of it
+in JiTCDDE and ``dopri5`` at ``sigma0 = 1e5``.
+
+Notes
+-----
+Targets (reported as PASS/FAIL, not asserted): at matched accuracy ``rodas4``
+is at least 3x faster than JiTCDDE at ``sigma0 = 1e3``, 100x at ``1e4`` and
+1000x at ``1e5``, and its wall time grows by less than 2x from ``sigma0 = 1e3``
+to ``1e5``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+try:
+    import codegen
+except ImportError:
+    sys.path.insert(0, str(ROOT))
+    import codegen
+
+MODEL = "friction_lugre"
+BASE = dict(xi=0.05, N0=1.0, mu_s=0.4, mu_k=0.25, v_s=0.5, sigma2=0.0, T=1.0)
+CASES = {
+    "A": dict(Kc=0.0, v_b=0.76, label="Kc=0, v_b=0.76 (P0, stick-slip, ODE)"),
+    "B": dict(Kc=0.5, v_b=0.47, label="Kc=0.5, v_b=0.47 (delayed feedback)"),
+}
+SIGMA0 = (1e3, 1e4, 1e5)
+T_END = 1000.0
+T_EVAL = np.linspace(900.0, T_END, 20001)
+RTOL_LADDER = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+ATOL_FACTOR = 1e-3
+REF_TOL = dict(rtol=1e-10, atol=1e-12)
+SOLVERS = ("rodas4", "dopri5", "jitcdde", "radau")
+NAMES = {"rodas4": "ours rodas4", "dopri5": "ours dopri5", "jitcdde": "JiTCDDE",
+         "radau": "SciPy Radau"}
+
+
+# ------------------------------------------------------------------ problem
+
+
+def stribeck(v: float, p: dict) -> float:
+    """Stribeck curve ``g(v) = mu_k + (mu_s - mu_k) exp(-(v/v_s)^2)``."""
+    return p["mu_k"] + (p["mu_s"] - p["mu_k"]) * math.exp(-(v / p["v_s"]) ** 2)
+
+
+def parameters(case: str, sigma0: float) -> dict:
+    """Model parameters of a case (without the ``label``)."""
+    c = {k: v for k, v in CASES[case].items() if k != "label"}
+    return dict(BASE, **c, sigma0=sigma0, sigma1=math.sqrt(sigma0))
+
+
+def history(p: dict) -> np.ndarray:
+    """Constant history: the equilibrium shifted by ``(1, 0, 0)``."""
+    g = stribeck(p["v_b"], p)
+    eq = np.array([p["N0"] * (g + p["sigma2"] * p["v_b"]), 0.0, g / p["sigma0"]])
+    return eq + np.array([1.0, 0.0, 0.0])
+
+
+# ----------------------------------------------------------------- measures
+
+
+def _extremum(x: np.ndarray, i: int) -> float:
+    """Value at the vertex of the parabola through ``x[i-1:i+2]`` (or ``x[i]``)."""
+    if i <= 0 or i >= len(x) - 1:
+        return float(x[i])
+    a, b, c = x[i - 1], x[i], x[i + 1]
+    den = a - 2.0 * b + c
+    return float(b) if den == 0.0 else float(b - (c - a) ** 2 / (8.0 * den))
+
+
+def amplitude(x: np.ndarray) -> float:
+    """Peak-to-peak amplitude of uniformly sampled ``x``."""
+    return _extremum(x, int(np.argmax(x))) - _extremum(x, int(np.argmin(x)))
+
+
+def period(t: np.ndarray, x: np.ndarray) -> tuple[float, float, int]:
+    """Period from upward zero crossings of ``x - mean(x)``.
+
+    Returns
+    -------
+    period : float
+        Mean spacing of the crossings (NaN with fewer than two).
+    scatter : float
+        Relative spread (max - min) / mean of the individual periods.
+    n : int
+        Number of crossings.
+    """
+    d = x - x.mean()
+    i = np.nonzero((d[:-1] < 0.0) & (d[1:] >= 0.0))[0]
+    tc = t[i] - d[i] * (t[i + 1] - t[i]) / (d[i + 1] - d[i])
+    if len(tc) < 2:
+        return math.nan, math.nan, len(tc)
+    dt = np.diff(tc)
+    return float((tc[-1] - tc[0]) / (len(tc) - 1)), float(np.ptp(dt) / dt.mean()), len(tc)
+
+
+def rel_err(value: float, ref: float) -> float:
+    return abs(value - ref) / abs(ref) if math.isfinite(value) else math.inf
+
+
+# ------------------------------------------------------------------ solvers
+
+
+@dataclass
+class Run:
+    """One solver run (the timing is the median over the repeats)."""
+
+    case: str
+    sigma0: float
+    solver: str
+    rtol: float
+    atol: float
+    ok: bool
+    message: str = ""
+    times: list = field(default_factory=list)
+    wall: float = math.nan
+    steps: int = 0
+    rejects: int = 0
+    nfev: int = 0
+    njev: int = 0
+    nlu: int = 0
+    amp: float = math.nan
+    per: float = math.nan
+    amp_err: float = math.inf
+    per_err: float = math.inf
+    selected: bool = False
+
+    @property
+    def us_per_step(self) -> float:
+        return 1e6 * self.wall / self.steps if self.steps else math.nan
+
+
+def run_ours(method: str, p: dict, rtol: float, atol: float) -> dict:
+    """``codegen.integrate``; the timing covers the whole call."""
+    t0 = time.perf_counter()
+    r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method=method, rtol=rtol,
+                          atol=atol, t_eval=T_EVAL)
+    wall = time.perf_counter() - t0
+    ok = r.success and r.y.shape[1] == len(T_EVAL)
+    return dict(wall=wall, ok=ok, message=r.message, x=r.y[0] if ok else None,
+                steps=r.nsteps, rejects=r.nreject, nfev=r.nfev, njev=r.njev, nlu=r.nlu)
+
+
+class JitcddePeer:
+    """The model in JiTCDDE, compiled once per ``sigma0``.
+
+    ``Kc`` and ``v_b`` are control parameters, so one compiled module serves
+    both cases.  Steps are counted by wrapping ``try_single_step`` (one Python
+    call per attempted step, negligible next to JiTCDDE's own Python step loop).
+    """
+
+    def __init__(self, sigma0: float):
+        import symengine
+        from jitcdde import jitcdde, t, y
+
+        class Counting(jitcdde):
+            attempts = 0
+            accepted = 0
+
+            def try_single_step(self, length):
+                Counting.attempts += 1
+                ok = super().try_single_step(length)
+                Counting.accepted += bool(ok)
+                return ok
+
+        self._cls = Counting
+        p = parameters("A", sigma0)
+        kc, vb = symengine.symbols("Kc v_b")
+
+        def g(v):
+            return p["mu_k"] + (p["mu_s"] - p["mu_k"]) * symengine.exp(-(v / p["v_s"]) ** 2)
+
+        vr = vb - y(1)
+        dz = vr - p["sigma0"] * abs(vr) * y(2) / g(vr)
+        f = p["sigma0"] * y(2) + p["sigma1"] * dz + p["sigma2"] * vr
+        rhs = [y(1),
+               -2 * p["xi"] * y(1) - y(0) + (p["N0"] + kc * (y(0, t - p["T"]) - y(0))) * f,
+               dz]
+        t0 = time.perf_counter()
+        self.dde = Counting(rhs, control_pars=[kc, vb], max_delay=p["T"], verbose=False)
+        # setuptools must not see this project's pyproject.toml in the cwd
+        with tempfile.TemporaryDirectory() as tmp, _chdir(tmp), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            self.dde.compile_C()
+        self.compile_time = time.perf_counter() - t0
+
+    def run(self, p: dict, rtol: float, atol: float) -> dict:
+        from jitcdde import UnsuccessfulIntegration
+
+        dde, cls = self.dde, self._cls
+        cls.attempts = cls.accepted = 0
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                t0 = time.perf_counter()
+                dde.constant_past(history(p), time=0.0)
+                dde.set_parameters(p["Kc"], p["v_b"])
+                dde.set_integration_parameters(rtol=rtol, atol=atol)
+                if p["Kc"] == 0.0:
+                    dde.adjust_diff()    # no delayed coupling: an ODE
+                else:
+                    dde.step_on_discontinuities()
+                dde.integrate(T_EVAL[0])
+                x = np.array([dde.integrate(ti)[0] for ti in T_EVAL])
+                wall = time.perf_counter() - t0
+        except UnsuccessfulIntegration as e:
+            return dict(wall=math.nan, ok=False, message=str(e).strip().splitlines()[0],
+                        x=None, steps=cls.accepted, rejects=cls.attempts - cls.accepted)
+        ok = bool(np.all(np.isfinite(x)))
+        return dict(wall=wall, ok=ok, message="" if ok else "non-finite", x=x,
+                    steps=cls.accepted, rejects=cls.attempts - cls.accepted)
+
+
+def _radau_class():
+    from scipy.integrate import Radau
+
+    class CountingRadau(Radau):
+        """SciPy's Radau, counting accepted steps (one per ``_step_impl``)."""
+
+        accepted = 0
+
+        def _step_impl(self):
+            ok, msg = super()._step_impl()
+            CountingRadau.accepted += bool(ok)
+            return ok, msg
+
+    return CountingRadau
+
+
+def run_radau(p: dict, rtol: float, atol: float) -> dict:
+    """``solve_ivp(method=Radau)`` on the ODE of case A, analytic Jacobian."""
+    from scipy.integrate import solve_ivp
+
+    assert p["Kc"] == 0.0
+    xi, n0, mus, muk, vs = p["xi"], p["N0"], p["mu_s"], p["mu_k"], p["v_s"]
+    s0, s1, s2, vb = p["sigma0"], p["sigma1"], p["sigma2"], p["v_b"]
+    exp, fabs = math.exp, abs
+
+    def rhs(t, u):
+        x, v, z = u
+        vr = vb - v
+        g = muk + (mus - muk) * exp(-(vr / vs) ** 2)
+        dz = vr - s0 * fabs(vr) * z / g
+        return [v, -2.0 * xi * v - x + n0 * (s0 * z + s1 * dz + s2 * vr), dz]
+
+    def jac(t, u):
+        x, v, z = u
+        vr = vb - v
+        e = exp(-(vr / vs) ** 2)
+        g = muk + (mus - muk) * e
+        dg = -2.0 * vr / vs ** 2 * (mus - muk) * e
+        sgn = (vr > 0) - (vr < 0)
+        dz_dvr = 1.0 - s0 * z * (sgn * g - fabs(vr) * dg) / g ** 2
+        dz_dz = -s0 * fabs(vr) / g
+        return [[0.0, 1.0, 0.0],
+                [-1.0, -2.0 * xi + n0 * (-s1 * dz_dvr - s2), n0 * (s0 + s1 * dz_dz)],
+                [0.0, -dz_dvr, dz_dz]]
+
+    cls = _radau_class()
+    cls.accepted = 0
+    t0 = time.perf_counter()
+    r = solve_ivp(rhs, (0.0, T_END), history(p), method=cls, t_eval=T_EVAL, rtol=rtol,
+                  atol=atol, jac=jac)
+    wall = time.perf_counter() - t0
+    ok = r.status == 0 and r.y.shape[1] == len(T_EVAL)
+    return dict(wall=wall, ok=ok, message=r.message, x=r.y[0] if ok else None,
+                steps=cls.accepted, nfev=r.nfev, njev=r.njev, nlu=r.nlu)
+
+
+@contextlib.contextmanager
+def _chdir(path):
+    old = os.getcwd()
+    os.chdir(path)
+    try:
+        yield
+    finally:
+        os.chdir(old)
+
+
+# --------------------------------------------------------- kernel harness
+
+HARNESS_C = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "dde_kernel.h"
+#include "dde_linalg.h"
+
+extern const dde_model dde_model_friction_lugre;
+
+static double now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* stdin: np params, m, fac = 1/(h gamma), then m rows of u[n] ud[n].
+ * argv[1]: calls per kernel.  stdout: ns per call of rhs jac_u jac_ud
+ * lu_factor lu_solve, and a checksum. */
+int main(int argc, char **argv)
+{
+    const dde_model *md = &dde_model_friction_lugre;
+    const int n = md->n, nn = n * n;
+    long calls = argc > 1 ? atol(argv[1]) : 1000000, c;
+    int m, i, j, piv[16];
+    double p[64], fac, *u, *ud, *J, *W, out[64], a[256], b[16], sum = 0.0, t0, ns[5];
+    for (i = 0; i < md->np; ++i)
+        if (scanf("%lf", &p[i]) != 1) return 2;
+    if (scanf("%d %lf", &m, &fac) != 2 || m < 1 || n > 16) return 2;
+    u = malloc(sizeof(double) * m * n);
+    ud = malloc(sizeof(double) * m * n);
+    J = malloc(sizeof(double) * m * nn);
+    W = malloc(sizeof(double) * m * nn);
+    for (i = 0; i < m; ++i) {
+        for (j = 0; j < n; ++j) if (scanf("%lf", &u[i * n + j]) != 1) return 2;
+        for (j = 0; j < n; ++j) if (scanf("%lf", &ud[i * n + j]) != 1) return 2;
+        md->jac_u(0.0, u + i * n, ud + i * n, p, J + i * nn);
+        for (j = 0; j < nn; ++j) W[i * nn + j] = -J[i * nn + j];
+        for (j = 0; j < n; ++j) W[i * nn + j * n + j] += fac;
+    }
+#define LOOP(k, body) \
+    t0 = now(); \
+    for (c = 0; c < calls; ++c) { i = (int)(c % m); body; sum += out[0]; } \
+    ns[k] = 1e9 * (now() - t0) / calls;
+    LOOP(0, md->rhs(0.0, u + i * n, ud + i * n, p, out))
+    LOOP(1, md->jac_u(0.0, u + i * n, ud + i * n, p, out))
+    LOOP(2, md->jac_ud(0.0, u + i * n, ud + i * n, p, out))
+    LOOP(3, for (j = 0; j < nn; ++j) a[j] = W[i * nn + j];
+            dde_lu_factor(n, a, piv); out[0] = a[nn - 1])
+    for (j = 0; j < nn; ++j) a[j] = W[j];
+    dde_lu_factor(n, a, piv);
+    LOOP(4, for (j = 0; j < n; ++j) b[j] = u[i * n + j];
+            dde_lu_solve(n, a, piv, b); out[0] = b[0])
+    printf("%.3f %.3f %.3f %.3f %.3f %.17g\n", ns[0], ns[1], ns[2], ns[3], ns[4], sum);
+    free(u); free(ud); free(J); free(W);
+    return 0;
+}
+"""
+
+
+class KernelHarness:
+    """Per-call costs of the generated kernels and the LU, measured in C."""
+
+    FIELDS = ("rhs", "jac_u", "jac_ud", "lu_factor", "lu_solve")
+
+    def __init__(self, workdir: Path):
+        self.exe = None
+        self.error = ""
+        gcc = shutil.which("gcc") or shutil.which("cc")
+        gen = ROOT / "generated" / MODEL
+        if gcc is None:
+            self.error = "no C compiler found"
+            return
+        src = workdir / "harness.c"
+        src.write_text(HARNESS_C)
+        exe = workdir / "harness"
+        cmd = [gcc, "-O3", "-DNDEBUG", "-std=gnu99", f"-I{ROOT / 'csrc'}", str(src),
+               *map(str, sorted(gen.glob("*.c"))), str(ROOT / "csrc" / "dde_linalg.c"),
+               "-o", str(exe), "-lm"]
+        r = subprocess.run(cmd, capture_output=True, text=True)
+        if r.returncode != 0:
+            self.error = "gcc failed: " + r.stderr.strip()[:200]
+            return
+        self.exe = exe
+
+    def measure(self, p: dict, y: np.ndarray, fac: float, calls: int = 400_000) -> dict | None:
+        """ns per call at the states ``y`` (3 x m) of a late-window trajectory."""
+        if self.exe is None:
+            return None
+        m = codegen.models.friction_oscillator("lugre")
+        pv = m.param_vector(m.resolve(p))
+        lag = int(round(p["T"] / (T_EVAL[1] - T_EVAL[0])))
+        idx = np.arange(lag, y.shape[1], 7)
+        rows = np.hstack([y[:, idx].T, y[:, idx - lag].T])
+        text = " ".join(repr(v) for v in pv) + f"\n{len(idx)} {fac!r}\n" + "\n".join(
+            " ".join(repr(float(v)) for v in row) for row in rows)
+        r = subprocess.run([str(self.exe), str(calls)], input=text, capture_output=True,
+                           text=True)
+        if r.returncode != 0:
+            self.error = f"harness exited with {r.returncode}"
+            return None
+        vals = [float(v) for v in r.stdout.split()[:5]]
+        return dict(zip(self.FIELDS, vals))
+
+
+def kernel_share(run: Run, ns: dict) -> dict:
+    """Estimated seconds and shares of a run in kernels and LU (rodas4: 6 solves per LU)."""
+    solves = 6 if run.solver == "rodas4" else 0
+    kern = 1e-9 * (run.nfev * ns["rhs"] + run.njev * (ns["jac_u"] + ns["jac_ud"]))
+    lin = 1e-9 * run.nlu * (ns["lu_factor"] + solves * ns["lu_solve"])
+    return dict(kernel_s=kern, linalg_s=lin, kernel_share=kern / run.wall,
+                linalg_share=lin / run.wall, other_share=1.0 - (kern + lin) / run.wall)
+
+
+# ---------------------------------------------------------------- driver
+
+
+def measure_run(fn, case, sigma0, solver, rtol, atol, repeats, ref) -> Run:
+    run = Run(case, sigma0, solver, rtol, atol, ok=False)
+    for _ in range(repeats):
+        try:
+            out = fn(rtol, atol)
+        except Exception as e:  # a peer's failure is a result, not a crash
+            run.message = f"{type(e).__name__}: {e}".splitlines()[0][:120]
+            break
+        run.ok, run.message = out["ok"], out.get("message", "")
+        run.times.append(out["wall"])
+        for k in ("steps", "rejects", "nfev", "njev", "nlu"):
+            setattr(run, k, int(out.get(k, 0)))
+        if not run.ok:
+            break
+        x = out["x"]
+    if run.ok:
+        run.wall = float(np.median(run.times))
+        run.amp = amplitude(x)
+        run.per = period(T_EVAL, x)[0]
+        run.amp_err = rel_err(run.amp, ref["amp"])
+        run.per_err = rel_err(run.per, ref["per"])
+    return run
+
+
+def ladder(fn, case, sigma0, solver, repeats, ref, args, log) -> list[Run]:
+    runs = []
+    for rtol in RTOL_LADDER:
+        r = measure_run(fn, case, sigma0, solver, rtol, ATOL_FACTOR * rtol, repeats, ref)
+        runs.append(r)
+        log(r)
+        if r.ok and r.amp_err < args.threshold and r.wall > args.cheap:
+            break
+    good = [r for r in runs if r.ok and r.amp_err < args.threshold]
+    if good:
+        min(good, key=lambda r: r.wall).selected = True
+    return runs
+
+
+def reference(case: str, sigma0: float) -> dict:
+    p = parameters(case, sigma0)
+    t0 = time.perf_counter()
+    r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method="rodas4",
+                          t_eval=T_EVAL, **REF_TOL)
+    wall = time.perf_counter() - t0
+    if not r.success:
+        raise RuntimeError(f"reference failed for case {case}, sigma0={sigma0:g}: {r.message}")
+    per, scatter, ncross = period(T_EVAL, r.y[0])
+    return dict(case=case, sigma0=sigma0, amp=amplitude(r.y[0]), per=per, scatter=scatter,
+                ncross=ncross, steps=r.nsteps, wall=wall, y=r.y, nsteps=r.nsteps)
+
+
+def cross_check(case: str, ref: dict) -> dict:
+    p = parameters(case, ref["sigma0"])
+    r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method="dopri5",
+                          t_eval=T_EVAL, **REF_TOL)
+    if not r.success:
+        return dict(case=case, sigma0=ref["sigma0"], ok=False, message=r.message)
+    amp, per = amplitude(r.y[0]), period(T_EVAL, r.y[0])[0]
+    return dict(case=case, sigma0=ref["sigma0"], ok=True, steps=r.nsteps,
+                amp_diff=rel_err(amp, ref["amp"]), per_diff=rel_err(per, ref["per"]),
+                state_diff=float(np.max(np.abs(r.y[0] - ref["y"][0]))))
+
+
+def fmt(v: float, spec: str = ".2e") -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(v, spec)
+
+
+def print_run(r: Run) -> None:
+    status = "ok" if r.ok else "FAIL"
+    us = fmt(r.us_per_step, ".2f") if r.solver in ("rodas4", "dopri5") else "-"
+    print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} {status:<5} "
+          f"{fmt(r.amp_err):>9} {fmt(r.per_err):>9} {fmt(r.wall, '.4f'):>10} "
+          f"{r.steps:>9} {r.rejects:>8} {us:>8}  {len(r.times)}"
+          + (f"  {r.message}" if not r.ok and r.message else ""), flush=True)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="skip sigma0 >= 1e4 for JiTCDDE and dopri5; 1 repeat")
+    ap.add_argument("--repeats", type=int, default=None,
+                    help="timed runs per configuration (default 3, 1 with --quick)")
+    ap.add_argument("--jitc-repeats", type=int, default=1,
+                    help="timed JiTCDDE runs for sigma0 >= 1e4 (default 1)")
+    ap.add_argument("--threshold", type=float, default=1e-3,
+                    help="relative amplitude error for matched accuracy (default 1e-3)")
+    ap.add_argument("--cheap", type=float, default=1.0,
+                    help="a ladder goes on past the threshold only while runs take "
+                         "less than this many seconds (default 1)")
+    ap.add_argument("--json", metavar="PATH", help="also write the results as JSON")
+    args = ap.parse_args(argv)
+    repeats = args.repeats or (1 if args.quick else 3)
+    if repeats < 1 or args.jitc_repeats < 1:
+        ap.error("repeats must be >= 1")
+    jitc_repeats_hi = 1 if args.quick else args.jitc_repeats
+
+    try:
+        import jitcdde  # noqa: F401
+        have_jitc = True
+    except ImportError:
+        have_jitc = False
+
+    print("bench_integrate: model friction_lugre, t in [0, 1000], history = equilibrium "
+          "+ (1, 0, 0)")
+    print(f"  python {platform.python_version()}, numpy {np.__version__}, "
+          f"{platform.machine()}, {os.cpu_count()} CPUs")
+    print(f"  late window t in [900, 1000], {len(T_EVAL)} samples; reference: rodas4 "
+          f"rtol={REF_TOL['rtol']:g}, atol={REF_TOL['atol']:g}")
+    print(f"  rtol ladder {', '.join(f'{r:g}' for r in RTOL_LADDER)}; atol = "
+          f"{ATOL_FACTOR:g} * rtol")
+    print(f"  matched accuracy: relative amplitude error < {args.threshold:g}; cheapest such "
+          f"run per solver (marked *)")
+    print(f"  repeats: {repeats} (median wall time); JiTCDDE at sigma0 >= 1e4: "
+          f"{jitc_repeats_hi}" + ("  [--quick: JiTCDDE and dopri5 only at sigma0 = 1e3]"
+                                  if args.quick else ""))
+    if not have_jitc:
+        print("  JiTCDDE not importable: skipped")
+
+    # references
+    print("\nReference (rodas4, tight tolerance)")
+    print(f"  {'case':<4} {'sigma0':<7} {'amplitude':>12} {'period':>12} {'scatter':>9} "
+          f"{'cross':>5} {'steps':>8} {'wall[s]':>8}")
+    refs = {}
+    for case in CASES:
+        for s0 in SIGMA0:
+            ref = reference(case, s0)
+            refs[case, s0] = ref
+            print(f"  {case:<4} {s0:<7.0e} {ref['amp']:>12.8f} {ref['per']:>12.8f} "
+                  f"{fmt(ref['scatter']):>9} {ref['ncross']:>5} {ref['steps']:>8} "
+                  f"{ref['wall']:>8.3f}", flush=True)
+    print("  (scatter: relative spread of the individual periods in the window)")
+
+    print("\nCross-check: dopri5 at the reference tolerances, sigma0 = 1e3")
+    checks = []
+    for case in CASES:
+        cc = cross_check(case, refs[case, 1e3])
+        checks.append(cc)
+        if cc["ok"]:
+            print(f"  {case}: amplitude diff {cc['amp_diff']:.2e}, period diff "
+                  f"{cc['per_diff']:.2e} (relative), max |x - x_ref| on the window "
+                  f"{cc['state_diff']:.2e}, {cc['steps']} steps")
+        else:
+            print(f"  {case}: dopri5 FAILED: {cc['message']}")
+
+    # peers
+    jitc = {}
+    if have_jitc:
+        print("\nJiTCDDE compile (once per sigma0, not in the timings)")
+        for s0 in SIGMA0:
+            if args.quick and s0 >= 1e4:
+                continue
+            try:
+                jitc[s0] = JitcddePeer(s0)
+                print(f"  sigma0 {s0:<7.0e} {jitc[s0].compile_time:.2f} s", flush=True)
+            except Exception as e:
+                print(f"  sigma0 {s0:<7.0e} FAILED: {type(e).__name__}: {e}")
+
+    print("\nRuns (errors relative to the reference; us/step per accepted step)")
+    print(f"  {'case':<4} {'sigma0':<7} {'solver':<12} {'rtol':<7} {'stat':<5} "
+          f"{'amp err':>9} {'per err':>9} {'wall[s]':>10} {'steps':>9} {'rejects':>8} "
+          f"{'us/step':>8}  n")
+    runs: list[Run] = []
+    for case in CASES:
+        for s0 in SIGMA0:
+            ref, p = refs[case, s0], parameters(case, s0)
+            todo = [("rodas4", lambda r, a: run_ours("rodas4", p, r, a), repeats)]
+            if not (args.quick and s0 >= 1e4):
+                todo.append(("dopri5", lambda r, a: run_ours("dopri5", p, r, a), repeats))
+            if s0 in jitc:
+                todo.append(("jitcdde", lambda r, a, j=jitc[s0]: j.run(p, r, a),
+                             repeats if s0 < 1e4 else jitc_repeats_hi))
+            if p["Kc"] == 0.0:
+                todo.append(("radau", lambda r, a: run_radau(p, r, a), repeats))
+            for solver, fn, rep in todo:
+                runs += ladder(fn, case, s0, solver, rep, ref, args, print_run)
+    for r in runs:
+        if r.selected:
+            pass
+    best = {(r.case, r.sigma0, r.solver): r for r in runs if r.selected}
+
+    print(f"\nMatched accuracy (amplitude error < {args.threshold:g}): cheapest run, "
+          f"wall [s] (rtol)")
+    head = "".join(f"{NAMES[s]:>22}" for s in SOLVERS)
+    print(f"  {'case':<4} {'sigma0':<7}{head} {'JiTCDDE/ours':>13} {'Radau/ours':>11}")
+    summary = []
+    for case in CASES:
+        for s0 in SIGMA0:
+            cells, row = "", dict(case=case, sigma0=s0)
+            for s in SOLVERS:
+                b = best.get((case, s0, s))
+                tried = any(r.case == case and r.sigma0 == s0 and r.solver == s for r in runs)
+                cell = (f"{b.wall:.4f} ({b.rtol:.0e})" if b else
+                        ("none < thr" if tried else "not run"))
+                cells += f"{cell:>22}"
+                row[s] = dict(wall=b.wall, rtol=b.rtol, amp_err=b.amp_err) if b else None
+            ours = best.get((case, s0, "rodas4"))
+            ratios = {}
+            for s in ("jitcdde", "radau"):
+                b = best.get((case, s0, s))
+                ratios[s] = b.wall / ours.wall if (b and ours) else math.nan
+            row["jitcdde_over_ours"], row["radau_over_ours"] = ratios["jitcdde"], ratios["radau"]
+            summary.append(row)
+            print(f"  {case:<4} {s0:<7.0e}{cells} {fmt(ratios['jitcdde'], '.1f'):>13} "
+                  f"{fmt(ratios['radau'], '.1f'):>11}")
+    print("  (ours = rodas4)")
+
+    # kernel share
+    print("\nTime inside generated kernels and LU (ours; per-call costs from a C harness)")
+    shares = []
+    with tempfile.TemporaryDirectory() as tmp:
+        harness = KernelHarness(Path(tmp))
+        if harness.exe is None:
+            print(f"  skipped: {harness.error}")
+        else:
+            print(f"  {'case':<4} {'sigma0':<7} {'solver':<12} {'rtol':<7} {'steps':>8} "
+                  f"{'us/step':>8} {'rhs':>6} {'jac':>6} {'LU':>6} {'solve':>6} "
+                  f"{'kernels':>8} {'LU+solve':>9} {'other':>7}")
+            print(f"  {'':<4} {'':<7} {'':<12} {'':<7} {'':>8} {'':>8} {'(ns per call)':>27}")
+            for r in runs:
+                if not (r.selected and r.solver in ("rodas4", "dopri5")):
+                    continue
+                ref = refs[r.case, r.sigma0]
+                fac = 1.0 / (0.25 * T_END / max(r.steps, 1))   # 1/(h gamma), mean h
+                ns = harness.measure(parameters(r.case, r.sigma0), ref["y"], fac)
+                if ns is None:
+                    print(f"  harness failed: {harness.error}")
+                    break
+                sh = kernel_share(r, ns)
+                shares.append(dict(case=r.case, sigma0=r.sigma0, solver=r.solver,
+                                   rtol=r.rtol, ns_per_call=ns, **sh))
+                print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} "
+                      f"{r.steps:>8} {r.us_per_step:>8.2f} {ns['rhs']:>6.1f} "
+                      f"{ns['jac_u'] + ns['jac_ud']:>6.1f} {ns['lu_factor']:>6.1f} "
+                      f"{ns['lu_solve']:>6.1f} {100 * sh['kernel_share']:>7.1f}% "
+                      f"{100 * sh['linalg_share']:>8.1f}% {100 * sh['other_share']:>6.1f}%")
+            print("  kernels = nfev*rhs + njev*(jac_u + jac_ud); LU+solve = nlu*(factor + "
+                  "6 solves) for rodas4;")
+            print("  other = step control, history lookups and interpolation, stage "
+                  "arithmetic, output, Python call.")
+            print("  Per-call costs are hot-loop figures at late-window states, so the "
+                  "shares are lower bounds.")
+
+    # targets
+    print("\nTargets (matched accuracy, ours = rodas4)")
+    targets = []
+
+    def target(name, value, limit, ok_if_ge, unit="x"):
+        if value is None or not math.isfinite(value):
+            verdict, text = "SKIP", "not measured"
+        else:
+            ok = value >= limit if ok_if_ge else value < limit
+            verdict = "PASS" if ok else "FAIL"
+            text = f"{value:.1f}{unit} ({'>=' if ok_if_ge else '<'} {limit:g}{unit} required)"
+        targets.append(dict(name=name, value=value, limit=limit, verdict=verdict))
+        print(f"  {verdict}  {name}: {text}")
+
+    for case in CASES:
+        for s0, limit in ((1e3, 3.0), (1e4, 100.0), (1e5, 1000.0)):
+            row = next(s for s in summary if s["case"] == case and s["sigma0"] == s0)
+            target(f"case {case} sigma0={s0:.0e}: JiTCDDE time / ours", row["jitcdde_over_ours"],
+                   limit, True)
+    for case in CASES:
+        lo, hi = best.get((case, 1e3, "rodas4")), best.get((case, 1e5, "rodas4"))
+        growth = hi.wall / lo.wall if (lo and hi) else None
+        target(f"case {case}: rodas4 wall time sigma0=1e5 / sigma0=1e3", growth, 2.0, False)
+        fixed = {s0: next((r for r in runs if r.case == case and r.sigma0 == s0
+                           and r.solver == "rodas4" and r.rtol == 1e-6 and r.ok), None)
+                 for s0 in (1e3, 1e5)}
+        if all(fixed.values()):
+            print(f"        (at fixed rtol=1e-6: {fixed[1e5].wall / fixed[1e3].wall:.2f}x)")
+
+    failures = [r for r in runs if not r.ok]
+    if failures:
+        print("\nFailed runs")
+        for r in failures:
+            print(f"  {r.case} sigma0={r.sigma0:.0e} {NAMES[r.solver]} rtol={r.rtol:.0e}: "
+                  f"{r.message}")
+
+    if args.json:
+        out = dict(
+            config=dict(quick=args.quick, repeats=repeats, jitc_repeats_hi=jitc_repeats_hi,
+                        threshold=args.threshold, cheap=args.cheap,
+                        rtol_ladder=RTOL_LADDER, atol_factor=ATOL_FACTOR, ref_tol=REF_TOL,
+                        t_end=T_END, window=[900.0, T_END], samples=len(T_EVAL),
+                        cases={k: parameters(k, 1e3) | {"label": v["label"]}
+                               for k, v in CASES.items()}),
+            reference=[{k: v for k, v in ref.items() if k != "y"} for ref in refs.values()],
+            cross_check=checks,
+            jitcdde_compile={f"{s0:g}": j.compile_time for s0, j in jitc.items()},
+            runs=[{**asdict(r), "us_per_step": r.us_per_step} for r in runs],
+            matched=summary, kernel_share=shares, targets=targets)
+        Path(args.json).write_text(json.dumps(out, indent=1, default=_json_default,
+                                              allow_nan=True))
+        print(f"\nJSON written to {args.json}")
+    return 0
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

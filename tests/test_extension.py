@@ -1,0 +1,171 @@
+"""The extension's entry points under fuzzing, the pure-C core tests, builds of user models."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from codegen.compile import BuildError, compile_extension
+from codegen.extension import load_extension
+
+from .conftest import REPO
+
+EXT = load_extension("_dde")
+MODELS = list(EXT.models())
+
+floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
+                   st.sampled_from([0.0, -0.0, 1e-300, -1e300, 1e300]))
+arrays = st.one_of(
+    st.lists(floats, min_size=0, max_size=6).map(lambda v: np.asarray(v, dtype=float)),
+    st.lists(st.integers(-3, 3), max_size=4).map(lambda v: np.asarray(v, dtype=np.int64)),
+    st.just(None), st.just("text"), st.just(b"\x00" * 16),
+)
+hist = st.one_of(
+    st.tuples(st.just("constant"), arrays),
+    st.tuples(st.just("samples"), arrays, arrays, st.one_of(arrays, st.none())),
+    st.tuples(st.just("callback"), st.sampled_from([lambda t: [1.0], lambda t: [np.nan] * 3,
+                                                    lambda t: 1 / 0, lambda t: "x"])),
+    st.tuples(st.sampled_from(["", "bogus"]), arrays),
+    st.just(()),
+)
+
+
+def _vec(model: str, rng_vals: list[float]) -> np.ndarray:
+    n = EXT.info(model)["np"]
+    return np.asarray((rng_vals * n)[:n] if rng_vals else [1.0] * n, dtype=float)
+
+
+@settings(max_examples=2500, deadline=None, suppress_health_check=list(HealthCheck))
+@given(model=st.sampled_from(MODELS + ["nope"]), pv=st.lists(floats, max_size=4),
+       t0=floats, t1=floats, h=hist, rtol=floats, atol=arrays, fs=floats, ms=floats,
+       steps=st.integers(-5, 200), method=st.sampled_from(["dopri5", "rodas4", "x"]),
+       dense=st.integers(0, 1), disc=st.integers(-3, 70), teval=arrays)
+def test_solve_never_crashes(model, pv, t0, t1, h, rtol, atol, fs, ms, steps, method, dense, disc, teval):
+    """Random, mostly invalid calls: a result dict or a Python exception, never a crash."""
+    p = _vec(model, pv) if model in MODELS else np.ones(3)
+    try:
+        r = EXT.solve(model, p, t0, t1, h, rtol, atol, fs, ms, steps, method, dense, disc, teval)
+    except (ValueError, TypeError, MemoryError, OverflowError):
+        return
+    assert isinstance(r["status"], int) and isinstance(r["message"], str)
+    t = np.frombuffer(r["t"], dtype=float)
+    assert np.all(np.isfinite(t))
+
+
+@settings(max_examples=1000, deadline=None, suppress_health_check=list(HealthCheck))
+@given(model=st.sampled_from(MODELS + ["nope"]), role=st.sampled_from(["rhs", "jac_u", "jac_ud", "?"]),
+       t=floats, u=arrays, ud=arrays, p=arrays)
+def test_kernel_entry_never_crashes(model, role, t, u, ud, p):
+    try:
+        out = EXT.kernel(model, role, t, u, ud, p)
+    except (ValueError, TypeError, RuntimeError, OverflowError):
+        return
+    assert isinstance(out, bytes)
+
+
+def test_info_and_methods():
+    info = EXT.info("friction_lugre")
+    assert info["states"] == ("x", "v", "z") and info["n"] == 3 and info["nd"] == 1
+    assert info["params"][info["delay_index"][0]] == "T"
+    assert EXT.methods() == {"dopri5": 5, "rodas4": 4}
+    with pytest.raises(ValueError, match="not compiled"):
+        EXT.info("nope")
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_c_core_test_program(tmp_path):
+    """The core is testable from C alone (no Python headers): tests/c/test_dde_core.c."""
+    exe = tmp_path / "test_dde_core"
+    srcs = [str(REPO / "csrc" / f) for f in
+            ("dde_solver.c", "dde_history.c", "dde_linalg.c", "dde_dopri5.c", "dde_rodas.c")]
+    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{REPO / 'csrc'}", *srcs,
+                    str(REPO / "tests" / "c" / "test_dde_core.c"), "-lm", "-o", str(exe)], check=True)
+    r = subprocess.run([str(exe)], capture_output=True, text=True,
+                       env=dict(os.environ, DDE_TEST_QUICK="1"))
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "FAIL" not in r.stdout
+
+
+USER_MODEL = '''
+from codegen.model import DDEModel, Param, state_symbol, param_symbol, delayed_symbol
+x, v = state_symbol("x"), state_symbol("v")
+MODEL = DDEModel("user_vdp", states=["x", "v"],
+                 params=[Param("eps", 0.5), Param("k", 0.2), Param("T", 1.0)], delays=["T"],
+                 rhs=[v, param_symbol("eps") * (1 - x**2) * v - x
+                      + param_symbol("k") * delayed_symbol("x", "T")])
+'''
+
+
+def test_user_model_builds_into_its_own_extension(tmp_path):
+    """`build --model FILE` compiles a separate extension; integrate() finds it by the model's name."""
+    src = tmp_path / "my_model.py"
+    src.write_text(USER_MODEL)
+    env = dict(os.environ, CODEGEN_LIB_DIR=str(tmp_path / "lib"))
+    gen = tmp_path / "gen"
+    b = subprocess.run([sys.executable, "-m", "codegen", "build", "--model", str(src), "--out", str(gen)],
+                       cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert b.returncode == 0, b.stderr
+    assert (gen / "user_vdp" / "formulas" / "char_function.tex").is_file()
+    assert list((tmp_path / "lib").glob("_dde_user_vdp*"))
+    code = ("import importlib.util, json, sys; import codegen;"
+            f"spec = importlib.util.spec_from_file_location('m', {str(src)!r});"
+            "mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod);"
+            "r = codegen.integrate(mod.MODEL, {'eps': 1.0}, (0, 50), [0.1, 0.0]);"
+            "print(json.dumps([r.status, r.method, float(abs(r.y[0]).max())]))")
+    run = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    status, method, amp = json.loads(run.stdout)
+    assert status == 0 and method == "dopri5"
+    assert 1.5 < amp < 3.0  # the van der Pol-like limit cycle (amplitude ~2) is reached
+
+
+def test_failing_compile_is_loud(tmp_path, monkeypatch):
+    gen = tmp_path / "gen"
+    (gen / "broken").mkdir(parents=True)
+    (gen / "registry.c").write_text("this is not C;\n")
+    (gen / "broken" / "broken_model.c").write_text("int x(\n")
+    (gen / "broken" / "broken_casadi.c").write_text("\n")
+    monkeypatch.setenv("CODEGEN_LIB_DIR", str(tmp_path / "lib"))
+    with pytest.raises(BuildError) as exc:
+        compile_extension(gen, "_dde_broken", build_root=tmp_path / "build")
+    assert "error" in str(exc.value).lower()
+    assert "registry.c" in str(exc.value) or "broken_model.c" in str(exc.value)
+
+
+def test_simulate_cli_json(tmp_path):
+    out = tmp_path / "traj.csv"
+    fig = tmp_path / "fig.png"
+    r = subprocess.run([sys.executable, "-m", "codegen", "simulate", "--set", "v_b=0.76", "--set", "Kc=0",
+                        "--perturb", "x=1", "--t-end", "300", "--json", "--out", str(out),
+                        "--plot", str(fig)],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert s["status"] == 0 and s["nsteps"] > 100 and s["method"] == "rodas4"
+    assert set(s["final_state"]) == {"x", "v", "z"}
+    # stick-slip: the velocity reaches the belt velocity, so its peak-to-peak exceeds v_b
+    assert s["late_peak_to_peak"]["x"] > 1.0 and s["late_peak_to_peak"]["v"] > 0.76
+    assert out.read_text().startswith("t,x,v,z")
+    assert fig.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--set", "v_b=abc"], "--set v_b must be a number"),
+    (["--set", "vb=1"], "unknown parameter 'vb'"),
+    (["--perturb", "q=1"], "unknown state 'q'"),
+    (["--set", "v_b=-1"], "v_b must be > 0"),
+    (["--t-end", "-5"], "--t-end must be > 0"),
+])
+def test_simulate_cli_bad_input(args, match, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "codegen", "simulate", *args], cwd=tmp_path,
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert match in r.stderr and "Traceback" not in r.stderr
