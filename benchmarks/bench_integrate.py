@@ -23,12 +23,13 @@ by linear interpolation), both relative to a reference computed by ``rodas4``
 at ``rtol=1e-10, atol=1e-12`` and cross-checked against ``dopri5`` at the same
 tolerances for ``sigma0 = 1e3``.
 
-Every solver runs over a ladder of relative tolerances (``atol = 1e-3 rtol``),
-from loose to tight.  At matched accuracy each solver is represented by its
-cheapest run whose amplitude error is below a common threshold (``--threshold``,
-default ``1e-3``); a ladder stops at the first run meeting the threshold once a
-run takes longer than ``--cheap`` seconds, so that expensive solvers are not
-run at needlessly tight tolerances.
+Every solver runs over a ladder of relative tolerances, from loose to tight,
+with the same scalar ``atol = rtol mu_s / sigma0`` (see :func:`atol_for`).  At
+matched accuracy each solver is represented by its cheapest run whose amplitude
+error is below a common threshold (``--threshold``, default ``1e-3``); a ladder
+stops at the first run meeting the threshold once a run takes longer than
+``--cheap`` seconds, so that expensive solvers are not run at needlessly tight
+tolerances.
 
 The share of our wall time spent in the generated kernels and in the dense LU
 is estimated from the evaluation counts (``nfev``, ``njev``, ``nlu``) times the
@@ -71,6 +72,7 @@ import tempfile
 import time
 import warnings
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +94,6 @@ SIGMA0 = (1e3, 1e4, 1e5)
 T_END = 1000.0
 T_EVAL = np.linspace(900.0, T_END, 20001)
 RTOL_LADDER = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
-ATOL_FACTOR = 1e-3
 REF_TOL = dict(rtol=1e-10, atol=1e-12)
 SOLVERS = ("rodas4", "dopri5", "jitcdde", "radau")
 NAMES = {"rodas4": "ours rodas4", "dopri5": "ours dopri5", "jitcdde": "JiTCDDE",
@@ -111,6 +112,16 @@ def parameters(case: str, sigma0: float) -> dict:
     """Model parameters of a case (without the ``label``)."""
     c = {k: v for k, v in CASES[case].items() if k != "label"}
     return dict(BASE, **c, sigma0=sigma0, sigma1=math.sqrt(sigma0))
+
+
+def atol_for(rtol: float, p: dict) -> float:
+    """Scalar ``atol = rtol * mu_s / sigma0``: ``rtol`` relative to the scale of ``z``.
+
+    One scalar for every solver (JiTCDDE takes no per-component ``atol``); it
+    must resolve the bristle deflection ``z ~ g / sigma0``, else the error
+    control ignores ``z`` and the friction force is wrong.
+    """
+    return rtol * p["mu_s"] / p["sigma0"]
 
 
 def history(p: dict) -> np.ndarray:
@@ -176,10 +187,11 @@ class Run:
     atol: float
     ok: bool
     message: str = ""
+    crashed: bool = False
     times: list = field(default_factory=list)
     wall: float = math.nan
     steps: int = 0
-    rejects: int = 0
+    rejects: int | None = None
     nfev: int = 0
     njev: int = 0
     nlu: int = 0
@@ -264,7 +276,6 @@ class JitcddePeer:
                     dde.adjust_diff()    # no delayed coupling: an ODE
                 else:
                     dde.step_on_discontinuities()
-                dde.integrate(T_EVAL[0])
                 x = np.array([dde.integrate(ti)[0] for ti in T_EVAL])
                 wall = time.perf_counter() - t0
         except UnsuccessfulIntegration as e:
@@ -313,7 +324,7 @@ def run_radau(p: dict, rtol: float, atol: float) -> dict:
         e = exp(-(vr / vs) ** 2)
         g = muk + (mus - muk) * e
         dg = -2.0 * vr / vs ** 2 * (mus - muk) * e
-        sgn = (vr > 0) - (vr < 0)
+        sgn = 1.0 if vr > 0 else (-1.0 if vr < 0 else 0.0)
         dz_dvr = 1.0 - s0 * z * (sgn * g - fabs(vr) * dg) / g ** 2
         dz_dz = -s0 * fabs(vr) / g
         return [[0.0, 1.0, 0.0],
@@ -344,13 +355,17 @@ def _chdir(path):
 # --------------------------------------------------------- kernel harness
 
 HARNESS_C = r"""
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 #include "dde_kernel.h"
 #include "dde_linalg.h"
+#include "dde_solver.h"
 
 extern const dde_model dde_model_friction_lugre;
+static const dde_model *md = &dde_model_friction_lugre;
 
 static double now(void)
 {
@@ -359,16 +374,22 @@ static double now(void)
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
-/* stdin: np params, m, fac = 1/(h gamma), then m rows of u[n] ud[n].
- * argv[1]: calls per kernel.  stdout: ns per call of rhs jac_u jac_ud
- * lu_factor lu_solve, and a checksum. */
-int main(int argc, char **argv)
+static int cmp(const void *a, const void *b)
 {
-    const dde_model *md = &dde_model_friction_lugre;
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* kernels CALLS ROUNDS < np params, m, fac = 1/(h gamma), m rows u[n] ud[n]
+ * -> ns per call of rhs jac_u jac_ud lu_factor lu_solve (best round, loop
+ *    overhead subtracted) and a checksum */
+static int kernels(long calls, int rounds)
+{
     const int n = md->n, nn = n * n;
-    long calls = argc > 1 ? atol(argv[1]) : 1000000, c;
-    int m, i, j, piv[16];
-    double p[64], fac, *u, *ud, *J, *W, out[64], a[256], b[16], sum = 0.0, t0, ns[5];
+    long c;
+    int m, i, j, k, r, piv[16];
+    double p[64], fac, *u, *ud, *J, *W, out[64], a[256], b[16], sum = 0.0, t0;
+    double ns[6], best[6];
     for (i = 0; i < md->np; ++i)
         if (scanf("%lf", &p[i]) != 1) return 2;
     if (scanf("%d %lf", &m, &fac) != 2 || m < 1 || n > 16) return 2;
@@ -387,65 +408,204 @@ int main(int argc, char **argv)
     t0 = now(); \
     for (c = 0; c < calls; ++c) { i = (int)(c % m); body; sum += out[0]; } \
     ns[k] = 1e9 * (now() - t0) / calls;
-    LOOP(0, md->rhs(0.0, u + i * n, ud + i * n, p, out))
-    LOOP(1, md->jac_u(0.0, u + i * n, ud + i * n, p, out))
-    LOOP(2, md->jac_ud(0.0, u + i * n, ud + i * n, p, out))
-    LOOP(3, for (j = 0; j < nn; ++j) a[j] = W[i * nn + j];
-            dde_lu_factor(n, a, piv); out[0] = a[nn - 1])
-    for (j = 0; j < nn; ++j) a[j] = W[j];
-    dde_lu_factor(n, a, piv);
-    LOOP(4, for (j = 0; j < n; ++j) b[j] = u[i * n + j];
-            dde_lu_solve(n, a, piv, b); out[0] = b[0])
-    printf("%.3f %.3f %.3f %.3f %.3f %.17g\n", ns[0], ns[1], ns[2], ns[3], ns[4], sum);
+    for (r = 0; r < rounds; ++r) {
+        LOOP(0, md->rhs(0.0, u + i * n, ud + i * n, p, out))
+        LOOP(1, md->jac_u(0.0, u + i * n, ud + i * n, p, out))
+        LOOP(2, md->jac_ud(0.0, u + i * n, ud + i * n, p, out))
+        LOOP(3, memcpy(a, W + i * nn, sizeof(double) * nn);
+                dde_lu_factor(n, a, piv); out[0] = a[nn - 1])
+        LOOP(5, memcpy(a, W + i * nn, sizeof(double) * nn); out[0] = a[nn - 1])
+        ns[3] -= ns[5];                               /* copy of W */
+        memcpy(a, W, sizeof(double) * nn);
+        dde_lu_factor(n, a, piv);
+        LOOP(4, memcpy(b, u + i * n, sizeof(double) * n);
+                dde_lu_solve(n, a, piv, b); out[0] = b[0])
+        LOOP(5, memcpy(b, u + i * n, sizeof(double) * n); out[0] = b[0])
+        ns[4] -= ns[5];                               /* copy of b */
+        LOOP(5, out[0] = u[i * n])
+        for (k = 0; k < 5; ++k) {
+            double v = k < 3 ? ns[k] - ns[5] : ns[k];
+            best[k] = (r == 0 || v < best[k]) ? v : best[k];
+        }
+    }
+    for (k = 0; k < 5; ++k)
+        printf("%.3f ", best[k] > 0.0 ? best[k] : 0.0);
+    printf("%.17g\n", sum);
     free(u); free(ud); free(J); free(W);
     return 0;
 }
+
+/* solve REPS < np params, n u0, rtol, n atol, method, t1, n_eval, te0, te1
+ * -> median seconds of dde_solve and nfev njev nlu nsteps nreject status */
+static int solve(int reps)
+{
+    const int n = md->n;
+    double p[64], u0[16], atol[16], rtol, t1, te0, te1, *te, *times;
+    long ne, k;
+    int i, r;
+    char name[32];
+    dde_history_spec hs;
+    dde_options o;
+    dde_result res;
+    for (i = 0; i < md->np; ++i)
+        if (scanf("%lf", &p[i]) != 1) return 2;
+    for (i = 0; i < n; ++i)
+        if (scanf("%lf", &u0[i]) != 1) return 2;
+    if (scanf("%lf", &rtol) != 1) return 2;
+    for (i = 0; i < n; ++i)
+        if (scanf("%lf", &atol[i]) != 1) return 2;
+    if (scanf("%31s %lf %ld %lf %lf", name, &t1, &ne, &te0, &te1) != 5 || ne < 2)
+        return 2;
+    te = malloc(sizeof(double) * ne);
+    times = malloc(sizeof(double) * reps);
+    for (k = 0; k < ne; ++k)
+        te[k] = te0 + (te1 - te0) * (double)k / (double)(ne - 1);
+    te[ne - 1] = te1;
+    memset(&hs, 0, sizeof hs);
+    hs.kind = DDE_HIST_CONSTANT;
+    hs.u0 = u0;
+    memset(&o, 0, sizeof o);
+    o.rtol = rtol;
+    o.atol = atol;
+    o.first_step = 0.0;
+    o.max_step = INFINITY;
+    o.max_steps = 10000000;
+    o.method = dde_method_lookup(name);
+    o.disc_order = -1;
+    o.n_eval = ne;
+    o.t_eval = te;
+    for (r = 0; r < reps; ++r) {
+        double t0 = now();
+        memset(&res, 0, sizeof res);
+        dde_solve(md, p, 0.0, t1, &hs, &o, &res);
+        times[r] = now() - t0;
+        if (r < reps - 1)
+            dde_result_free(&res);
+    }
+    qsort(times, reps, sizeof(double), cmp);
+    printf("%.9g %ld %ld %ld %ld %ld %d\n", times[reps / 2], res.nfev, res.njev, res.nlu,
+           res.nsteps, res.nreject, res.status);
+    dde_result_free(&res);
+    free(te); free(times);
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc >= 4 && strcmp(argv[1], "kernels") == 0)
+        return kernels(atol(argv[2]), atoi(argv[3]));
+    if (argc >= 3 && strcmp(argv[1], "solve") == 0)
+        return solve(atoi(argv[2]) > 0 ? atoi(argv[2]) : 1);
+    fprintf(stderr, "usage: harness kernels CALLS ROUNDS | solve REPS\n");
+    return 1;
+}
 """
 
+#: Functions whose inclusive instruction counts callgrind reports.
+CALLGRIND_FUNCS = dict(
+    kernels=("friction_lugre_rhs", "friction_lugre_jac_u", "friction_lugre_jac_ud"),
+    linalg=("dde_lu_factor", "dde_lu_solve"),
+    history=("dde_history_eval",),
+    total=("dde_solve",))
 
-class KernelHarness:
-    """Per-call costs of the generated kernels and the LU, measured in C."""
+
+class CHarness:
+    """The kernels, the LU and ``dde_solve`` driven from C (no Python).
+
+    Compiled on the fly with the flags of the extension build (``-O3
+    -DNDEBUG``, plus ``-g`` for symbol names) from ``csrc/`` and the emitted
+    ``generated/friction_lugre/*.c``.
+    """
 
     FIELDS = ("rhs", "jac_u", "jac_ud", "lu_factor", "lu_solve")
 
     def __init__(self, workdir: Path):
+        self.workdir = workdir
         self.exe = None
         self.error = ""
+        self.valgrind = shutil.which("valgrind")
+        self.annotate = shutil.which("callgrind_annotate")
         gcc = shutil.which("gcc") or shutil.which("cc")
-        gen = ROOT / "generated" / MODEL
         if gcc is None:
             self.error = "no C compiler found"
             return
         src = workdir / "harness.c"
         src.write_text(HARNESS_C)
         exe = workdir / "harness"
-        cmd = [gcc, "-O3", "-DNDEBUG", "-std=gnu99", f"-I{ROOT / 'csrc'}", str(src),
-               *map(str, sorted(gen.glob("*.c"))), str(ROOT / "csrc" / "dde_linalg.c"),
-               "-o", str(exe), "-lm"]
+        core = [ROOT / "csrc" / f for f in ("dde_solver.c", "dde_history.c", "dde_linalg.c",
+                                            "dde_dopri5.c", "dde_rodas.c")]
+        gen = sorted((ROOT / "generated" / MODEL).glob("*.c"))
+        cmd = [gcc, "-O3", "-DNDEBUG", "-g", "-std=gnu99", f"-I{ROOT / 'csrc'}", str(src),
+               *map(str, core + gen), "-o", str(exe), "-lm"]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
-            self.error = "gcc failed: " + r.stderr.strip()[:200]
+            self.error = "gcc failed: " + r.stderr.strip()[:300]
             return
         self.exe = exe
 
-    def measure(self, p: dict, y: np.ndarray, fac: float, calls: int = 400_000) -> dict | None:
-        """ns per call at the states ``y`` (3 x m) of a late-window trajectory."""
-        if self.exe is None:
-            return None
+    @staticmethod
+    def _pvec(p: dict) -> list[float]:
         m = codegen.models.friction_oscillator("lugre")
-        pv = m.param_vector(m.resolve(p))
+        return m.param_vector(m.resolve(p))
+
+    def kernels(self, p: dict, y: np.ndarray, fac: float, calls: int = 200_000,
+                rounds: int = 5) -> dict | None:
+        """ns per call at the states ``y`` (3 x m, on ``T_EVAL``) of a trajectory."""
         lag = int(round(p["T"] / (T_EVAL[1] - T_EVAL[0])))
         idx = np.arange(lag, y.shape[1], 7)
         rows = np.hstack([y[:, idx].T, y[:, idx - lag].T])
-        text = " ".join(repr(v) for v in pv) + f"\n{len(idx)} {fac!r}\n" + "\n".join(
-            " ".join(repr(float(v)) for v in row) for row in rows)
-        r = subprocess.run([str(self.exe), str(calls)], input=text, capture_output=True,
-                           text=True)
+        text = (" ".join(map(repr, self._pvec(p))) + f"\n{len(idx)} {fac!r}\n"
+                + "\n".join(" ".join(repr(float(v)) for v in row) for row in rows))
+        r = subprocess.run([str(self.exe), "kernels", str(calls), str(rounds)], input=text,
+                           capture_output=True, text=True)
         if r.returncode != 0:
             self.error = f"harness exited with {r.returncode}"
             return None
-        vals = [float(v) for v in r.stdout.split()[:5]]
-        return dict(zip(self.FIELDS, vals))
+        return dict(zip(self.FIELDS, map(float, r.stdout.split()[:5])))
+
+    def _solve_input(self, p: dict, method: str, rtol: float, atol: float) -> str:
+        return (" ".join(map(repr, self._pvec(p))) + "\n"
+                + " ".join(map(repr, history(p).tolist())) + f"\n{rtol!r}\n"
+                + " ".join([repr(atol)] * 3)
+                + f"\n{method} {T_END!r} {len(T_EVAL)} {float(T_EVAL[0])!r} {float(T_EVAL[-1])!r}\n")
+
+    def solve(self, p: dict, method: str, rtol: float, atol: float, reps: int) -> dict | None:
+        """Median wall time of ``dde_solve`` called from C, and its counters."""
+        r = subprocess.run([str(self.exe), "solve", str(reps)],
+                           input=self._solve_input(p, method, rtol, atol),
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            self.error = f"harness exited with {r.returncode}"
+            return None
+        v = r.stdout.split()
+        return dict(wall=float(v[0]), nfev=int(v[1]), njev=int(v[2]), nlu=int(v[3]),
+                    nsteps=int(v[4]), nreject=int(v[5]), status=int(v[6]))
+
+    def callgrind(self, p: dict, method: str, rtol: float, atol: float) -> dict | None:
+        """Shares of the instructions of ``dde_solve`` (inclusive counts)."""
+        if not (self.valgrind and self.annotate):
+            return None
+        out = self.workdir / "callgrind.out"
+        r = subprocess.run([self.valgrind, "--tool=callgrind", f"--callgrind-out-file={out}",
+                            str(self.exe), "solve", "1"],
+                           input=self._solve_input(p, method, rtol, atol),
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            return None
+        a = subprocess.run([self.annotate, "--inclusive=yes", "--threshold=100", "--auto=no",
+                            "--show-percs=no", str(out)], capture_output=True, text=True).stdout
+        ir = {}
+        for line in a.splitlines():
+            # "53,891,485  /path/dde_solver.c:dde_solve [/path/harness]"
+            parts = line.split()
+            if len(parts) < 2 or not parts[0].replace(",", "").isdigit() or ":" not in parts[1]:
+                continue
+            name = parts[1].rsplit(":", 1)[-1]
+            ir[name] = max(ir.get(name, 0), int(parts[0].replace(",", "")))
+        total = ir.get("dde_solve")
+        if not total:
+            return None
+        return {k: sum(ir.get(f, 0) for f in fs) / total for k, fs in CALLGRIND_FUNCS.items()}
 
 
 def kernel_share(run: Run, ns: dict) -> dict:
@@ -454,10 +614,72 @@ def kernel_share(run: Run, ns: dict) -> dict:
     kern = 1e-9 * (run.nfev * ns["rhs"] + run.njev * (ns["jac_u"] + ns["jac_ud"]))
     lin = 1e-9 * run.nlu * (ns["lu_factor"] + solves * ns["lu_solve"])
     return dict(kernel_s=kern, linalg_s=lin, kernel_share=kern / run.wall,
-                linalg_share=lin / run.wall, other_share=1.0 - (kern + lin) / run.wall)
+                linalg_share=lin / run.wall)
 
 
 # ---------------------------------------------------------------- driver
+
+
+def report_kernel_share(runs: list[Run], refs: dict) -> list[dict]:
+    """Print where our selected runs spend their time; returns the rows."""
+    print("\nWhere our time goes (selected runs of ours)")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        h = CHarness(Path(tmp))
+        if h.exe is None:
+            print(f"  skipped: {h.error}")
+            return rows
+        sel = [r for r in runs if r.selected and r.solver in ("rodas4", "dopri5")]
+        print("  per-call cost [ns], hot loop over late-window states, best of 5 rounds:")
+        print(f"  {'case':<4} {'sigma0':<7} {'solver':<12} {'rtol':<7} "
+              + "".join(f"{f:>10}" for f in CHarness.FIELDS))
+        for r in sel:
+            fac = 1.0 / (0.25 * T_END / max(r.steps, 1))   # 1/(h gamma) at the mean step
+            ns = h.kernels(parameters(r.case, r.sigma0), refs[r.case, r.sigma0]["y"], fac)
+            if ns is None:
+                print(f"  harness failed: {h.error}")
+                return rows
+            rows.append(dict(case=r.case, sigma0=r.sigma0, solver=r.solver, rtol=r.rtol,
+                             ns_per_call=ns, **kernel_share(r, ns)))
+            print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} "
+                  + "".join(f"{ns[f]:>10.1f}" for f in CHarness.FIELDS))
+        print("\n  shares of the Python-level wall time (est. = counts x per-call cost) and "
+              "callgrind instruction shares of dde_solve:")
+        print(f"  {'case':<4} {'sigma0':<7} {'solver':<12} {'rtol':<7} {'steps':>8} "
+              f"{'us/step':>8} {'C us/st':>8} {'wrapper':>8} {'kern est':>9} {'LU est':>7} "
+              f"{'kern Ir':>8} {'LU Ir':>6} {'hist Ir':>8}")
+        for r, row in zip(sel, rows):
+            p = parameters(r.case, r.sigma0)
+            reps = 5 if r.wall < 0.5 else (1 if r.wall < 5.0 else 0)
+            c = h.solve(p, r.solver, r.rtol, r.atol, reps) if reps else None
+            if c is not None and c["nsteps"] != r.steps:
+                print(f"  warning: C driver took {c['nsteps']} steps, Python {r.steps}")
+            cg = h.callgrind(p, r.solver, r.rtol, r.atol) if r.wall < 0.1 else None
+            row["c_wall"] = c["wall"] if c else None
+            row["callgrind"] = cg
+            c_us = 1e6 * c["wall"] / r.steps if c else math.nan
+            wrap = 1.0 - c["wall"] / r.wall if c else math.nan
+            cgv = cg or {}
+            print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} "
+                  f"{r.steps:>8} {r.us_per_step:>8.2f} {fmt(c_us, '.2f'):>8} "
+                  f"{fmt(100 * wrap, '.1f'):>7}% {100 * row['kernel_share']:>8.1f}% "
+                  f"{100 * row['linalg_share']:>6.1f}% "
+                  f"{fmt(100 * cgv.get('kernels', math.nan), '.1f'):>7}% "
+                  f"{fmt(100 * cgv.get('linalg', math.nan), '.1f'):>5}% "
+                  f"{fmt(100 * cgv.get('history', math.nan), '.1f'):>7}%")
+    print("  us/step: Python wall / accepted steps; C us/st: dde_solve called from C "
+          "(median of 5);")
+    print("  wrapper: share of the Python wall outside dde_solve (argument checks, "
+          "conversions, timing noise);")
+    print("  kern est = (nfev*rhs + njev*(jac_u + jac_ud)) / wall, LU est = nlu*(factor + "
+          "6 solves) / wall (rodas4);")
+    print("  Ir: inclusive instruction counts under callgrind (kernels, LU, history "
+          "lookups) / dde_solve.")
+    print("  The hot-loop per-call costs omit cache and branch-prediction effects of the "
+          "real step loop.")
+    return rows
+
+
 
 
 def measure_run(fn, case, sigma0, solver, rtol, atol, repeats, ref) -> Run:
@@ -467,11 +689,13 @@ def measure_run(fn, case, sigma0, solver, rtol, atol, repeats, ref) -> Run:
             out = fn(rtol, atol)
         except Exception as e:  # a peer's failure is a result, not a crash
             run.message = f"{type(e).__name__}: {e}".splitlines()[0][:120]
+            run.crashed = True
             break
         run.ok, run.message = out["ok"], out.get("message", "")
         run.times.append(out["wall"])
-        for k in ("steps", "rejects", "nfev", "njev", "nlu"):
+        for k in ("steps", "nfev", "njev", "nlu"):
             setattr(run, k, int(out.get(k, 0)))
+        run.rejects = out.get("rejects")
         if not run.ok:
             break
         x = out["x"]
@@ -487,10 +711,11 @@ def measure_run(fn, case, sigma0, solver, rtol, atol, repeats, ref) -> Run:
 def ladder(fn, case, sigma0, solver, repeats, ref, args, log) -> list[Run]:
     runs = []
     for rtol in RTOL_LADDER:
-        r = measure_run(fn, case, sigma0, solver, rtol, ATOL_FACTOR * rtol, repeats, ref)
+        r = measure_run(fn, case, sigma0, solver, rtol, atol_for(rtol, parameters(case, sigma0)),
+                         repeats, ref)
         runs.append(r)
         log(r)
-        if r.ok and r.amp_err < args.threshold and r.wall > args.cheap:
+        if r.crashed or (r.ok and r.amp_err < args.threshold and r.wall > args.cheap):
             break
     good = [r for r in runs if r.ok and r.amp_err < args.threshold]
     if good:
@@ -508,7 +733,7 @@ def reference(case: str, sigma0: float) -> dict:
         raise RuntimeError(f"reference failed for case {case}, sigma0={sigma0:g}: {r.message}")
     per, scatter, ncross = period(T_EVAL, r.y[0])
     return dict(case=case, sigma0=sigma0, amp=amplitude(r.y[0]), per=per, scatter=scatter,
-                ncross=ncross, steps=r.nsteps, wall=wall, y=r.y, nsteps=r.nsteps)
+                ncross=ncross, steps=r.nsteps, wall=wall, y=r.y)
 
 
 def cross_check(case: str, ref: dict) -> dict:
@@ -534,7 +759,7 @@ def print_run(r: Run) -> None:
     us = fmt(r.us_per_step, ".2f") if r.solver in ("rodas4", "dopri5") else "-"
     print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} {status:<5} "
           f"{fmt(r.amp_err):>9} {fmt(r.per_err):>9} {fmt(r.wall, '.4f'):>10} "
-          f"{r.steps:>9} {r.rejects:>8} {us:>8}  {len(r.times)}"
+          f"{r.steps:>9} {'-' if r.rejects is None else r.rejects:>8} {us:>8}  {len(r.times)}"
           + (f"  {r.message}" if not r.ok and r.message else ""), flush=True)
 
 
@@ -571,7 +796,7 @@ def main(argv=None) -> int:
     print(f"  late window t in [900, 1000], {len(T_EVAL)} samples; reference: rodas4 "
           f"rtol={REF_TOL['rtol']:g}, atol={REF_TOL['atol']:g}")
     print(f"  rtol ladder {', '.join(f'{r:g}' for r in RTOL_LADDER)}; atol = "
-          f"{ATOL_FACTOR:g} * rtol")
+          "rtol * mu_s / sigma0 (rtol on the scale of z)")
     print(f"  matched accuracy: relative amplitude error < {args.threshold:g}; cheapest such "
           f"run per solver (marked *)")
     print(f"  repeats: {repeats} (median wall time); JiTCDDE at sigma0 >= 1e4: "
@@ -627,19 +852,16 @@ def main(argv=None) -> int:
     for case in CASES:
         for s0 in SIGMA0:
             ref, p = refs[case, s0], parameters(case, s0)
-            todo = [("rodas4", lambda r, a: run_ours("rodas4", p, r, a), repeats)]
+            todo = [("rodas4", partial(run_ours, "rodas4", p), repeats)]
             if not (args.quick and s0 >= 1e4):
-                todo.append(("dopri5", lambda r, a: run_ours("dopri5", p, r, a), repeats))
+                todo.append(("dopri5", partial(run_ours, "dopri5", p), repeats))
             if s0 in jitc:
-                todo.append(("jitcdde", lambda r, a, j=jitc[s0]: j.run(p, r, a),
+                todo.append(("jitcdde", partial(jitc[s0].run, p),
                              repeats if s0 < 1e4 else jitc_repeats_hi))
             if p["Kc"] == 0.0:
-                todo.append(("radau", lambda r, a: run_radau(p, r, a), repeats))
+                todo.append(("radau", partial(run_radau, p), repeats))
             for solver, fn, rep in todo:
                 runs += ladder(fn, case, s0, solver, rep, ref, args, print_run)
-    for r in runs:
-        if r.selected:
-            pass
     best = {(r.case, r.sigma0, r.solver): r for r in runs if r.selected}
 
     print(f"\nMatched accuracy (amplitude error < {args.threshold:g}): cheapest run, "
@@ -668,41 +890,7 @@ def main(argv=None) -> int:
                   f"{fmt(ratios['radau'], '.1f'):>11}")
     print("  (ours = rodas4)")
 
-    # kernel share
-    print("\nTime inside generated kernels and LU (ours; per-call costs from a C harness)")
-    shares = []
-    with tempfile.TemporaryDirectory() as tmp:
-        harness = KernelHarness(Path(tmp))
-        if harness.exe is None:
-            print(f"  skipped: {harness.error}")
-        else:
-            print(f"  {'case':<4} {'sigma0':<7} {'solver':<12} {'rtol':<7} {'steps':>8} "
-                  f"{'us/step':>8} {'rhs':>6} {'jac':>6} {'LU':>6} {'solve':>6} "
-                  f"{'kernels':>8} {'LU+solve':>9} {'other':>7}")
-            print(f"  {'':<4} {'':<7} {'':<12} {'':<7} {'':>8} {'':>8} {'(ns per call)':>27}")
-            for r in runs:
-                if not (r.selected and r.solver in ("rodas4", "dopri5")):
-                    continue
-                ref = refs[r.case, r.sigma0]
-                fac = 1.0 / (0.25 * T_END / max(r.steps, 1))   # 1/(h gamma), mean h
-                ns = harness.measure(parameters(r.case, r.sigma0), ref["y"], fac)
-                if ns is None:
-                    print(f"  harness failed: {harness.error}")
-                    break
-                sh = kernel_share(r, ns)
-                shares.append(dict(case=r.case, sigma0=r.sigma0, solver=r.solver,
-                                   rtol=r.rtol, ns_per_call=ns, **sh))
-                print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} "
-                      f"{r.steps:>8} {r.us_per_step:>8.2f} {ns['rhs']:>6.1f} "
-                      f"{ns['jac_u'] + ns['jac_ud']:>6.1f} {ns['lu_factor']:>6.1f} "
-                      f"{ns['lu_solve']:>6.1f} {100 * sh['kernel_share']:>7.1f}% "
-                      f"{100 * sh['linalg_share']:>8.1f}% {100 * sh['other_share']:>6.1f}%")
-            print("  kernels = nfev*rhs + njev*(jac_u + jac_ud); LU+solve = nlu*(factor + "
-                  "6 solves) for rodas4;")
-            print("  other = step control, history lookups and interpolation, stage "
-                  "arithmetic, output, Python call.")
-            print("  Per-call costs are hot-loop figures at late-window states, so the "
-                  "shares are lower bounds.")
+    shares = report_kernel_share(runs, refs)
 
     # targets
     print("\nTargets (matched accuracy, ours = rodas4)")
@@ -744,7 +932,7 @@ def main(argv=None) -> int:
         out = dict(
             config=dict(quick=args.quick, repeats=repeats, jitc_repeats_hi=jitc_repeats_hi,
                         threshold=args.threshold, cheap=args.cheap,
-                        rtol_ladder=RTOL_LADDER, atol_factor=ATOL_FACTOR, ref_tol=REF_TOL,
+                        rtol_ladder=RTOL_LADDER, atol="rtol * mu_s / sigma0", ref_tol=REF_TOL,
                         t_end=T_END, window=[900.0, T_END], samples=len(T_EVAL),
                         cases={k: parameters(k, 1e3) | {"label": v["label"]}
                                for k, v in CASES.items()}),

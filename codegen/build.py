@@ -25,12 +25,14 @@ GENERATED = REPO_ROOT / "generated"
 
 def _model_files(name: str | DDEModel) -> dict[str, str]:
     from .derive.formulas import linear_formulas
+    from .derive.linear import derive_linear
     from .emit.formulas import formula_files
     from .emit.kernels import kernel_files
 
     model = get_model(name)
-    files = formula_files(model, linear_formulas(model))
-    files.update(kernel_files(model))
+    la = derive_linear(model, gain=model.control_gain)
+    files = formula_files(model, linear_formulas(model, la))
+    files.update(kernel_files(model, la))
     return files
 
 

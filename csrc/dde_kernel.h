@@ -25,6 +25,9 @@ extern "C" {
 typedef int (*dde_kernel)(double t, const double *u, const double *ud,
                           const double *p, double *out);
 
+/* Parameter-only kernels (characteristic-function coefficients). */
+typedef int (*dde_pkernel)(const double *p, double *out);
+
 typedef struct dde_model {
     const char *name;
     int n;                       /* number of states */
@@ -38,6 +41,18 @@ typedef struct dde_model {
     dde_kernel rhs;
     dde_kernel jac_u;
     dde_kernel jac_ud;
+    /* Characteristic function at the equilibrium (optional: char_nterms = 0
+     * when the model has no closed-form equilibrium):
+     *   D(lam) = sum_m c_m(lam) exp(-lam sum_k m_k tau_k),
+     *   c_m(lam) = sum_j coef[m*(char_degree+1) + j] lam^j.
+     * char_powers[m*nd + k] = m_k.  char_coef writes nterms*(degree+1)
+     * values; char_coef_dp their Jacobian with respect to p, row-major
+     * (coefficient-major): out[(m*(degree+1) + j)*np + l]. */
+    int char_nterms;
+    int char_degree;
+    const int *char_powers;
+    dde_pkernel char_coef;
+    dde_pkernel char_coef_dp;
 } dde_model;
 
 #ifdef __cplusplus

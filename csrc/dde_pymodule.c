@@ -16,6 +16,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "dde_char.h"
+#include "dde_hopf.h"
 #include "dde_kernel.h"
 #include "dde_solver.h"
 
@@ -389,6 +391,161 @@ done_p:
     return out;
 }
 
+static const dde_model *char_model_or_raise(const char *name)
+{
+    const dde_model *m = model_or_raise(name);
+    if (m != NULL && m->char_nterms <= 0) {
+        PyErr_Format(PyExc_ValueError, "model %s has no characteristic-function kernels "
+                     "(no closed-form equilibrium)", name);
+        return NULL;
+    }
+    return m;
+}
+
+/* char_eval(name, p, lam, with_dp) -> (D, dD/dlam, (dD/dp...) or None) */
+static PyObject *py_char_eval(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *op;
+    Py_complex lam;
+    int with_dp;
+    if (!PyArg_ParseTuple(args, "sODp", &name, &op, &lam, &with_dp))
+        return NULL;
+    const dde_model *m = char_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    Py_buffer bp;
+    if (get_doubles(op, &bp, m->np, "params") != 0)
+        return NULL;
+    double *work = PyMem_Malloc(dde_char_work_size(m) * sizeof(double));
+    double complex *dp = PyMem_Malloc((size_t)(m->np > 0 ? m->np : 1) * sizeof(double complex));
+    PyObject *out = NULL;
+    if (work == NULL || dp == NULL) {
+        PyErr_NoMemory();
+    } else {
+        double complex D, Dl;
+        int rc = dde_char_eval(m, (const double *)bp.buf, lam.real + I * lam.imag, &D, &Dl,
+                               with_dp ? dp : NULL, work);
+        if (rc != 0) {
+            PyErr_Format(PyExc_ValueError, "characteristic function of %s not finite at these "
+                         "parameters", name);
+        } else {
+            PyObject *tdp = Py_None;
+            Py_INCREF(Py_None);
+            if (with_dp) {
+                Py_DECREF(Py_None);
+                tdp = PyTuple_New(m->np);
+                for (int l = 0; tdp && l < m->np; ++l)
+                    PyTuple_SET_ITEM(tdp, l, PyComplex_FromDoubles(creal(dp[l]), cimag(dp[l])));
+            }
+            if (tdp != NULL)
+                out = Py_BuildValue("(DDN)", &(Py_complex){creal(D), cimag(D)},
+                                    &(Py_complex){creal(Dl), cimag(Dl)}, tdp);
+        }
+    }
+    PyMem_Free(work);
+    PyMem_Free(dp);
+    PyBuffer_Release(&bp);
+    return out;
+}
+
+/* hopf_newton(name, p, ivary, omega, tol, maxit) -> dict */
+static PyObject *py_hopf_newton(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *op;
+    int ivary, maxit;
+    double omega, tol;
+    if (!PyArg_ParseTuple(args, "sOiddi", &name, &op, &ivary, &omega, &tol, &maxit))
+        return NULL;
+    const dde_model *m = char_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    if (ivary < 0 || ivary >= m->np) {
+        PyErr_Format(PyExc_ValueError, "vary index must be in [0, %d), got %d", m->np, ivary);
+        return NULL;
+    }
+    Py_buffer bp;
+    if (get_doubles(op, &bp, m->np, "params") != 0)
+        return NULL;
+    double *p = PyMem_Malloc((size_t)m->np * sizeof(double));
+    double *work = PyMem_Malloc(dde_hopf_work_size(m) * sizeof(double));
+    PyObject *out = NULL;
+    if (p == NULL || work == NULL) {
+        PyErr_NoMemory();
+    } else {
+        memcpy(p, bp.buf, (size_t)m->np * sizeof(double));
+        char msg[256];
+        int iters = 0, rc;
+        Py_BEGIN_ALLOW_THREADS
+        rc = dde_hopf_newton(m, p, ivary, &omega, tol, maxit, &iters, work, msg, sizeof msg);
+        Py_END_ALLOW_THREADS
+        out = Py_BuildValue("{s:i,s:s,s:d,s:d,s:i}", "status", rc, "message", msg, "omega", omega,
+                            "value", p[ivary], "iters", iters);
+    }
+    PyMem_Free(p);
+    PyMem_Free(work);
+    PyBuffer_Release(&bp);
+    return out;
+}
+
+/* hopf_continue(name, p, ix, iy, (xlo, xhi, ylo, yhi), omega0, dir,
+ *               (h0, hmin, hmax), tol, maxit, maxpts) -> dict */
+static PyObject *py_hopf_continue(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *op;
+    dde_cont_options o;
+    double omega0;
+    int dir;
+    long maxpts;
+    if (!PyArg_ParseTuple(args, "sOii(dddd)di(ddd)dil", &name, &op, &o.ix, &o.iy, &o.xlo, &o.xhi,
+                          &o.ylo, &o.yhi, &omega0, &dir, &o.h0, &o.hmin, &o.hmax, &o.tol, &o.maxit,
+                          &maxpts))
+        return NULL;
+    const dde_model *m = char_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    if (maxpts < 2 || maxpts > 10000000) {
+        PyErr_Format(PyExc_ValueError, "maxpts must be in [2, 1e7], got %ld", maxpts);
+        return NULL;
+    }
+    Py_buffer bp;
+    if (get_doubles(op, &bp, m->np, "params") != 0)
+        return NULL;
+    double *buf = PyMem_Malloc((size_t)(3 * maxpts) * sizeof(double));
+    double *work = PyMem_Malloc(dde_hopf_work_size(m) * sizeof(double));
+    PyObject *out = NULL;
+    if (buf == NULL || work == NULL) {
+        PyErr_NoMemory();
+    } else {
+        char msg[256] = "";
+        long npts = 0;
+        int rc;
+        Py_BEGIN_ALLOW_THREADS
+        rc = dde_hopf_continue(m, (const double *)bp.buf, &o, omega0, dir, maxpts, buf,
+                               buf + maxpts, buf + 2 * maxpts, &npts, work, msg, sizeof msg);
+        Py_END_ALLOW_THREADS
+        if (rc == DDE_HOPF_ERR_INPUT) {
+            PyErr_Format(PyExc_ValueError, "%s", msg);
+        } else {
+            PyObject *w = bytes_of(buf, npts), *x = bytes_of(buf + maxpts, npts),
+                     *y = bytes_of(buf + 2 * maxpts, npts);
+            if (w && x && y)
+                out = Py_BuildValue("{s:i,s:s,s:O,s:O,s:O}", "status", rc, "message", msg,
+                                    "omega", w, "x", x, "y", y);
+            Py_XDECREF(w); Py_XDECREF(x); Py_XDECREF(y);
+        }
+    }
+    PyMem_Free(buf);
+    PyMem_Free(work);
+    PyBuffer_Release(&bp);
+    return out;
+}
+
 static PyObject *py_methods(PyObject *self, PyObject *noargs)
 {
     (void)self; (void)noargs;
@@ -414,6 +571,11 @@ static PyMethodDef module_methods[] = {
      "kernel(name, role, t, u, ud, p) -> bytes: evaluate rhs, jac_u or jac_ud."},
     {"solve", py_solve, METH_VARARGS, "Integrate a DDE (see codegen.drive.integrate)."},
     {"methods", py_methods, METH_NOARGS, "Integration methods: {name: order}."},
+    {"char_eval", py_char_eval, METH_VARARGS,
+     "char_eval(name, p, lam, with_dp) -> (D, dD/dlam, dD/dp or None)."},
+    {"hopf_newton", py_hopf_newton, METH_VARARGS,
+     "hopf_newton(name, p, ivary, omega, tol, maxit) -> dict."},
+    {"hopf_continue", py_hopf_continue, METH_VARARGS, "Pseudo-arclength continuation of a Hopf curve."},
     {NULL, NULL, 0, NULL}
 };
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..model import DDEModel
-from .linear import KIDX, LAM, OMEGA, derive_linear
+from .linear import KIDX, LAM, OMEGA, LinearAnalysis, derive_linear
 
 __all__ = ["Formula", "linear_formulas"]
 
@@ -21,9 +21,10 @@ class Formula:
     expr: sp.Basic
 
 
-def linear_formulas(model: DDEModel) -> list[Formula]:
-    """Every formula of the linear analysis of ``model``, in a fixed order."""
-    la = derive_linear(model, gain=model.control_gain)
+def linear_formulas(model: DDEModel, la: LinearAnalysis | None = None) -> list[Formula]:
+    """Every formula of the linear analysis of ``model`` (``la``: a derivation to reuse)."""
+    if la is None:
+        la = derive_linear(model, gain=model.control_gain)
     out = [Formula("rhs", "right-hand side f(u(t), u(t - T_k); p), one row per state "
                    f"({', '.join(model.states)})", sp.ImmutableMatrix(model.rhs))]
     if la.equilibrium.values is not None:

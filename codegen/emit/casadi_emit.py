@@ -16,7 +16,7 @@ import sympy as sp
 
 from ..model import TIME, DDEModel
 
-__all__ = ["Kernel", "sympy_to_casadi", "model_kernels"]
+__all__ = ["CharInfo", "Kernel", "char_coefficients", "sympy_to_casadi", "model_kernels"]
 
 
 def sympy_to_casadi(expr: sp.Expr, symbols: dict[sp.Symbol, ca.SX], memo: dict | None = None) -> ca.SX:
@@ -134,11 +134,39 @@ def _row_major(J: ca.SX) -> ca.SX:
     return ca.vec(ca.densify(J.T))
 
 
-def model_kernels(model: DDEModel, prefix: str) -> tuple[str, list[Kernel]]:
+@dataclass(frozen=True)
+class CharInfo:
+    """Layout of the characteristic-function coefficient kernels."""
+
+    nterms: int
+    degree: int
+    powers: list[int]   # nterms*nd multi-indices
+
+
+def char_coefficients(model: DDEModel, la) -> tuple[CharInfo, list[sp.Expr]]:
+    """Coefficients ``c_{m,j}`` of ``D(lam) = sum_m (sum_j c_{m,j} lam^j) e^{-lam m.T}``, flattened."""
+    from ..derive.linear import LAM
+
+    terms = sorted(la.terms.items())
+    degree = max(sp.Poly(c, LAM).degree() for _, c in terms)
+    flat: list[sp.Expr] = []
+    powers: list[int] = []
+    for m, c in terms:
+        cs = list(reversed(sp.Poly(c, LAM).all_coeffs()))
+        cs += [sp.Integer(0)] * (degree + 1 - len(cs))
+        flat += cs
+        powers += list(m)
+    return CharInfo(len(terms), degree, powers), flat
+
+
+def model_kernels(model: DDEModel, prefix: str, la=None) -> tuple[str, list[Kernel], CharInfo | None]:
     """C source of the CasADi kernels of ``model`` and their descriptions.
 
     Kernel signature (CasADi): inputs ``(t, u[n], ud[nd*n], p[np])``; outputs
-    ``rhs[n]``, ``jac_u[n*n]`` and ``jac_ud[nd*n*n]``, row-major, dense.
+    ``rhs[n]``, ``jac_u[n*n]`` and ``jac_ud[nd*n*n]``, row-major, dense.  With a
+    linear analysis ``la`` whose equilibrium is in closed form, also the
+    characteristic-function coefficients ``char_coef(p)`` and their parameter
+    Jacobian ``char_coef_dp(p)`` (see ``csrc/dde_kernel.h``).
     """
     n, nd = model.n, len(model.delays)
     t = ca.SX.sym("t")
@@ -167,7 +195,16 @@ def model_kernels(model: DDEModel, prefix: str) -> tuple[str, list[Kernel]]:
         fn = ca.Function(f"{prefix}{role}", [t, u, ud, p], [expr])
         cg.add(fn)
         kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()), int(fn.sz_w())))
-    return _deterministic(cg.dump()), kernels
+    info = None
+    if la is not None and la.equilibrium.values is not None:
+        info, flat = char_coefficients(model, la)
+        c = ca.vertcat(*[sympy_to_casadi(e, symbols, memo) for e in flat])
+        for role, expr in (("char_coef", c), ("char_coef_dp", _row_major(ca.jacobian(c, p)))):
+            fn = ca.Function(f"{prefix}{role}", [p], [expr])
+            cg.add(fn)
+            kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()),
+                                  int(fn.sz_w())))
+    return _deterministic(cg.dump()), kernels, info
 
 
 def _deterministic(src: str) -> str:

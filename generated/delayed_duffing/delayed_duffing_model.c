@@ -13,6 +13,8 @@
 int delayed_duffing_k_rhs(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_jac_u(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
 
 
 static int delayed_duffing_rhs(double t, const double *u, const double *ud,
@@ -54,6 +56,33 @@ static int delayed_duffing_jac_ud(double t, const double *u, const double *ud,
     return delayed_duffing_k_jac_ud(arg, res, iw, w, 0);
 }
 
+
+static int delayed_duffing_char_coef(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[2];
+    arg[0] = p;
+    res[0] = out;
+    return delayed_duffing_k_char_coef(arg, res, iw, w, 0);
+}
+
+static int delayed_duffing_char_coef_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[2];
+    arg[0] = p;
+    res[0] = out;
+    return delayed_duffing_k_char_coef_dp(arg, res, iw, w, 0);
+}
+
+
+/* D(lam) = sum_m c_m(lam) exp(-lam sum_k m_k tau_k): 2 terms of degree <= 2 */
+static const int char_powers[2] = { 0, 1 };
+
 static const int delay_index[1] = { 3 };
 static const char *const state_names[2] = { "x", "v" };
 static const char *const param_names[4] = { "zeta", "k", "gamma", "T" };
@@ -69,5 +98,8 @@ const dde_model dde_model_delayed_duffing = {
     1,
     delayed_duffing_rhs,
     delayed_duffing_jac_u,
-    delayed_duffing_jac_ud
+    delayed_duffing_jac_ud,
+    2, 2, char_powers,
+    delayed_duffing_char_coef,
+    delayed_duffing_char_coef_dp
 };

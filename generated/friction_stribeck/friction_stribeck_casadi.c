@@ -23,10 +23,14 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -56,6 +60,8 @@ static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {4, 1, 1};
+static const casadi_int casadi_s4[3] = {6, 1, 1};
+static const casadi_int casadi_s5[3] = {54, 1, 1};
 
 /* friction_stribeck_k_rhs:(i0,i1[2],i2[2],i3[9])->(o0[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -407,6 +413,370 @@ CASADI_SYMBOL_EXPORT int friction_stribeck_k_jac_ud_work(casadi_int *sz_arg, cas
 
 CASADI_SYMBOL_EXPORT int friction_stribeck_k_jac_ud_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_stribeck_k_char_coef:(i0[9])->(o0[6]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
+  a00=1.;
+  a01=arg[0]? arg[0][7] : 0;
+  a02=arg[0]? arg[0][3] : 0;
+  a03=(a01*a02);
+  a03=(a00+a03);
+  a04=arg[0]? arg[0][2] : 0;
+  a05=(a01*a04);
+  a06=arg[0]? arg[0][6] : 0;
+  a07=casadi_sq(a06);
+  a08=arg[0]? arg[0][4] : 0;
+  a08=casadi_sq(a08);
+  a07=(a07/a08);
+  a07=(-a07);
+  a07=exp(a07);
+  a05=(a05*a07);
+  a03=(a03+a05);
+  a05=arg[0]? arg[0][5] : 0;
+  a09=(a01*a05);
+  a09=(a09*a06);
+  a03=(a03+a09);
+  a09=(a01*a02);
+  a09=(a09*a07);
+  a03=(a03-a09);
+  if (res[0]!=0) res[0][0]=a03;
+  a03=arg[0]? arg[0][0] : 0;
+  a03=(2.*a03);
+  a09=arg[0]? arg[0][1] : 0;
+  a10=(a09*a05);
+  a03=(a03+a10);
+  a10=-2.;
+  a10=(a10*a09);
+  a10=(a10*a04);
+  a10=(a10*a06);
+  a10=(a10/a08);
+  a10=(a10*a07);
+  a03=(a03+a10);
+  a09=(2.*a09);
+  a09=(a09*a02);
+  a09=(a09*a06);
+  a09=(a09/a08);
+  a09=(a09*a07);
+  a03=(a03+a09);
+  if (res[0]!=0) res[0][1]=a03;
+  if (res[0]!=0) res[0][2]=a00;
+  a00=(a01*a02);
+  a00=(a00*a07);
+  a02=(a01*a02);
+  a00=(a00-a02);
+  a04=(a01*a04);
+  a04=(a04*a07);
+  a00=(a00-a04);
+  a01=(a01*a05);
+  a01=(a01*a06);
+  a00=(a00-a01);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=0.;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_char_coef_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_char_coef_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_char_coef_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_char_coef_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_char_coef_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_stribeck_k_char_coef_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_char_coef_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_char_coef_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_char_coef_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_char_coef_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_stribeck_k_char_coef_dp:(i0[9])->(o0[54]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  if (res[0]!=0) res[0][1]=a00;
+  a01=arg[0]? arg[0][7] : 0;
+  a02=arg[0]? arg[0][6] : 0;
+  a03=casadi_sq(a02);
+  a04=arg[0]? arg[0][4] : 0;
+  a05=casadi_sq(a04);
+  a03=(a03/a05);
+  a06=(-a03);
+  a06=exp(a06);
+  a07=(a01*a06);
+  if (res[0]!=0) res[0][2]=a07;
+  a07=(a01*a06);
+  a07=(a01-a07);
+  if (res[0]!=0) res[0][3]=a07;
+  a04=(2.*a04);
+  a03=(a03/a05);
+  a07=arg[0]? arg[0][2] : 0;
+  a08=(a01*a07);
+  a09=arg[0]? arg[0][3] : 0;
+  a10=(a01*a09);
+  a08=(a08-a10);
+  a08=(a06*a08);
+  a10=(a03*a08);
+  a10=(a04*a10);
+  if (res[0]!=0) res[0][4]=a10;
+  a10=(a01*a02);
+  if (res[0]!=0) res[0][5]=a10;
+  a10=arg[0]? arg[0][5] : 0;
+  a11=(a01*a10);
+  a12=(2.*a02);
+  a08=(a08/a05);
+  a08=(a12*a08);
+  a11=(a11-a08);
+  if (res[0]!=0) res[0][6]=a11;
+  a11=(a10*a02);
+  a08=(a09*a06);
+  a11=(a11-a08);
+  a08=(a07*a06);
+  a11=(a11+a08);
+  a11=(a11+a09);
+  if (res[0]!=0) res[0][7]=a11;
+  if (res[0]!=0) res[0][8]=a00;
+  a11=2.;
+  if (res[0]!=0) res[0][9]=a11;
+  a11=(a06/a05);
+  a08=(a02*a11);
+  a13=(a09*a08);
+  a13=(2.*a13);
+  a14=-2.;
+  a15=(a06/a05);
+  a16=(a02*a15);
+  a17=(a07*a16);
+  a17=(a14*a17);
+  a13=(a13+a17);
+  a13=(a13+a10);
+  if (res[0]!=0) res[0][10]=a13;
+  a13=arg[0]? arg[0][1] : 0;
+  a14=(a14*a13);
+  a16=(a14*a16);
+  if (res[0]!=0) res[0][11]=a16;
+  a16=(2.*a13);
+  a08=(a16*a08);
+  if (res[0]!=0) res[0][12]=a08;
+  a16=(a16*a09);
+  a08=(a16*a02);
+  a08=(a08/a05);
+  a14=(a14*a07);
+  a17=(a14*a02);
+  a17=(a17/a05);
+  a18=(a08+a17);
+  a18=(a06*a18);
+  a19=(a03*a18);
+  a08=(a08/a05);
+  a08=(a08*a06);
+  a17=(a17/a05);
+  a17=(a17*a06);
+  a08=(a08+a17);
+  a19=(a19-a08);
+  a19=(a04*a19);
+  if (res[0]!=0) res[0][13]=a19;
+  if (res[0]!=0) res[0][14]=a13;
+  a16=(a16*a11);
+  a14=(a14*a15);
+  a16=(a16+a14);
+  a18=(a18/a05);
+  a18=(a12*a18);
+  a16=(a16-a18);
+  if (res[0]!=0) res[0][15]=a16;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  if (res[0]!=0) res[0][24]=a00;
+  if (res[0]!=0) res[0][25]=a00;
+  if (res[0]!=0) res[0][26]=a00;
+  if (res[0]!=0) res[0][27]=a00;
+  if (res[0]!=0) res[0][28]=a00;
+  a16=(a01*a06);
+  a16=(-a16);
+  if (res[0]!=0) res[0][29]=a16;
+  a16=(a01*a06);
+  a16=(a16-a01);
+  if (res[0]!=0) res[0][30]=a16;
+  a16=(a01*a09);
+  a18=(a01*a07);
+  a16=(a16-a18);
+  a16=(a06*a16);
+  a03=(a03*a16);
+  a04=(a04*a03);
+  if (res[0]!=0) res[0][31]=a04;
+  a04=(a01*a02);
+  a04=(-a04);
+  if (res[0]!=0) res[0][32]=a04;
+  a01=(a01*a10);
+  a16=(a16/a05);
+  a12=(a12*a16);
+  a01=(a01+a12);
+  a01=(-a01);
+  if (res[0]!=0) res[0][33]=a01;
+  a01=(a09*a06);
+  a10=(a10*a02);
+  a07=(a07*a06);
+  a10=(a10+a07);
+  a10=(a10+a09);
+  a01=(a01-a10);
+  if (res[0]!=0) res[0][34]=a01;
+  if (res[0]!=0) res[0][35]=a00;
+  if (res[0]!=0) res[0][36]=a00;
+  if (res[0]!=0) res[0][37]=a00;
+  if (res[0]!=0) res[0][38]=a00;
+  if (res[0]!=0) res[0][39]=a00;
+  if (res[0]!=0) res[0][40]=a00;
+  if (res[0]!=0) res[0][41]=a00;
+  if (res[0]!=0) res[0][42]=a00;
+  if (res[0]!=0) res[0][43]=a00;
+  if (res[0]!=0) res[0][44]=a00;
+  if (res[0]!=0) res[0][45]=a00;
+  if (res[0]!=0) res[0][46]=a00;
+  if (res[0]!=0) res[0][47]=a00;
+  if (res[0]!=0) res[0][48]=a00;
+  if (res[0]!=0) res[0][49]=a00;
+  if (res[0]!=0) res[0][50]=a00;
+  if (res[0]!=0) res[0][51]=a00;
+  if (res[0]!=0) res[0][52]=a00;
+  if (res[0]!=0) res[0][53]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_dp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f4(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_dp_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_char_coef_dp_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_char_coef_dp_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_char_coef_dp_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_char_coef_dp_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_char_coef_dp_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_stribeck_k_char_coef_dp_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_char_coef_dp_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_char_coef_dp_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_char_coef_dp_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_char_coef_dp_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_dp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -13,6 +13,8 @@
 int friction_stribeck_k_rhs(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_jac_u(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_stribeck_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_stribeck_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
 
 
 static int friction_stribeck_rhs(double t, const double *u, const double *ud,
@@ -54,6 +56,33 @@ static int friction_stribeck_jac_ud(double t, const double *u, const double *ud,
     return friction_stribeck_k_jac_ud(arg, res, iw, w, 0);
 }
 
+
+static int friction_stribeck_char_coef(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[11];
+    arg[0] = p;
+    res[0] = out;
+    return friction_stribeck_k_char_coef(arg, res, iw, w, 0);
+}
+
+static int friction_stribeck_char_coef_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[20];
+    arg[0] = p;
+    res[0] = out;
+    return friction_stribeck_k_char_coef_dp(arg, res, iw, w, 0);
+}
+
+
+/* D(lam) = sum_m c_m(lam) exp(-lam sum_k m_k tau_k): 2 terms of degree <= 2 */
+static const int char_powers[2] = { 0, 1 };
+
 static const int delay_index[1] = { 8 };
 static const char *const state_names[2] = { "x", "v" };
 static const char *const param_names[9] = { "xi", "N0", "mu_s", "mu_k", "v_s", "sigma2", "v_b", "Kc", "T" };
@@ -69,5 +98,8 @@ const dde_model dde_model_friction_stribeck = {
     1,
     friction_stribeck_rhs,
     friction_stribeck_jac_u,
-    friction_stribeck_jac_ud
+    friction_stribeck_jac_ud,
+    2, 2, char_powers,
+    friction_stribeck_char_coef,
+    friction_stribeck_char_coef_dp
 };

@@ -23,8 +23,12 @@
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f2 CASADI_PREFIX(f2)
+#define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
+#define casadi_s2 CASADI_PREFIX(s2)
+#define casadi_s3 CASADI_PREFIX(s3)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -46,6 +50,8 @@ CASADI_SYMBOL_EXPORT int linear_dde_k__casadi_real_size(void) { return (int) siz
 
 static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
+static const casadi_int casadi_s2[3] = {4, 1, 1};
+static const casadi_int casadi_s3[3] = {12, 1, 1};
 
 /* linear_dde_k_rhs:(i0,i1,i2,i3[3])->(o0) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -303,6 +309,184 @@ CASADI_SYMBOL_EXPORT int linear_dde_k_jac_ud_work(casadi_int *sz_arg, casadi_int
 
 CASADI_SYMBOL_EXPORT int linear_dde_k_jac_ud_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* linear_dde_k_char_coef:(i0[3])->(o0[4]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=arg[0]? arg[0][1] : 0;
+  a0=(-a0);
+  if (res[0]!=0) res[0][0]=a0;
+  a0=1.;
+  if (res[0]!=0) res[0][1]=a0;
+  a0=arg[0]? arg[0][0] : 0;
+  if (res[0]!=0) res[0][2]=a0;
+  a0=0.;
+  if (res[0]!=0) res[0][3]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f3(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_char_coef_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_char_coef_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_char_coef_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_char_coef_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_char_coef_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real linear_dde_k_char_coef_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_char_coef_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_char_coef_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_char_coef_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_char_coef_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* linear_dde_k_char_coef_dp:(i0[3])->(o0[12]) */
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  a1=-1.;
+  if (res[0]!=0) res[0][1]=a1;
+  if (res[0]!=0) res[0][2]=a0;
+  if (res[0]!=0) res[0][3]=a0;
+  if (res[0]!=0) res[0][4]=a0;
+  if (res[0]!=0) res[0][5]=a0;
+  a1=1.;
+  if (res[0]!=0) res[0][6]=a1;
+  if (res[0]!=0) res[0][7]=a0;
+  if (res[0]!=0) res[0][8]=a0;
+  if (res[0]!=0) res[0][9]=a0;
+  if (res[0]!=0) res[0][10]=a0;
+  if (res[0]!=0) res[0][11]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_dp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f4(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_dp_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_char_coef_dp_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_char_coef_dp_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_char_coef_dp_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_char_coef_dp_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_char_coef_dp_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real linear_dde_k_char_coef_dp_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_char_coef_dp_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_char_coef_dp_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_char_coef_dp_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_char_coef_dp_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_dp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

@@ -13,6 +13,8 @@
 int wright_k_rhs(const double **arg, double **res, int *iw, double *w, int mem);
 int wright_k_jac_u(const double **arg, double **res, int *iw, double *w, int mem);
 int wright_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
+int wright_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
+int wright_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
 
 
 static int wright_rhs(double t, const double *u, const double *ud,
@@ -54,6 +56,33 @@ static int wright_jac_ud(double t, const double *u, const double *ud,
     return wright_k_jac_ud(arg, res, iw, w, 0);
 }
 
+
+static int wright_char_coef(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[2];
+    arg[0] = p;
+    res[0] = out;
+    return wright_k_char_coef(arg, res, iw, w, 0);
+}
+
+static int wright_char_coef_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[2];
+    arg[0] = p;
+    res[0] = out;
+    return wright_k_char_coef_dp(arg, res, iw, w, 0);
+}
+
+
+/* D(lam) = sum_m c_m(lam) exp(-lam sum_k m_k tau_k): 2 terms of degree <= 1 */
+static const int char_powers[2] = { 0, 1 };
+
 static const int delay_index[1] = { 1 };
 static const char *const state_names[1] = { "y" };
 static const char *const param_names[2] = { "a", "T" };
@@ -69,5 +98,8 @@ const dde_model dde_model_wright = {
     1,
     wright_rhs,
     wright_jac_u,
-    wright_jac_ud
+    wright_jac_ud,
+    2, 1, char_powers,
+    wright_char_coef,
+    wright_char_coef_dp
 };
