@@ -95,6 +95,8 @@ T_END = 1000.0
 T_EVAL = np.linspace(900.0, T_END, 20001)
 RTOL_LADDER = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 REF_TOL = dict(rtol=1e-10, atol=1e-12)
+#: Work limit of our runs: dopri5 needs ~1e8 steps at sigma0 = 1e5 (the default is 1e7).
+MAX_STEPS = 200_000_000
 SOLVERS = ("rodas4", "dopri5", "jitcdde", "radau")
 NAMES = {"rodas4": "ours rodas4", "dopri5": "ours dopri5", "jitcdde": "JiTCDDE",
          "radau": "SciPy Radau"}
@@ -170,6 +172,7 @@ def period(t: np.ndarray, x: np.ndarray) -> tuple[float, float, int]:
 
 
 def rel_err(value: float, ref: float) -> float:
+    """``|value - ref| / |ref|`` (infinite when ``value`` is not finite)."""
     return abs(value - ref) / abs(ref) if math.isfinite(value) else math.inf
 
 
@@ -210,7 +213,7 @@ def run_ours(method: str, p: dict, rtol: float, atol: float) -> dict:
     """``codegen.integrate``; the timing covers the whole call."""
     t0 = time.perf_counter()
     r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method=method, rtol=rtol,
-                          atol=atol, t_eval=T_EVAL)
+                          atol=atol, t_eval=T_EVAL, max_steps=MAX_STEPS)
     wall = time.perf_counter() - t0
     ok = r.success and r.y.shape[1] == len(T_EVAL)
     return dict(wall=wall, ok=ok, message=r.message, x=r.y[0] if ok else None,
@@ -469,7 +472,7 @@ static int solve(int reps)
     o.atol = atol;
     o.first_step = 0.0;
     o.max_step = INFINITY;
-    o.max_steps = 10000000;
+    o.max_steps = MAX_STEPS;
     o.method = dde_method_lookup(name);
     o.disc_order = -1;
     o.n_eval = ne;
@@ -535,7 +538,8 @@ class CHarness:
         core = [ROOT / "csrc" / f for f in ("dde_solver.c", "dde_history.c", "dde_linalg.c",
                                             "dde_dopri5.c", "dde_rodas.c")]
         gen = sorted((ROOT / "generated" / MODEL).glob("*.c"))
-        cmd = [gcc, "-O3", "-DNDEBUG", "-g", "-std=gnu99", f"-I{ROOT / 'csrc'}", str(src),
+        cmd = [gcc, "-O3", "-DNDEBUG", "-g", "-std=gnu99", f"-DMAX_STEPS={MAX_STEPS}L",
+               f"-I{ROOT / 'csrc'}", str(src),
                *map(str, core + gen), "-o", str(exe), "-lm"]
         r = subprocess.run(cmd, capture_output=True, text=True)
         if r.returncode != 0:
@@ -683,6 +687,7 @@ def report_kernel_share(runs: list[Run], refs: dict) -> list[dict]:
 
 
 def measure_run(fn, case, sigma0, solver, rtol, atol, repeats, ref) -> Run:
+    """Time ``fn(rtol, atol)`` ``repeats`` times and measure the last run's accuracy."""
     run = Run(case, sigma0, solver, rtol, atol, ok=False)
     for _ in range(repeats):
         try:
@@ -709,6 +714,7 @@ def measure_run(fn, case, sigma0, solver, rtol, atol, repeats, ref) -> Run:
 
 
 def ladder(fn, case, sigma0, solver, repeats, ref, args, log) -> list[Run]:
+    """Runs over :data:`RTOL_LADDER`; marks the cheapest one below the threshold."""
     runs = []
     for rtol in RTOL_LADDER:
         r = measure_run(fn, case, sigma0, solver, rtol, atol_for(rtol, parameters(case, sigma0)),
@@ -724,6 +730,7 @@ def ladder(fn, case, sigma0, solver, repeats, ref, args, log) -> list[Run]:
 
 
 def reference(case: str, sigma0: float) -> dict:
+    """Tight-tolerance ``rodas4`` run: amplitude, period and the late-window states."""
     p = parameters(case, sigma0)
     t0 = time.perf_counter()
     r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method="rodas4",
@@ -737,6 +744,7 @@ def reference(case: str, sigma0: float) -> dict:
 
 
 def cross_check(case: str, ref: dict) -> dict:
+    """``dopri5`` at the reference tolerances, compared with the reference."""
     p = parameters(case, ref["sigma0"])
     r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method="dopri5",
                           t_eval=T_EVAL, **REF_TOL)
@@ -749,12 +757,14 @@ def cross_check(case: str, ref: dict) -> dict:
 
 
 def fmt(v: float, spec: str = ".2e") -> str:
+    """``format(v, spec)``, or ``-`` for a missing or non-finite value."""
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-"
     return format(v, spec)
 
 
 def print_run(r: Run) -> None:
+    """One line of the runs table."""
     status = "ok" if r.ok else "FAIL"
     us = fmt(r.us_per_step, ".2f") if r.solver in ("rodas4", "dopri5") else "-"
     print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} {status:<5} "
@@ -764,6 +774,7 @@ def print_run(r: Run) -> None:
 
 
 def main(argv=None) -> int:
+    """Run the benchmark and print the tables; targets are reported, not asserted."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="skip sigma0 >= 1e4 for JiTCDDE and dopri5; 1 repeat")
@@ -797,8 +808,8 @@ def main(argv=None) -> int:
           f"rtol={REF_TOL['rtol']:g}, atol={REF_TOL['atol']:g}")
     print(f"  rtol ladder {', '.join(f'{r:g}' for r in RTOL_LADDER)}; atol = "
           "rtol * mu_s / sigma0 (rtol on the scale of z)")
-    print(f"  matched accuracy: relative amplitude error < {args.threshold:g}; cheapest such "
-          f"run per solver (marked *)")
+    print(f"  matched accuracy: relative amplitude error < {args.threshold:g}; the cheapest "
+          f"such run of each solver")
     print(f"  repeats: {repeats} (median wall time); JiTCDDE at sigma0 >= 1e4: "
           f"{jitc_repeats_hi}" + ("  [--quick: JiTCDDE and dopri5 only at sigma0 = 1e3]"
                                   if args.quick else ""))
@@ -948,6 +959,7 @@ def main(argv=None) -> int:
 
 
 def _json_default(o):
+    """NumPy scalars and arrays for :func:`json.dumps`."""
     if isinstance(o, (np.floating, np.integer)):
         return o.item()
     if isinstance(o, np.ndarray):

@@ -12,6 +12,9 @@ __all__ = ["main"]
 _COMMANDS = {
     "build": "derive formulas, emit kernels and compile (--check: is generated/ stale?)",
     "simulate": "integrate from the equilibrium plus a perturbation (--json, --out, --plot)",
+    "hopf": "all Hopf points along one parameter (--vary NAME --range LO HI [--json])",
+    "chart": "stability chart in a parameter plane (--x NAME LO HI --y NAME LO HI --out FILE)",
+    "surface": "stability surface in (v_b, Kc, T) (--out FILE)",
 }
 
 
@@ -34,6 +37,9 @@ def main(argv: list[str] | None = None) -> int:
         if cmd == "simulate":
             from .drive.simulate_cli import main as simulate_main
             return simulate_main(rest)
+        if cmd in ("hopf", "chart", "surface"):
+            from .drive import stability_cli
+            return getattr(stability_cli, f"{cmd}_main")(rest)
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -450,6 +450,38 @@ static PyObject *py_char_eval(PyObject *self, PyObject *args)
     return out;
 }
 
+/* char_coef(name, p) -> (nterms, degree, powers, coef bytes) */
+static PyObject *py_char_coef(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *op;
+    if (!PyArg_ParseTuple(args, "sO", &name, &op))
+        return NULL;
+    const dde_model *m = char_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    Py_buffer bp;
+    if (get_doubles(op, &bp, m->np, "params") != 0)
+        return NULL;
+    Py_ssize_t nc = (Py_ssize_t)m->char_nterms * (m->char_degree + 1);
+    PyObject *coef = PyBytes_FromStringAndSize(NULL, nc * (Py_ssize_t)sizeof(double));
+    PyObject *powers = PyTuple_New((Py_ssize_t)m->char_nterms * m->nd);
+    PyObject *out = NULL;
+    if (coef != NULL && powers != NULL) {
+        for (Py_ssize_t i = 0; i < (Py_ssize_t)m->char_nterms * m->nd; ++i)
+            PyTuple_SET_ITEM(powers, i, PyLong_FromLong(m->char_powers[i]));
+        if (m->char_coef((const double *)bp.buf, (double *)PyBytes_AS_STRING(coef)) != 0)
+            PyErr_Format(PyExc_ValueError, "char_coef kernel of %s failed", name);
+        else
+            out = Py_BuildValue("(iiOO)", m->char_nterms, m->char_degree, powers, coef);
+    }
+    Py_XDECREF(coef);
+    Py_XDECREF(powers);
+    PyBuffer_Release(&bp);
+    return out;
+}
+
 /* hopf_newton(name, p, ivary, omega, tol, maxit) -> dict */
 static PyObject *py_hopf_newton(PyObject *self, PyObject *args)
 {
@@ -573,6 +605,8 @@ static PyMethodDef module_methods[] = {
     {"methods", py_methods, METH_NOARGS, "Integration methods: {name: order}."},
     {"char_eval", py_char_eval, METH_VARARGS,
      "char_eval(name, p, lam, with_dp) -> (D, dD/dlam, dD/dp or None)."},
+    {"char_coef", py_char_coef, METH_VARARGS,
+     "char_coef(name, p) -> (nterms, degree, powers, coefficients as bytes)."},
     {"hopf_newton", py_hopf_newton, METH_VARARGS,
      "hopf_newton(name, p, ivary, omega, tol, maxit) -> dict."},
     {"hopf_continue", py_hopf_continue, METH_VARARGS, "Pseudo-arclength continuation of a Hopf curve."},

@@ -1,0 +1,620 @@
+"""Rightmost characteristic roots of the linearisation at an equilibrium.
+
+At the equilibrium ``u*`` the model linearises to::
+
+    u'(t) = A_0 u(t) + sum_k A_k u(t - tau_k),
+
+with ``A_0 = df/du`` and ``A_k = df/du(t - tau_k)`` from the compiled ``jac_u`` and
+``jac_ud`` kernels.  Its characteristic roots are the zeros of
+``det Delta(lam)``, ``Delta(lam) = lam I - A_0 - sum_k A_k exp(-lam tau_k)``.
+
+They are computed in two stages:
+
+1. **Pseudospectral discretisation** of the infinitesimal generator of the
+   solution semigroup on ``C([-tau_max, 0], R^n)`` (Breda, Maset & Vermiglio
+   2005): the generator ``phi -> phi'`` with domain
+   ``phi'(0) = A_0 phi(0) + sum_k A_k phi(-tau_k)`` is collocated at the
+   ``N + 1`` Chebyshev extremal nodes ``theta_j = tau_max (cos(j pi / N) - 1) / 2``.
+   Rows ``j = 1..N`` are the Chebyshev differentiation matrix, the block row
+   ``j = 0`` is the splicing condition with ``phi(-tau_k)`` by barycentric
+   Lagrange interpolation.  The eigenvalues of this ``n (N + 1)`` square
+   matrix (LAPACK ``geev`` through :func:`numpy.linalg.eig`, with balancing)
+   converge spectrally to the rightmost characteristic roots.
+2. **Newton polishing** of each candidate on ``det Delta(lam) = 0`` with the
+   step ``-1 / trace(Delta(lam)^{-1} Delta'(lam))`` (Jacobi's formula),
+   ``Delta'(lam) = I + sum_k tau_k A_k exp(-lam tau_k)``.
+
+References
+----------
+D. Breda, S. Maset, R. Vermiglio, Pseudospectral differencing methods for
+characteristic roots of delay differential equations, SIAM J. Sci. Comput. 27
+(2005) 482-495.
+
+D. Breda, S. Maset, R. Vermiglio, TRACE-DDE: a tool for robust analysis and
+characteristic equations for delay differential equations, in Topics in Time
+Delay Systems, LNCIS 388, Springer 2009, 145-155.
+
+L. N. Trefethen, Spectral Methods in MATLAB, SIAM 2000, ch. 6 (Chebyshev
+differentiation matrix); J.-P. Berrut, L. N. Trefethen, Barycentric Lagrange
+interpolation, SIAM Review 46 (2004) 501-517.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from ..extension import extension_for_model
+from ..model import DDEModel
+from .equilibrium import equilibrium
+
+__all__ = [
+    "N_MAX",
+    "N_MIN",
+    "N_START",
+    "SpectrumInfo",
+    "count_unstable",
+    "linearization",
+    "rightmost_roots",
+]
+
+#: Smallest accepted number of Chebyshev intervals ``N``.
+N_MIN = 4
+#: First ``N`` of the automatic selection.
+N_START = 20
+#: Largest ``N`` of the automatic selection (the matrix has ``n (N_MAX + 1)`` rows).
+N_MAX = 320
+
+# Automatic N: N_START, then x1.5 (rounded to an even integer) up to N_MAX.
+_N_GROWTH = 1.5
+# Two successive N agree when every matched root moved by less than this,
+# relative to max(|lam|, 1/tau_max): polished roots are exact to ~1e-15, raw
+# pseudospectral ones to the discretisation error (spectral in N, but limited
+# by rounding in eig, ~eps * ||A_N||, for stiff models).
+_AGREE_POLISHED = 1e-9
+_AGREE_RAW = 1e-7
+# Newton stops when the step is below this (relative to the root scale) ...
+_NEWTON_TOL = 1e-13
+_NEWTON_MAXITER = 40
+# ... and its result is kept only within this distance (relative to
+# max(|candidate|, 1/tau_max)) of the candidate: otherwise the candidate was
+# spurious or under-resolved and Newton ran to another root.
+_NEAR = 1e-2
+# Polished roots closer than this (relative) are the same root.
+_DUPLICATE = 1e-8
+
+
+@dataclass
+class SpectrumInfo:
+    """Diagnostics of :func:`rightmost_roots`.
+
+    Attributes
+    ----------
+    N : int
+        Number of Chebyshev intervals of the discretisation used (0 when the
+        delayed Jacobians vanish and the roots are the eigenvalues of ``A_0``).
+    tried : list of int
+        Every ``N`` discretised, in order.
+    converged : bool
+        Whether the automatic selection found two successive ``N`` that agree
+        (always true for a fixed ``N`` or a delay-free linearisation).
+    polished : ndarray of bool, shape (m,)
+        Per returned root: Newton converged near the candidate.
+    residual : ndarray, shape (m,)
+        Per returned root: ``|det Delta(lam)| / prod_j ||Delta(lam)[:, j]||_2``
+        of the state-balanced ``Delta`` (see Notes of :func:`rightmost_roots`),
+        in ``[0, 1]`` by Hadamard's inequality (0 at an exact root).
+    equilibrium : ndarray, shape (n,)
+        The equilibrium ``u*``.
+    A0 : ndarray, shape (n, n)
+        ``df/du`` at ``u*``.
+    A : ndarray, shape (nd, n, n)
+        ``df/du(t - tau_k)`` at ``u*``.
+    taus : ndarray, shape (nd,)
+        The delays.
+    """
+
+    N: int
+    tried: list[int]
+    converged: bool
+    polished: np.ndarray
+    residual: np.ndarray
+    equilibrium: np.ndarray
+    A0: np.ndarray
+    A: np.ndarray
+    taus: np.ndarray
+    notes: list[str] = field(default_factory=list)
+
+
+# -- linearisation ------------------------------------------------------------------------------
+
+def _as_model(model: str | DDEModel) -> DDEModel:
+    if isinstance(model, DDEModel):
+        return model
+    if not isinstance(model, str):
+        raise ValueError(f"model must be a DDEModel or a model name, got {type(model).__name__}")
+    from ..models import get_model
+    return get_model(model)
+
+
+def linearization(model: str | DDEModel, params: Mapping[str, float] | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Equilibrium and Jacobians of the linearised DDE.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+        A compiled model (built-in name or ``DDEModel``).
+    params : mapping, optional
+        Overrides of the default parameters, by name.
+
+    Returns
+    -------
+    u : ndarray, shape (n,)
+        The equilibrium ``u*``.
+    A0 : ndarray, shape (n, n)
+        ``df/du`` at ``(u*, u*, ..., u*)``.
+    A : ndarray, shape (nd, n, n)
+        ``A[k] = df/du(t - tau_k)`` for the ``nd`` delays, in ``model.delays`` order.
+    taus : ndarray, shape (nd,)
+        The delay values.
+
+    Raises
+    ------
+    ValueError
+        For invalid parameters (naming them), non-autonomous models, a failed
+        equilibrium Newton, or non-finite Jacobians.
+    """
+    m = _as_model(model)
+    if not m.autonomous:
+        raise ValueError(f"model {m.name} is not autonomous: its linearisation has no constant "
+                         "characteristic equation")
+    vals = m.resolve(params, scope="equilibrium")
+    u = equilibrium(m, vals)
+    n, nd = m.n, len(m.delays)
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    ext = extension_for_model(m.name)
+    ud = np.ascontiguousarray(np.tile(u, nd))
+    A0 = np.frombuffer(ext.kernel(m.name, "jac_u", 0.0, u, ud, p), dtype=float).reshape(n, n).copy()
+    if nd:
+        A = np.frombuffer(ext.kernel(m.name, "jac_ud", 0.0, u, ud, p),
+                          dtype=float).reshape(nd, n, n).copy()
+    else:
+        A = np.zeros((0, n, n))
+    if not (np.all(np.isfinite(A0)) and np.all(np.isfinite(A))):
+        raise ValueError(f"the Jacobians of model {m.name} at the equilibrium {list(u)} are not finite")
+    taus = np.array([vals[d] for d in m.delays], dtype=float)
+    return u, A0, A, taus
+
+
+# -- discretisation -------------------------------------------------------------------------------
+
+def _balance(A0: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``S^{-1} A_0 S`` and ``S^{-1} A_k S`` with ``S`` diagonal (powers of 2) balancing ``|A_0| + sum |A_k|``.
+
+    A similarity of the state space: the characteristic roots are unchanged,
+    but the pseudospectral matrix, whose differentiation blocks hide the
+    state scales from LAPACK's own balancing, becomes well scaled.  For LuGre
+    friction at ``sigma0 = 1e5`` (``|A_0| ~ 5e6``) this takes the error of the
+    raw rightmost roots from ~1e-8 to ~1e-12.
+    """
+    _, (s, _) = scipy.linalg.matrix_balance(np.abs(A0) + np.abs(A).sum(axis=0), permute=False,
+                                            separate=True)
+    ratio = s[None, :] / s[:, None]
+    return A0 * ratio, A * ratio[None, :, :]
+
+
+def _cheb_nodes(N: int) -> np.ndarray:
+    """Chebyshev extremal nodes ``x_j = cos(j pi / N)``, ``j = 0..N`` (from 1 down to -1)."""
+    # sin form: symmetric to the last bit (Trefethen, Spectral Methods in MATLAB, cheb.m note)
+    return np.sin(np.pi * (N - 2.0 * np.arange(N + 1)) / (2.0 * N))
+
+
+def _cheb_diff(x: np.ndarray) -> np.ndarray:
+    """Differentiation matrix on the Chebyshev extremal nodes ``x`` (shape (N+1, N+1)).
+
+    ``D_ij = (c_i / c_j) (-1)^(i+j) / (x_i - x_j)`` for ``i != j`` with
+    ``c_0 = c_N = 2``, ``c_j = 1`` otherwise; the diagonal by the negative row
+    sum (exact differentiation of constants, better rounding).
+    """
+    N = len(x) - 1
+    c = np.ones(N + 1)
+    c[0] = c[-1] = 2.0
+    c *= (-1.0) ** np.arange(N + 1)
+    dx = x[:, None] - x[None, :] + np.eye(N + 1)
+    D = np.outer(c, 1.0 / c) / dx
+    D -= np.diag(D.sum(axis=1))
+    return D
+
+
+def _bary_row(x: np.ndarray, s: float) -> np.ndarray:
+    """Lagrange basis ``l_j(s)`` on the Chebyshev extremal nodes (barycentric formula)."""
+    N = len(x) - 1
+    diff = s - x
+    hit = np.flatnonzero(diff == 0.0)
+    if hit.size:
+        row = np.zeros(N + 1)
+        row[hit[0]] = 1.0
+        return row
+    w = (-1.0) ** np.arange(N + 1)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    t = w / diff
+    return t / t.sum()
+
+
+def generator_matrix(A0: np.ndarray, A: np.ndarray, taus: np.ndarray, N: int) -> np.ndarray:
+    """Pseudospectral approximation of the infinitesimal generator.
+
+    Parameters
+    ----------
+    A0 : ndarray, shape (n, n)
+    A : ndarray, shape (nd, n, n)
+    taus : ndarray, shape (nd,)
+        Delays, ``> 0``.
+    N : int
+        Number of Chebyshev intervals on ``[-tau_max, 0]``.
+
+    Returns
+    -------
+    ndarray, shape (n (N + 1), n (N + 1))
+        Block ``(i, j)`` (``n x n``) acts on ``phi(theta_j)``; block row 0 is the
+        splicing condition ``A_0 phi(0) + sum_k A_k phi(-tau_k)``, block rows
+        ``1..N`` the derivative ``phi'(theta_i)``.
+    """
+    n = A0.shape[0]
+    tmax = float(np.max(taus))
+    x = _cheb_nodes(N)
+    D = _cheb_diff(x) * (2.0 / tmax)          # d/dtheta, theta = tmax (x - 1) / 2
+    M = np.kron(D, np.eye(n))
+    top = np.zeros((n, n * (N + 1)))
+    top[:, :n] = A0
+    for Ak, tk in zip(A, taus):
+        xk = 2.0 * (-tk) / tmax + 1.0
+        ell = _bary_row(x, -1.0 if tk == tmax else xk)
+        top += np.kron(ell[None, :], Ak)
+    M[:n, :] = top
+    return M
+
+
+# -- characteristic matrix and Newton ---------------------------------------------------------------
+
+def _delta(lam: complex, A0: np.ndarray, A: np.ndarray, taus: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """``Delta(lam)`` and ``Delta'(lam)``, shape (n, n) each (``A`` without zero blocks)."""
+    n = A0.shape[0]
+    eye = np.eye(n)
+    if not len(taus):
+        return lam * eye - A0, eye
+    with np.errstate(over="ignore", invalid="ignore"):
+        e = np.exp(-lam * taus)
+        S = np.tensordot(e, A, axes=1)
+        dS = np.tensordot(e * taus, A, axes=1)
+    return lam * eye - A0 - S, eye + dS
+
+
+def _residual(lam: complex, A0, A, taus) -> float:
+    """``|det Delta| / prod ||columns||`` (Hadamard-normalised determinant, in [0, 1])."""
+    Dl, _ = _delta(lam, A0, A, taus)
+    if not np.all(np.isfinite(Dl)):
+        return math.nan
+    cn = np.linalg.norm(Dl, axis=0)
+    if np.any(cn == 0.0):
+        return 0.0
+    sign, logdet = np.linalg.slogdet(Dl)      # stays in range for stiff models
+    if sign == 0:
+        return 0.0
+    return float(np.exp(logdet - np.sum(np.log(cn))))
+
+
+def _newton(lam0: complex, A0, A, taus, scale: float, radius: float = math.inf
+            ) -> tuple[complex, bool]:
+    """Newton on ``det Delta(lam) = 0`` from ``lam0``: ``(root, converged)``.
+
+    The step is ``-det / det' = -1 / trace(Delta^{-1} Delta')``; a real start
+    stays real.  Gives up when an iterate leaves the disc ``|lam - lam0| <= radius``.
+    """
+    lam = complex(lam0)
+    real = lam.imag == 0.0
+    for _ in range(_NEWTON_MAXITER):
+        Dl, dD = _delta(lam, A0, A, taus)
+        if not (np.all(np.isfinite(Dl)) and np.all(np.isfinite(dD))):
+            return lam, False
+        try:
+            tr = np.trace(np.linalg.solve(Dl, dD))
+        except np.linalg.LinAlgError:
+            return lam, True                 # Delta singular: lam is a root to working precision
+        if not np.isfinite(tr) or tr == 0:
+            return lam, False
+        step = -1.0 / tr
+        if real:
+            step = complex(step.real, 0.0)
+        lam = lam + step
+        if not np.isfinite(lam) or abs(lam - lam0) > radius:
+            return lam, False
+        if abs(step) <= _NEWTON_TOL * max(abs(lam), scale):
+            return lam, True
+    return lam, False
+
+
+# -- roots ------------------------------------------------------------------------------------------
+
+def _order(roots: np.ndarray) -> np.ndarray:
+    """Sort by decreasing real part; of a conjugate pair the one with Im > 0 first."""
+    return np.lexsort((-roots.imag, -roots.real))
+
+
+def _with_conjugates(roots: list[complex]) -> np.ndarray:
+    out = [r for q in roots for r in ((q, q.conjugate()) if q.imag > 0 else (q,))]
+    a = np.array(out, dtype=complex)
+    return a[_order(a)]
+
+
+def _polish_candidates(cands: np.ndarray, k: int, A0, A, taus, scale: float) -> np.ndarray:
+    """Newton-polished roots from the candidates (sorted by decreasing real part).
+
+    Upper-half-plane candidates are polished in turn; a result is kept when
+    Newton converged within ``_NEAR max(|c|, scale)`` of the candidate ``c`` and
+    is not a duplicate.  The scan stops once ``k`` roots (with conjugates) are
+    known and no later candidate can polish to the right of the ``k``-th.
+    Returns the roots with their conjugates, sorted.
+    """
+    found: list[complex] = []
+    kth = -math.inf
+    for c in cands:
+        if c.imag < 0:
+            continue
+        rad = _NEAR * max(abs(c), scale)
+        if c.real + rad < kth:
+            break
+        r, ok = _newton(c, A0, A, taus, scale, radius=2.0 * rad)
+        if not ok or abs(r - c) > rad:
+            continue
+        if abs(r.imag) <= _DUPLICATE * max(abs(r), scale):
+            r = complex(r.real, 0.0)
+        if any(abs(r - q) <= _DUPLICATE * max(abs(r), scale) for q in found):
+            continue
+        found.append(r)
+        allr = _with_conjugates(found)
+        if len(allr) >= k:
+            kth = allr[k - 1].real
+    return _with_conjugates(found)
+
+
+def _matched(ev: np.ndarray, prev: np.ndarray, tol: float, scale: float) -> np.ndarray:
+    """The eigenvalues of ``ev`` with one of ``prev`` within ``tol max(|lam|, scale)``."""
+    if not len(prev):
+        return ev[:0]
+    d = np.abs(ev[:, None] - prev[None, :]).min(axis=1)
+    return ev[d <= tol * np.maximum(np.abs(ev), scale)]
+
+
+def _take(roots: np.ndarray, k: int) -> int:
+    """How many of the sorted ``roots`` to return: ``k``, or ``k + 1`` to keep a pair whole."""
+    m = min(k, len(roots))
+    if 0 < m < len(roots) and roots[m - 1].imag > 0 and roots[m] == roots[m - 1].conjugate():
+        m += 1
+    return m
+
+
+def _agree(a: np.ndarray, b: np.ndarray, tol: float, scale: float) -> bool:
+    if len(a) != len(b):
+        return False
+    return bool(np.all(np.abs(a - b) <= tol * np.maximum(np.abs(a), scale)))
+
+
+def _check_int(v, name: str, lo: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
+    return int(v)
+
+
+def _n_sequence(n_start: int) -> list[int]:
+    seq = [n_start]
+    while seq[-1] < N_MAX:
+        nxt = int(2 * math.ceil(_N_GROWTH * seq[-1] / 2))
+        seq.append(min(nxt, N_MAX))
+    return seq
+
+
+def rightmost_roots(model: str | DDEModel, params: Mapping[str, float] | None = None, k: int = 6, *,
+                    N: int | None = None, polish: bool = True, return_info: bool = False
+                    ) -> np.ndarray | tuple[np.ndarray, SpectrumInfo]:
+    """The ``k`` rightmost characteristic roots of the linearisation at the equilibrium.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+        A compiled model (built-in name or ``DDEModel``).
+    params : mapping, optional
+        Overrides of the default parameters, by name.
+    k : int
+        Number of roots wanted, ``>= 1``.
+    N : int, optional
+        Number of Chebyshev intervals on ``[-tau_max, 0]`` (``>= N_MIN``).  By
+        default it is chosen automatically: ``N = N_START = 20, 30, 46, 70, ...``
+        (x1.5, even) up to ``N_MAX = 320``, stopping at the first ``N`` whose
+        returned roots agree with those of the previous ``N`` (same number,
+        each within ``1e-9 max(|lam|, 1/tau_max)`` when polished, ``1e-7`` when
+        not) and, with ``polish``, are all polished.  If ``N_MAX`` is reached
+        without agreement a ``RuntimeWarning`` is issued and the last result
+        returned (``info.converged`` is false).
+    polish : bool
+        Refine each candidate by Newton's method on ``det Delta(lam) = 0``.  A
+        polished value is kept only when Newton converged within
+        ``1e-2 max(|candidate|, 1/tau_max)`` of the candidate; candidates that
+        fail (spurious or under-resolved eigenvalues of the discretisation)
+        are discarded, and roots equal to ``1e-8`` relative are merged.
+    return_info : bool
+        Also return a :class:`SpectrumInfo`.
+
+    Returns
+    -------
+    roots : ndarray of complex, shape (m,)
+        Sorted by decreasing real part, the member with ``Im > 0`` of a
+        conjugate pair first.  ``m = k``, or ``k + 1`` when the ``k``-th root's
+        conjugate would be cut off (pairs are kept whole).  Real roots have
+        zero imaginary part, and pairs are exact conjugates.  A multiple root
+        is listed once.  When the delayed Jacobians vanish (e.g. ``Kc = 0`` for
+        the friction oscillator) or the model has no delay, the characteristic
+        function is a polynomial with exactly ``n`` roots, the eigenvalues of
+        ``A_0`` (computed directly, then polished): ``m = min(k, n)``.
+    info : SpectrumInfo
+        Only with ``return_info=True``.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: ``k < 1``, ``N < N_MIN`` or not an integer,
+        ``k`` larger than the discretisation's ``n (N + 1)`` eigenvalues,
+        unknown or non-finite parameters (see :meth:`DDEModel.resolve`), no
+        equilibrium, non-autonomous models.
+
+    Notes
+    -----
+    The discretised spectrum approximates the characteristic roots of modulus
+    up to about ``N / tau_max``; far-left roots of stiff models (the bristle
+    mode of LuGre friction near ``-sigma0 v_b / g(v_b)``) are not resolved by
+    the discretisation but, being far left, do not affect the rightmost ones.
+    The state space is first balanced by a diagonal similarity (powers of 2)
+    of ``|A_0| + sum |A_k|``, which leaves the roots unchanged and keeps the
+    discretisation accurate for stiff models (``sigma0 = 1e5`` gives
+    ``|A_0| ~ 5e6``).  Only delays with a nonzero ``A_k`` enter (they set
+    ``tau_max``).  A delay much smaller than ``tau_max`` needs a larger ``N``
+    to resolve ``phi(-tau_k)``.
+
+    References
+    ----------
+    D. Breda, S. Maset, R. Vermiglio, SIAM J. Sci. Comput. 27 (2005) 482-495.
+    """
+    k = _check_int(k, "k", 1)
+    if N is not None:
+        N = _check_int(N, "N", N_MIN)
+    if not isinstance(polish, bool):
+        raise ValueError(f"polish must be a bool, got {polish!r}")
+    m = _as_model(model)
+    u, A0, A, taus = linearization(m, params)
+    n = m.n
+    # only delays with a nonzero Jacobian enter the linearisation (and set the interval)
+    live = [i for i in range(len(taus)) if np.any(A[i] != 0.0)]
+    Ad, td = A[live], taus[live]
+    B0, Bd = _balance(A0, Ad)
+    scale = 1.0 / float(np.max(td)) if len(td) else (1.0 / float(np.max(taus)) if len(taus) else 1.0)
+    notes: list[str] = []
+    tried: list[int] = []
+    converged = True
+
+    if not len(td):
+        ev = np.linalg.eigvals(B0)
+        ev = ev[_order(ev)]
+        roots, flags = ev, np.zeros(len(ev), dtype=bool)
+        if polish:
+            pol = _polish_candidates(ev, n, B0, Bd, td, scale)
+            if len(pol) == len(ev):
+                roots, flags = pol, np.ones(len(ev), dtype=bool)
+            else:
+                notes.append("a multiple eigenvalue of A0 or a failed Newton: eigenvalues unpolished")
+        used = 0
+    else:
+        if N is not None:
+            if k > n * (N + 1):
+                raise ValueError(f"N={N} gives only {n * (N + 1)} eigenvalues, fewer than k={k}")
+            seq = [N]
+        else:
+            seq = [s for s in _n_sequence(N_START) if n * (s + 1) >= k]
+            if not seq:
+                raise ValueError(f"k={k} exceeds the {n * (N_MAX + 1)} eigenvalues of the largest "
+                                 f"discretisation (N_MAX={N_MAX})")
+            converged = False
+        prev: np.ndarray | None = None
+        for Ni in seq:
+            ev = np.linalg.eigvals(generator_matrix(B0, Bd, td, Ni))
+            ev = ev[_order(ev)]
+            tried.append(Ni)
+            if N is not None:
+                roots = _polish_candidates(ev, k, B0, Bd, td, scale) if polish else ev
+                break
+            if polish:
+                roots = _polish_candidates(ev, k, B0, Bd, td, scale)
+                cur = roots[:_take(roots, k)]
+                if prev is not None and len(cur) >= k and _agree(cur, prev, _AGREE_POLISHED, scale):
+                    converged = True
+                    break
+                prev = cur
+            else:
+                # raw eigenvalues: trust those reproduced by the previous N
+                roots = _matched(ev, prev, _AGREE_RAW, scale) if prev is not None else ev[:0]
+                if len(roots) >= k:
+                    converged = True
+                    break
+                prev = ev
+        used = tried[-1]
+        flags = np.full(len(roots), polish, dtype=bool)
+        if not converged:
+            warnings.warn(f"rightmost_roots: the {k} rightmost roots of {m.name} did not settle up to "
+                          f"N={used}; returning the {min(k, len(roots))} found at N={used}",
+                          RuntimeWarning, stacklevel=2)
+    mm = _take(roots, k)
+    roots, flags = roots[:mm], flags[:mm]
+    if not return_info:
+        return roots
+    res = np.array([_residual(r, B0, Bd, td) for r in roots])
+    info = SpectrumInfo(N=used, tried=tried, converged=converged, polished=flags, residual=res,
+                        equilibrium=u, A0=A0, A=A, taus=taus, notes=notes)
+    return roots, info
+
+
+def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = None, *,
+                   tol: float = 1e-10, **kw) -> int:
+    """Number of characteristic roots with positive real part.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+    params : mapping, optional
+        Overrides of the default parameters, by name.
+    tol : float
+        A root counts as unstable when ``Re lam > tol * max(|lam|, 1/tau_max)``:
+        roots on the imaginary axis to within the polishing accuracy (a Hopf
+        or fold point exactly) count as **stable** (not unstable).
+    **kw
+        Passed to :func:`rightmost_roots` (``N``, ``polish``); ``k`` defaults
+        to 6 and is doubled until the rightmost root not counted has
+        ``Re <= 0`` (so every unstable root is counted).
+
+    Returns
+    -------
+    int
+        Roots with ``Re > 0`` counted by multiplicity of their appearance
+        (conjugate pairs count 2; a multiple root counts once, see
+        :func:`rightmost_roots`).
+
+    Raises
+    ------
+    ValueError
+        As :func:`rightmost_roots`, and for ``tol`` not finite or negative.
+    """
+    try:
+        tol = float(tol)
+    except (TypeError, ValueError):
+        raise ValueError(f"tol must be a number, got {tol!r}") from None
+    if not math.isfinite(tol) or tol < 0:
+        raise ValueError(f"tol must be finite and >= 0, got {tol!r}")
+    if "return_info" in kw:
+        raise ValueError("return_info is not an argument of count_unstable")
+    k = _check_int(kw.pop("k", 6), "k", 1)
+    m = _as_model(model)
+    taus = [float(v) for d, v in m.resolve(params).items() if d in m.delays]
+    scale = 1.0 / max(taus) if taus else 1.0
+    while True:
+        roots = rightmost_roots(m, params, k, **kw)
+        unstable = roots.real > tol * np.maximum(np.abs(roots), scale)
+        cnt = int(np.count_nonzero(unstable))
+        if cnt < len(roots) or len(roots) < k or k >= 4096:
+            return cnt
+        k *= 2

@@ -1,0 +1,132 @@
+"""Linear stability: Hopf points, curves and closed forms against independent computations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from codegen.drive.spectrum import count_unstable, rightmost_roots
+from codegen.drive.stability import (
+    delay_switches,
+    gain_delay_curves,
+    hopf_curves,
+    hopf_points,
+    stability_chart,
+)
+from codegen.extension import load_extension
+from codegen.models import get_model
+
+EXT = load_extension()
+
+
+def test_wright_hopf_at_pi_over_2():
+    (h,) = hopf_points("wright", None, "a", (0.5, 6.0))
+    assert h.value == pytest.approx(math.pi / 2, abs=1e-12)
+    assert h.omega == pytest.approx(math.pi / 2, abs=1e-12)
+    assert h.crossing == "+"
+
+
+@pytest.mark.parametrize("params", [{"Kc": 0.0}, {"Kc": 0.5, "T": 1.0}, {"Kc": 1.2, "T": 2.5}])
+@pytest.mark.parametrize("model", ["friction_lugre", "friction_lugre_vdamp", "friction_stribeck"])
+def test_hopf_points_agree_with_pseudospectral_roots(model, params):
+    """At each Newton Hopf point the rightmost pair is ±i omega (1e-8), and the count of
+    unstable roots changes by 2 across it in the direction reported."""
+    pts = hopf_points(model, params, "v_b", (0.05, 2.0))
+    assert pts, "the friction oscillator has Hopf points in v_b for these controls"
+    for h in pts:
+        roots = rightmost_roots(model, h.params, 4)
+        assert np.min(np.abs(roots - 1j * h.omega)) < 1e-8 * max(1, h.omega)
+        d = 1e-4 * max(1, h.value)
+        below = count_unstable(model, dict(h.params, v_b=h.value - d))
+        above = count_unstable(model, dict(h.params, v_b=h.value + d))
+        assert above - below == (2 if h.crossing == "+" else -2)
+
+
+def test_uncontrolled_flagship_is_stable_above_its_upper_hopf_point():
+    pts = hopf_points("friction_lugre", {"Kc": 0.0}, "v_b", (0.05, 3.0))
+    assert [h.crossing for h in pts] == ["+", "-"]
+    assert count_unstable("friction_lugre", {"Kc": 0.0, "v_b": pts[-1].value + 0.05}) == 0
+    assert count_unstable("friction_lugre", {"Kc": 0.0, "v_b": 0.5 * (pts[0].value + pts[1].value)}) == 2
+
+
+@pytest.mark.parametrize("model", ["wright", "delayed_duffing", "friction_lugre", "linear_dde"])
+def test_delay_switches_match_hopf_points_in_T(model):
+    params = {"a": 1.0} if model in ("wright", "linear_dde") else (
+        {"Kc": 0.8, "v_b": 0.4} if model.startswith("friction") else {"k": 0.4})
+    exact = delay_switches(model, params, T_max=12.0)
+    found = hopf_points(model, params, "T", (0.05, 12.0))
+    assert len(exact) == len(found) > 0
+    for a, b in zip(exact, found):
+        assert a.value == pytest.approx(b.value, rel=1e-10)
+        assert a.omega == pytest.approx(b.omega, rel=1e-10)
+        assert a.crossing == b.crossing
+
+
+def test_wright_delay_switch_is_classic():
+    (first, *_), = [delay_switches("wright", {"a": 1.0}, T_max=10.0)]
+    assert first.value == pytest.approx(math.pi / 2) and first.omega == pytest.approx(1.0)
+
+
+@pytest.fixture(scope="module")
+def kc_t_curves():
+    return hopf_curves("friction_lugre", {"v_b": 0.4}, ("Kc", 0.0, 3.0), ("T", 0.05, 10.0))
+
+
+def test_continuation_points_are_hopf_points(kc_t_curves):
+    m = get_model("friction_lugre")
+    base = m.resolve({"v_b": 0.4})
+    assert len(kc_t_curves) >= 2
+    for c in kc_t_curves:
+        for k in range(1, len(c.x) - 1, 5):   # interior points are corrector-accurate
+            p = np.array(m.param_vector(dict(base, Kc=c.x[k], T=c.y[k])))
+            D, Dl, _ = EXT.char_eval(m.name, p, 1j * c.omega[k], False)
+            assert abs(D) <= 1e-9 * abs(Dl) * max(1, c.omega[k])
+
+
+def test_closed_form_matches_continuation(kc_t_curves):
+    """The (Kc, T) curves from W(omega) in closed form against continuation: 1e-8."""
+    base = {"v_b": 0.4}
+    for c in kc_t_curves:
+        inner = slice(1, len(c.x) - 1)
+        w = c.omega[inner]
+        closed = gain_delay_curves("friction_lugre", base, w, branches=6)
+        err = np.min([np.hypot(cf.x - c.x[inner], cf.y - c.y[inner]) for cf in closed], axis=0)
+        assert np.nanmax(err) < 1e-8
+
+
+def test_chart_labels_agree_with_pseudospectral_counts():
+    ch = stability_chart("friction_lugre", {"v_b": 0.4}, ("Kc", 0.0, 3.0), ("T", 0.3, 8.0), labels=6)
+    rng = np.random.default_rng(7)
+    for _ in range(6):
+        i, j = rng.integers(0, 6, size=2)
+        n = count_unstable("friction_lugre", {"v_b": 0.4, "Kc": ch.gx[i], "T": ch.gy[j]})
+        assert ch.unstable[j, i] == n
+    assert 0 in ch.unstable and 2 in ch.unstable
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: hopf_points("friction_lugre", None, "v_b", (1.0, 1.0)), "hi > lo"),
+    (lambda: hopf_points("friction_lugre", None, "v_b", (2.0, 1.0)), "hi > lo"),
+    (lambda: hopf_points("friction_lugre", None, "vb", (0.1, 1.0)), "no parameter 'vb'"),
+    (lambda: hopf_points("friction_lugre", None, "v_b", (0.1, np.inf)), "finite"),
+    (lambda: hopf_points("friction_lugre", None, "v_b", (-1.0, 1.0)), "v_b must be > 0"),
+    (lambda: hopf_curves("friction_lugre", None, ("Kc", 0, 1), ("Kc", 0, 2)), "different parameters"),
+    (lambda: hopf_curves("friction_lugre", None, ("Kc", 0, 1), ("Tau", 0, 2)), "no parameter 'Tau'"),
+    (lambda: hopf_curves("friction_lugre", None, ("Kc", 1, 0), ("T", 0.1, 2)), "hi > lo"),
+    (lambda: hopf_points("friction_lugre", {"Kc": np.nan}, "v_b", (0.1, 1.0)), "Kc must be finite"),
+])
+def test_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_continuation_reports_where_it_stopped():
+    m = get_model("friction_lugre")
+    (h,) = [q for q in hopf_points(m, {"v_b": 0.4, "T": 1.0}, "Kc", (0.0, 3.0))][:1]
+    p = np.array(m.param_vector(h.params))
+    r = EXT.hopf_continue(m.name, p, m.param_names.index("Kc"), m.param_names.index("T"),
+                          (0.0, 3.0, 0.05, 10.0), h.omega, 1, (0.01, 1e-7, 0.03), 1e-12, 8, 5)
+    assert r["status"] == 3 and "buffer full" in r["message"]
+    assert len(np.frombuffer(r["x"])) == 5
