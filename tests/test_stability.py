@@ -130,3 +130,34 @@ def test_continuation_reports_where_it_stopped():
                           (0.0, 3.0, 0.05, 10.0), h.omega, 1, (0.01, 1e-7, 0.03), 1e-12, 8, 5)
     assert r["status"] == 3 and "buffer full" in r["message"]
     assert len(np.frombuffer(r["x"])) == 5
+
+
+def _cli(args, cwd):
+    import subprocess
+    import sys
+    return subprocess.run([sys.executable, "-m", "codegen", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_hopf_cli_json(tmp_path):
+    import json
+    r = _cli(["hopf", "--vary", "v_b", "--range", "0.05", "3", "--set", "Kc=0.5", "--set", "T=1", "--json"],
+             tmp_path)
+    assert r.returncode == 0, r.stderr
+    pts = json.loads(r.stdout)["hopf_points"]
+    api = hopf_points("friction_lugre", {"Kc": 0.5, "T": 1.0}, "v_b", (0.05, 3.0))
+    assert [(p["param"], p["crossing"]) for p in pts] == [("v_b", h.crossing) for h in api]
+    assert [p["value"] for p in pts] == pytest.approx([h.value for h in api], rel=1e-12)
+
+
+def test_chart_and_surface_cli_write_files(tmp_path):
+    import json
+    r = _cli(["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--set", "v_b=0.4",
+              "--labels", "8", "--out", "chart.png"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    js = json.loads((tmp_path / "chart.json").read_text())
+    assert js["x"] == "Kc" and len(js["curves"]) >= 2 and (tmp_path / "chart.png").stat().st_size > 1000
+    r = _cli(["surface", "--out", "surface.png"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "surface.png").stat().st_size > 1000
+    bad = _cli(["chart", "--x", "Kc", "0", "3", "--y", "Kc", "0", "1"], tmp_path)
+    assert bad.returncode == 2 and "different parameters" in bad.stderr

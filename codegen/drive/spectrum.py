@@ -292,9 +292,9 @@ def _delta(lam: complex, A0: np.ndarray, A: np.ndarray, taus: np.ndarray
     if not len(taus):
         return lam * eye - A0, eye
     with np.errstate(over="ignore", invalid="ignore"):
-        e = np.exp(-lam * taus)
-        S = np.tensordot(e, A, axes=1)
-        dS = np.tensordot(e * taus, A, axes=1)
+        e = np.exp(-lam * taus)[:, None, None]
+        S = (e * A).sum(axis=0)
+        dS = (e * taus[:, None, None] * A).sum(axis=0)
     return lam * eye - A0 - S, eye + dS
 
 

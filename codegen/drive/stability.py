@@ -14,8 +14,8 @@ Introduction to Numerical Continuation Methods, SIAM 2003 (pseudo-arclength).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -167,7 +167,8 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     crossing polynomial ``|P(iw)|^2 - |Q(iw)|^2``; along each branch ``w_i(q)``
     the phase ``psi_i(q) = angle(-P/Q e^{i w T})`` vanishes exactly at the Hopf
     points.  Where ``Q = 0`` (no delayed feedback, e.g. ``Kc = 0``) the branches
-    are the roots of ``P`` in the upper half-plane and ``psi_i`` their real parts.  Sign changes of ``psi_i`` that are not ``±pi`` wraps bracket them,
+    are the roots of ``P`` in the upper half-plane and ``psi_i`` their real
+    parts.  Sign changes of ``psi_i`` that are not ``±pi`` wraps bracket them,
     and Newton on ``D(i w; q) = 0`` (in C) locates each to ``tol``.
 
     Guarantee: a grid interval is bisected (up to 12 times) until along every
@@ -360,7 +361,7 @@ def _near(curves: list[HopfCurve], x: float, y: float, Lx: float, Ly: float, tol
 
 def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None,
                 x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
-                lines: int = 8, h: float = 0.01, hmax: float = 0.03, tol: float = 1e-12,
+                lines: int = 5, h: float = 0.01, hmax: float = 0.03, tol: float = 1e-12,
                 maxpts: int = 20000) -> list[HopfCurve]:
     """Hopf curves in the plane of two parameters, by pseudo-arclength continuation in C.
 
@@ -393,10 +394,10 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     Lx, Ly = xhi - xlo, yhi - ylo
     seeds: list[tuple[float, float, float]] = []
     for xv in np.linspace(xlo, xhi, lines):
-        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=120):
+        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=60):
             seeds.append((xv, hp.value, hp.omega))
     for yv in np.linspace(ylo, yhi, lines):
-        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=120):
+        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=60):
             seeds.append((hp.value, yv, hp.omega))
     curves: list[HopfCurve] = []
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
@@ -475,6 +476,19 @@ def _clean(a: np.ndarray) -> list:
     return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
 
 
+def _row_crossings(curves: list[HopfCurve], yv: float) -> list[tuple[float, float]]:
+    """Points ``(x, omega)`` where the polylines cross the horizontal line ``y = yv``."""
+    out = []
+    for c in curves:
+        d = c.y - yv
+        k = np.nonzero((d[:-1] * d[1:] <= 0) & (d[:-1] != d[1:]))[0]
+        for i in k:
+            s = d[i] / (d[i] - d[i + 1])
+            out.append((float(c.x[i] + s * (c.x[i + 1] - c.x[i])),
+                        float(c.omega[i] + s * (c.omega[i + 1] - c.omega[i]))))
+    return out
+
+
 def _reference_count(ext, m: DDEModel, vals: dict) -> int:
     """Unstable roots at one point: exact polynomial roots when there is no delayed term."""
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
@@ -494,8 +508,9 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     Labels are exact counts, not samples of a brute-force spectrum: along each
     grid row (fixed ``y``) the count at ``x = lo`` is computed once (from the
     roots of ``P`` when the delayed term vanishes there, as at ``Kc = 0``; else
-    from the pseudospectral rightmost roots), then updated by ``±2`` at each
-    Hopf point of the row (:func:`hopf_points`, with its crossing direction).
+    from the pseudospectral rightmost roots), then updated by ``±2`` where the
+    row crosses a Hopf curve (the crossing polished by Newton, its direction
+    the sign of ``Re dlam/dx``).
     Real roots crossing at ``lam = 0`` are not tracked (they do not occur at a
     sliding equilibrium of the friction oscillator, where ``D(0) != 0``).
     """
@@ -505,15 +520,26 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
         raise ValueError(f"labels must be an integer >= 2, got {labels!r}")
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m.name)
+    ix = m.param_names.index(x[0])
+    iy = m.param_names.index(y[0])
     gx = np.linspace(float(x[1]), float(x[2]), labels)
     gy = np.linspace(float(y[1]), float(y[2]), labels)
     cnt = np.zeros((labels, labels))
+    base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     for j, yv in enumerate(gy):
         row = dict(vals, **{y[0]: yv})
         ref = _reference_count(ext, m, dict(row, **{x[0]: gx[0]}))
-        hps = hopf_points(m, row, x[0], (gx[0], gx[-1]), grid=120)
-        for i, xv in enumerate(gx):
-            cnt[j, i] = ref + sum(2 if h.crossing == "+" else -2 for h in hps if gx[0] < h.value <= xv)
+        steps = np.zeros(labels)
+        for xc, wc in _row_crossings(curves, yv):
+            p = base.copy()
+            p[ix], p[iy] = xc, yv
+            r = ext.hopf_newton(m.name, p, ix, wc, 1e-13, 20)  # polish onto the row
+            if r["status"] == 0:
+                xc, wc = r["value"], r["omega"]
+                p[ix] = xc
+            d = _direction(ext, m.name, p, wc, ix)
+            steps[gx >= xc] += 2 if d > 0 else -2
+        cnt[j] = ref + steps
     return StabilityChart(x[0], y[0], curves, gx, gy, cnt)
 
 
