@@ -21,7 +21,13 @@ from scipy.special import lambertw
 
 import codegen
 from codegen.drive.equilibrium import equilibrium
-from codegen.drive.spectrum import N_MIN, count_unstable, rightmost_roots
+from codegen.drive.spectrum import (
+    N_MIN,
+    count_unstable,
+    crossing_direction,
+    generator_matrix,
+    rightmost_roots,
+)
 from codegen.extension import extension_for_model
 from codegen.models import get_model
 
@@ -189,6 +195,70 @@ def test_friction_stability_change_by_bisection():
     # dRe/dv_b ~ -0.16: 1e-3 away the pair is 1.6e-4 off the axis, far above the tolerance
     assert count_unstable("friction_lugre", {**base, "v_b": v_c - 1e-3}) == 2
     assert count_unstable("friction_lugre", {**base, "v_b": v_c + 1e-3}) == 0
+    # the pair leaves the right half-plane as v_b grows; compare with a secant of the
+    # bisection function (step 1e-4: O(h^2) curvature error ~1e-6 relative)
+    speed = crossing_direction("friction_lugre", {**base, "v_b": v_c}, "v_b", crit[0].imag)
+    secant = (re_rightmost(v_c + 1e-4) - re_rightmost(v_c - 1e-4)) / 2e-4
+    assert speed < 0
+    assert abs(speed - secant) <= 1e-4 * abs(secant)
+
+
+def test_wright_crossing_direction():
+    # lam + a e^{-lam T} = 0 differentiated at lam = i pi/2, a = pi/2, T = 1:
+    # dlam/da = (pi/2 + i) / (1 + pi^2/4), dlam/dT = (pi^2/4)(1 - i pi/2) / (1 + pi^2/4)
+    # central differences with h = 1e-6: error ~1e-10
+    q = 1 + math.pi**2 / 4
+    p = {"a": math.pi / 2}
+    assert abs(crossing_direction("wright", p, "a", math.pi / 2) - math.pi / 2 / q) < 1e-8
+    assert abs(crossing_direction("wright", p, "T", math.pi / 2) - math.pi**2 / 4 / q) < 1e-8
+    with pytest.raises(ValueError, match="vary"):
+        crossing_direction("wright", p, "nope", math.pi / 2)
+    with pytest.raises(ValueError, match="omega"):
+        crossing_direction("wright", p, "a", -1.0)
+    with pytest.raises(ValueError, match="no characteristic root"):
+        crossing_direction("wright", p, "a", 4.0)
+
+
+def test_count_doubles_k():
+    # Hopf points of Wright's equation at a = pi/2 + 2 pi j: a = 9 has two unstable pairs,
+    # more than k = 2 asks for
+    assert count_unstable("wright", {"a": 9.0}, k=2) == 4
+    assert count_unstable("wright", {"a": 9.0}) == 4
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_generator_two_delays(seed):
+    """y' = -a1 y(t - 1) - a2 y(t - tau2): the interpolated delay row (tau2 < tau_max)."""
+    rng = np.random.default_rng(seed)
+    a1, a2, tau2 = rng.uniform(0.3, 2.0), rng.uniform(0.3, 2.0), rng.uniform(0.2, 0.9)
+    M = generator_matrix(np.zeros((1, 1)), np.array([[[-a1]], [[-a2]]]), np.array([1.0, tau2]), 60)
+    ev = np.linalg.eigvals(M)
+    ev = ev[np.argsort(-ev.real)][:6]
+    for lam in ev:
+        terms = np.array([lam, a1 * np.exp(-lam), a2 * np.exp(-lam * tau2)])
+        # relative residual of the characteristic equation; spectral accuracy at N = 60
+        # for |lam| <~ 20 gives ~1e-13 (measured), 1e-9 is a safe bound
+        assert abs(terms.sum()) <= 1e-9 * np.abs(terms).sum(), lam
+
+
+@pytest.mark.parametrize("omega", [0.5, 0.8, 1.2, 2.0])
+def test_delayed_duffing_closed_form_hopf(omega):
+    """At the closed-form Hopf point (k(omega), T(omega)) i omega is a characteristic root."""
+    zeta = 0.05
+    c = omega**2 - 1 - 2j * zeta * omega               # = k e^{-i omega T}
+    params = {"zeta": zeta, "k": abs(c), "T": (-np.angle(c) % (2 * np.pi)) / omega}
+    roots = rightmost_roots("delayed_duffing", params, k=4)
+    assert np.min(np.abs(roots - 1j * omega)) <= POLISHED_RTOL * omega
+    assert np.min(np.abs(roots + 1j * omega)) <= POLISHED_RTOL * omega
+
+
+def test_automatic_n_rule():
+    roots, info = rightmost_roots("friction_lugre", {"Kc": 0.5}, return_info=True)
+    assert info.tried[0] == 20 and info.N == info.tried[-1] and info.converged
+    assert np.all(info.residual < 1e-14)      # backward error of polished roots, ~eps
+    # a fixed N at or above the selected one gives the same polished roots
+    same = rightmost_roots("friction_lugre", {"Kc": 0.5}, N=2 * info.N)
+    np.testing.assert_allclose(same, roots, rtol=1e-12)
 
 
 # -- (e) growth rates from simulations -----------------------------------------------------------------
@@ -266,6 +336,15 @@ def test_bad_input(kwargs, match):
     params = kw.pop("params", None)
     with pytest.raises(ValueError, match=match):
         rightmost_roots("wright", params, **kw)
+
+
+def test_bad_input_generator():
+    with pytest.raises(ValueError, match="taus"):
+        generator_matrix(np.zeros((1, 1)), np.zeros((1, 1, 1)), np.array([0.0]), 10)
+    with pytest.raises(ValueError, match="shape"):
+        generator_matrix(np.zeros((2, 2)), np.zeros((1, 1, 1)), np.array([1.0]), 10)
+    with pytest.raises(ValueError, match="N must"):
+        generator_matrix(np.zeros((1, 1)), np.zeros((1, 1, 1)), np.array([1.0]), 2)
 
 
 def test_bad_input_count_and_model():

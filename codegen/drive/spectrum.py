@@ -18,8 +18,10 @@ They are computed in two stages:
    Rows ``j = 1..N`` are the Chebyshev differentiation matrix, the block row
    ``j = 0`` is the splicing condition with ``phi(-tau_k)`` by barycentric
    Lagrange interpolation.  The eigenvalues of this ``n (N + 1)`` square
-   matrix (LAPACK ``geev`` through :func:`numpy.linalg.eig`, with balancing)
-   converge spectrally to the rightmost characteristic roots.
+   matrix (LAPACK ``geev`` through :func:`numpy.linalg.eigvals`) converge
+   spectrally to the rightmost characteristic roots.  The state space is
+   first balanced by a diagonal similarity, for stiff models.  ``N`` grows
+   from 20 by x1.5 until the rightmost roots agree for two successive ``N``.
 2. **Newton polishing** of each candidate on ``det Delta(lam) = 0`` with the
    step ``-1 / trace(Delta(lam)^{-1} Delta'(lam))`` (Jacobi's formula),
    ``Delta'(lam) = I + sum_k tau_k A_k exp(-lam tau_k)``.
@@ -59,6 +61,8 @@ __all__ = [
     "N_START",
     "SpectrumInfo",
     "count_unstable",
+    "crossing_direction",
+    "generator_matrix",
     "linearization",
     "rightmost_roots",
 ]
@@ -106,9 +110,11 @@ class SpectrumInfo:
     polished : ndarray of bool, shape (m,)
         Per returned root: Newton converged near the candidate.
     residual : ndarray, shape (m,)
-        Per returned root: ``|det Delta(lam)| / prod_j ||Delta(lam)[:, j]||_2``
-        of the state-balanced ``Delta`` (see Notes of :func:`rightmost_roots`),
-        in ``[0, 1]`` by Hadamard's inequality (0 at an exact root).
+        Per returned root, the relative backward error
+        ``sigma_min(Delta(lam)) / (|lam| + ||A_0|| + sum_k ||A_k|| |exp(-lam tau_k)|)``
+        (2-norms, state-balanced matrices, see Notes of :func:`rightmost_roots`):
+        ``lam`` is an exact root for Jacobians perturbed by this relative amount
+        (Tisseur, Linear Algebra Appl. 309 (2000) 339-361).  ~1e-16 when polished.
     equilibrium : ndarray, shape (n,)
         The equilibrium ``u*``.
     A0 : ndarray, shape (n, n)
@@ -117,6 +123,8 @@ class SpectrumInfo:
         ``df/du(t - tau_k)`` at ``u*``.
     taus : ndarray, shape (nd,)
         The delays.
+    notes : list of str
+        Remarks on fallbacks taken.
     """
 
     N: int
@@ -195,7 +203,7 @@ def linearization(model: str | DDEModel, params: Mapping[str, float] | None = No
 # -- discretisation -------------------------------------------------------------------------------
 
 def _balance(A0: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``S^{-1} A_0 S`` and ``S^{-1} A_k S`` with ``S`` diagonal (powers of 2) balancing ``|A_0| + sum |A_k|``.
+    """``S^{-1} A_0 S`` and ``S^{-1} A_k S``, ``S`` diagonal (powers of 2) balancing ``|A_0| + sum |A_k|``.
 
     A similarity of the state space: the characteristic roots are unchanged,
     but the pseudospectral matrix, whose differentiation blocks hide the
@@ -254,11 +262,13 @@ def generator_matrix(A0: np.ndarray, A: np.ndarray, taus: np.ndarray, N: int) ->
     Parameters
     ----------
     A0 : ndarray, shape (n, n)
+        Jacobian with respect to ``u(t)``.
     A : ndarray, shape (nd, n, n)
+        Jacobians with respect to ``u(t - tau_k)``.
     taus : ndarray, shape (nd,)
-        Delays, ``> 0``.
+        Delays, ``> 0``, ``nd >= 1``.
     N : int
-        Number of Chebyshev intervals on ``[-tau_max, 0]``.
+        Number of Chebyshev intervals on ``[-tau_max, 0]``, ``>= N_MIN``.
 
     Returns
     -------
@@ -267,7 +277,16 @@ def generator_matrix(A0: np.ndarray, A: np.ndarray, taus: np.ndarray, N: int) ->
         splicing condition ``A_0 phi(0) + sum_k A_k phi(-tau_k)``, block rows
         ``1..N`` the derivative ``phi'(theta_i)``.
     """
-    n = A0.shape[0]
+    A0 = np.asarray(A0, dtype=float)
+    A = np.asarray(A, dtype=float)
+    taus = np.asarray(taus, dtype=float)
+    n = A0.shape[0] if A0.ndim == 2 else -1
+    if A0.shape != (n, n) or A.shape != (len(taus), n, n) or taus.ndim != 1:
+        raise ValueError(f"A0 must have shape (n, n), A shape (nd, n, n) and taus shape (nd,); got "
+                         f"{A0.shape}, {A.shape}, {taus.shape}")
+    if not len(taus) or not np.all(np.isfinite(taus)) or np.any(taus <= 0):
+        raise ValueError(f"taus must be non-empty, finite and > 0, got {taus}")
+    N = _check_int(N, "N", N_MIN)
     tmax = float(np.max(taus))
     x = _cheb_nodes(N)
     D = _cheb_diff(x) * (2.0 / tmax)          # d/dtheta, theta = tmax (x - 1) / 2
@@ -299,17 +318,16 @@ def _delta(lam: complex, A0: np.ndarray, A: np.ndarray, taus: np.ndarray
 
 
 def _residual(lam: complex, A0, A, taus) -> float:
-    """``|det Delta| / prod ||columns||`` (Hadamard-normalised determinant, in [0, 1])."""
+    """Backward error ``sigma_min(Delta) / (|lam| + ||A_0|| + sum ||A_k|| |exp(-lam tau_k)|)``."""
     Dl, _ = _delta(lam, A0, A, taus)
     if not np.all(np.isfinite(Dl)):
         return math.nan
-    cn = np.linalg.norm(Dl, axis=0)
-    if np.any(cn == 0.0):
-        return 0.0
-    sign, logdet = np.linalg.slogdet(Dl)      # stays in range for stiff models
-    if sign == 0:
-        return 0.0
-    return float(np.exp(logdet - np.sum(np.log(cn))))
+    with np.errstate(over="ignore"):
+        scale = abs(lam) + np.linalg.norm(A0, 2) + sum(
+            np.linalg.norm(Ak, 2) * abs(np.exp(-lam * tk)) for Ak, tk in zip(A, taus))
+    if not np.isfinite(scale) or scale == 0:
+        return math.nan
+    return float(np.linalg.svd(Dl, compute_uv=False)[-1] / scale)
 
 
 def _newton(lam0: complex, A0, A, taus, scale: float, radius: float = math.inf
@@ -377,6 +395,8 @@ def _polish_candidates(cands: np.ndarray, k: int, A0, A, taus, scale: float) -> 
             continue
         if abs(r.imag) <= _DUPLICATE * max(abs(r), scale):
             r = complex(r.real, 0.0)
+        elif r.imag < 0:
+            r = r.conjugate()                # crossed the axis: its conjugate is the same pair
         if any(abs(r - q) <= _DUPLICATE * max(abs(r), scale) for q in found):
             continue
         found.append(r)
@@ -436,20 +456,33 @@ def rightmost_roots(model: str | DDEModel, params: Mapping[str, float] | None = 
     k : int
         Number of roots wanted, ``>= 1``.
     N : int, optional
-        Number of Chebyshev intervals on ``[-tau_max, 0]`` (``>= N_MIN``).  By
-        default it is chosen automatically: ``N = N_START = 20, 30, 46, 70, ...``
-        (x1.5, even) up to ``N_MAX = 320``, stopping at the first ``N`` whose
-        returned roots agree with those of the previous ``N`` (same number,
-        each within ``1e-9 max(|lam|, 1/tau_max)`` when polished, ``1e-7`` when
-        not) and, with ``polish``, are all polished.  If ``N_MAX`` is reached
-        without agreement a ``RuntimeWarning`` is issued and the last result
-        returned (``info.converged`` is false).
+        Number of Chebyshev intervals on ``[-tau_max, 0]`` (``>= N_MIN = 4``).
+        By default it is chosen automatically from ``N_START = 20`` growing by
+        x1.5 (even): ``N = 20, 30, 46, 70, 106, 160, 240, 320 = N_MAX``:
+
+        * with ``polish``: stop at the first ``N`` whose ``k`` rightmost polished
+          roots agree with those of the previous ``N`` (same number, each
+          within ``1e-9 max(|lam|, 1/tau_max)``); typically ``N = 30``;
+        * without: an eigenvalue of the discretisation is accepted when the
+          previous ``N`` has one within ``1e-7 max(|lam|, 1/tau_max)``; stop at
+          the first ``N`` with ``k`` accepted.
+
+        If ``N_MAX`` is reached first, a ``RuntimeWarning`` is issued and the
+        roots found at ``N_MAX`` are returned (``info.converged`` is false).
+        With a given ``N`` and ``polish=False`` the ``k`` rightmost eigenvalues
+        of that discretisation are returned unfiltered: they may include
+        spurious ones of large modulus.
     polish : bool
         Refine each candidate by Newton's method on ``det Delta(lam) = 0``.  A
         polished value is kept only when Newton converged within
         ``1e-2 max(|candidate|, 1/tau_max)`` of the candidate; candidates that
         fail (spurious or under-resolved eigenvalues of the discretisation)
         are discarded, and roots equal to ``1e-8`` relative are merged.
+        Without polishing, the eigenvalues of the discretisation are returned;
+        besides being less accurate (~1e-12 relative for the examples of the
+        tests), they may include pseudo-eigenvalues that are no roots, e.g.
+        the eigenvalue of ``A_0`` of a fast non-delayed component (the LuGre
+        bristle mode) which persists under refinement.
     return_info : bool
         Also return a :class:`SpectrumInfo`.
 
@@ -478,9 +511,16 @@ def rightmost_roots(model: str | DDEModel, params: Mapping[str, float] | None = 
     Notes
     -----
     The discretised spectrum approximates the characteristic roots of modulus
-    up to about ``N / tau_max``; far-left roots of stiff models (the bristle
-    mode of LuGre friction near ``-sigma0 v_b / g(v_b)``) are not resolved by
-    the discretisation but, being far left, do not affect the rightmost ones.
+    up to about ``N / tau_max``, with an error decaying faster than any power
+    of ``1/N``.  The eigenvalue of a fast component (the LuGre bristle mode
+    near ``-sigma0 v_b / g(v_b)``) is far left and does not disturb the
+    rightmost roots; with delayed feedback it is not a characteristic root
+    (``det Delta`` is dominated by ``exp(-lam tau)`` there) and polishing
+    discards it.  Roots with ``Re(lam) tau_max << -1`` are ill-conditioned
+    in the discretisation (the eigenfunction ``exp(lam theta)`` spans many
+    orders of magnitude), so asking for many roots of a weakly delayed
+    system (say ``Kc = 1e-9``, whose third root has ``Re ~ -29``) may not
+    settle before ``N_MAX``.
     The state space is first balanced by a diagonal similarity (powers of 2)
     of ``|A_0| + sum |A_k|``, which leaves the roots unchanged and keeps the
     discretisation accurate for stiff models (``sigma0 = 1e5`` gives
@@ -579,9 +619,11 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
     params : mapping, optional
         Overrides of the default parameters, by name.
     tol : float
-        A root counts as unstable when ``Re lam > tol * max(|lam|, 1/tau_max)``:
-        roots on the imaginary axis to within the polishing accuracy (a Hopf
-        or fold point exactly) count as **stable** (not unstable).
+        A root counts as unstable when ``Re lam > tol * max(|lam|, 1/tau_max)``.
+        Roots on the imaginary axis to within this tolerance (exactly at a
+        Hopf or fold point the polished root has ``|Re| ~ 1e-16 |lam|``) are
+        **not** counted: the count is that of the open right half-plane, and
+        jumps only once the parameter is past the critical value.
     **kw
         Passed to :func:`rightmost_roots` (``N``, ``polish``); ``k`` defaults
         to 6 and is doubled until the rightmost root not counted has
@@ -590,9 +632,8 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
     Returns
     -------
     int
-        Roots with ``Re > 0`` counted by multiplicity of their appearance
-        (conjugate pairs count 2; a multiple root counts once, see
-        :func:`rightmost_roots`).
+        Unstable roots, each conjugate member counted (a pair counts 2); a
+        multiple root counts once (see :func:`rightmost_roots`).
 
     Raises
     ------
@@ -609,12 +650,84 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         raise ValueError("return_info is not an argument of count_unstable")
     k = _check_int(kw.pop("k", 6), "k", 1)
     m = _as_model(model)
-    taus = [float(v) for d, v in m.resolve(params).items() if d in m.delays]
-    scale = 1.0 / max(taus) if taus else 1.0
     while True:
-        roots = rightmost_roots(m, params, k, **kw)
+        roots, info = rightmost_roots(m, params, k, return_info=True, **kw)
+        live = [t for Ak, t in zip(info.A, info.taus) if np.any(Ak != 0.0)]
+        scale = 1.0 / max(live) if live else 1.0
         unstable = roots.real > tol * np.maximum(np.abs(roots), scale)
         cnt = int(np.count_nonzero(unstable))
         if cnt < len(roots) or len(roots) < k or k >= 4096:
             return cnt
         k *= 2
+
+
+def _root_near(m: DDEModel, params: Mapping[str, float], lam0: complex) -> complex:
+    """The characteristic root Newton finds from ``lam0`` (within ``_NEAR`` of it)."""
+    _, A0, A, taus = linearization(m, params)
+    live = [i for i in range(len(taus)) if np.any(A[i] != 0.0)]
+    B0, Bd = _balance(A0, A[live])
+    td = taus[live]
+    scale = 1.0 / float(np.max(td)) if len(td) else 1.0
+    rad = _NEAR * max(abs(lam0), scale)
+    r, ok = _newton(lam0, B0, Bd, td, scale, radius=2.0 * rad)
+    if not ok or abs(r - lam0) > rad:
+        raise ValueError(f"no characteristic root of {m.name} found near {lam0:.6g}")
+    return r
+
+
+def crossing_direction(model: str | DDEModel, params: Mapping[str, float] | None, vary: str,
+                       omega: float, *, rel_step: float = 1e-6) -> float:
+    """Speed ``d Re(lam) / d p`` of the root near ``i omega`` as parameter ``vary`` increases.
+
+    At a Hopf point (``lam = i omega``, ``omega > 0``) or a fold (``omega = 0``)
+    the sign is the crossing direction: positive when the root moves into the
+    right half-plane as ``vary`` increases (the transversality condition holds
+    when it is nonzero).
+
+    Parameters
+    ----------
+    model : str or DDEModel
+    params : mapping or None
+        Parameter values at (or near) the crossing, by name.
+    vary : str
+        The parameter varied (a delay is allowed).
+    omega : float
+        ``Im`` of the crossing root, ``>= 0``; Newton starts from ``i omega`` and
+        must converge within ``1e-2 max(omega, 1/tau_max)`` of it.
+    rel_step : float
+        Central difference step ``h = rel_step max(1, |p|)``: the root is
+        continued by Newton to ``p +- h`` (truncation ``O(h^2)``, rounding
+        ``O(eps / h)``, so ~1e-10 absolute with the default).
+
+    Returns
+    -------
+    float
+        ``d Re(lam) / d vary``.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: ``vary`` not a parameter, ``omega`` negative or
+        not finite, ``rel_step`` not in ``(0, 0.1]``, invalid parameters (also
+        at ``p +- h``), or no root near ``i omega``.
+    """
+    m = _as_model(model)
+    vals = m.resolve(params, scope="equilibrium")
+    if not isinstance(vary, str) or vary not in m.param_names:
+        raise ValueError(f"vary must be a parameter of {m.name} ({', '.join(m.param_names)}), "
+                         f"got {vary!r}")
+    try:
+        omega = float(omega)
+        rel_step = float(rel_step)
+    except (TypeError, ValueError):
+        raise ValueError("omega and rel_step must be numbers") from None
+    if not math.isfinite(omega) or omega < 0:
+        raise ValueError(f"omega must be finite and >= 0, got {omega!r}")
+    if not (0 < rel_step <= 0.1):
+        raise ValueError(f"rel_step must be in (0, 0.1], got {rel_step!r}")
+    lam0 = _root_near(m, vals, complex(0.0, omega))
+    p0 = vals[vary]
+    h = rel_step * max(1.0, abs(p0))
+    lp = _root_near(m, {**vals, vary: p0 + h}, lam0)
+    lm = _root_near(m, {**vals, vary: p0 - h}, lam0)
+    return float((lp.real - lm.real) / (2.0 * h))
