@@ -46,8 +46,8 @@ Usage
         [--jitc-repeats N] [--threshold EPS] [--json PATH]
 
 ``--quick`` skips ``sigma0 >= 1e4`` for JiTCDDE and ``dopri5`` and runs every
-configuration once.  The full run takes about a quarter of an hour, most of it
-in JiTCDDE and ``dopri5`` at ``sigma0 = 1e5``.
+configuration once (about half a minute).  The full run takes 15-20 minutes,
+most of it in JiTCDDE and ``dopri5`` at ``sigma0 = 1e5``.
 
 Notes
 -----
@@ -663,14 +663,13 @@ def report_kernel_share(runs: list[Run], refs: dict) -> list[dict]:
             row["callgrind"] = cg
             c_us = 1e6 * c["wall"] / r.steps if c else math.nan
             wrap = 1.0 - c["wall"] / r.wall if c else math.nan
+            lu = row["linalg_share"] if r.solver == "rodas4" else math.nan
             cgv = cg or {}
             print(f"  {r.case:<4} {r.sigma0:<7.0e} {NAMES[r.solver]:<12} {r.rtol:<7.0e} "
-                  f"{r.steps:>8} {r.us_per_step:>8.2f} {fmt(c_us, '.2f'):>8} "
-                  f"{fmt(100 * wrap, '.1f'):>7}% {100 * row['kernel_share']:>8.1f}% "
-                  f"{100 * row['linalg_share']:>6.1f}% "
-                  f"{fmt(100 * cgv.get('kernels', math.nan), '.1f'):>7}% "
-                  f"{fmt(100 * cgv.get('linalg', math.nan), '.1f'):>5}% "
-                  f"{fmt(100 * cgv.get('history', math.nan), '.1f'):>7}%")
+                  f"{r.steps:>8} {r.us_per_step:>8.2f} {fmt(c_us, '.2f'):>8} {pct(wrap):>8} "
+                  f"{pct(row['kernel_share']):>9} {pct(lu):>7} "
+                  f"{pct(cgv.get('kernels')):>8} {pct(cgv.get('linalg')):>6} "
+                  f"{pct(cgv.get('history')):>8}")
     print("  us/step: Python wall / accepted steps; C us/st: dde_solve called from C "
           "(median of 5);")
     print("  wrapper: share of the Python wall outside dde_solve (argument checks, "
@@ -761,6 +760,11 @@ def fmt(v: float, spec: str = ".2e") -> str:
     if v is None or (isinstance(v, float) and not math.isfinite(v)):
         return "-"
     return format(v, spec)
+
+
+def pct(v: float | None) -> str:
+    """``v`` as a percentage, or ``-``."""
+    return "-" if v is None or not math.isfinite(v) else f"{100 * v:.1f}%"
 
 
 def print_run(r: Run) -> None:
@@ -945,8 +949,7 @@ def main(argv=None) -> int:
                         threshold=args.threshold, cheap=args.cheap,
                         rtol_ladder=RTOL_LADDER, atol="rtol * mu_s / sigma0", ref_tol=REF_TOL,
                         t_end=T_END, window=[900.0, T_END], samples=len(T_EVAL),
-                        cases={k: parameters(k, 1e3) | {"label": v["label"]}
-                               for k, v in CASES.items()}),
+                        base=BASE, cases=CASES, sigma0=SIGMA0, sigma1="sqrt(sigma0)"),
             reference=[{k: v for k, v in ref.items() if k != "y"} for ref in refs.values()],
             cross_check=checks,
             jitcdde_compile={f"{s0:g}": j.compile_time for s0, j in jitc.items()},

@@ -26,13 +26,16 @@ GENERATED = REPO_ROOT / "generated"
 def _model_files(name: str | DDEModel) -> dict[str, str]:
     from .derive.formulas import linear_formulas
     from .derive.linear import derive_linear
+    from .derive.mms import derive_mms
+    from .derive.formulas import mms_formulas
     from .emit.formulas import formula_files
     from .emit.kernels import kernel_files
 
     model = get_model(name)
     la = derive_linear(model, gain=model.control_gain)
-    files = formula_files(model, linear_formulas(model, la))
-    files.update(kernel_files(model, la))
+    mms = derive_mms(model, la) if la.equilibrium.values is not None and model.n <= 5 else None
+    files = formula_files(model, linear_formulas(model, la) + (mms_formulas(model, mms) if mms else []))
+    files.update(kernel_files(model, la, mms))
     return files
 
 

@@ -28,6 +28,14 @@ typedef int (*dde_kernel)(double t, const double *u, const double *ud,
 /* Parameter-only kernels (characteristic-function coefficients). */
 typedef int (*dde_pkernel)(const double *p, double *out);
 
+/* Kernels at a Hopf frequency (MMS coefficients). */
+typedef int (*dde_wkernel)(const double *p, double omega, double *out);
+
+/* Directional derivatives of f in the stacked X = (u, ud): q holds the
+ * directions one after another (nx = n*(1+nd) each). */
+typedef int (*dde_dkernel)(const double *u, const double *ud, const double *p,
+                           const double *q, double *out);
+
 typedef struct dde_model {
     const char *name;
     int n;                       /* number of states */
@@ -53,6 +61,13 @@ typedef struct dde_model {
     const int *char_powers;
     dde_pkernel char_coef;
     dde_pkernel char_coef_dp;
+    /* MMS slow-flow coefficients at a Hopf point (NULL when not derived):
+     * out[2l], out[2l+1] = Re, Im alpha for parameter l; out[2np], out[2np+1]
+     * = Re, Im beta, with phi normalised to phi_1 = 1. */
+    dde_wkernel mms;
+    /* second and third directional derivatives of f: out[n] */
+    dde_dkernel d2;
+    dde_dkernel d3;
 } dde_model;
 
 #ifdef __cplusplus

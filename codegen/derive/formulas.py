@@ -69,3 +69,58 @@ def linear_formulas(model: DDEModel, la: LinearAnalysis | None = None) -> list[F
 
 #: Symbols that appear in formulas besides the model's own.
 EXTRA_SYMBOLS = {LAM: r"\lambda", OMEGA: r"\omega", KIDX: "k"}
+
+
+def mms_formulas(model: DDEModel, mms) -> list[Formula]:
+    """Formula files of the method of multiple scales (codegen.derive.mms)."""
+    n = mms.n
+    phi, psi = sp.Matrix(mms.phi), sp.Matrix(mms.psi)
+    den = (psi.T * mms.Dprime * phi)[0, 0]
+    A, r, th, delta = sp.symbols("A r theta delta")
+    alpha_s, beta_s = sp.symbols("alpha beta")
+    out = [
+        Formula("mms_tensor_B", "nonzero second derivatives B_i_j_k = d2 f_i / dX_j dX_k at u* "
+                "(X = u, then u(t - T_k); j <= k)",
+                sp.Tuple(*[sp.Eq(mms.Bsym[k], v) for k, v in mms.B.items()])),
+        Formula("mms_tensor_C", "nonzero third derivatives C_i_j_k_l at u* (j <= k <= l)",
+                sp.Tuple(*[sp.Eq(mms.Csym[k], v) for k, v in mms.C.items()])),
+        Formula("mms_order1", "order eps: Delta(i omega) phi = 0, x1 = A phi e^{i omega t} + c.c.; "
+                "zeta_k = exp(-i omega T_k)", mms.Delta_iw),
+        Formula("mms_phi_psi", "phi = first column, psi = first row of adj Delta(i omega); "
+                "phi scaled to phi_1 = 1 (columns: phi, psi)",
+                sp.ImmutableMatrix([[_cofactor(mms.Delta_iw, 0, i), _cofactor(mms.Delta_iw, i, 0)]
+                                    for i in range(n)])),
+        Formula("mms_order2_h20", "order eps^2, second harmonic: Delta(2 i omega) h20 = F (this F)",
+                sp.ImmutableMatrix(mms.F2_20)),
+        Formula("mms_order2_h11", "order eps^2, mean: Delta(0) h11 = F (this F)",
+                sp.ImmutableMatrix(mms.F2_11)),
+        Formula("mms_order3_N", "order eps^3: coefficient N of A^2 conj(A) e^{i omega t} (secular)",
+                sp.ImmutableMatrix(mms.N)),
+        Formula("mms_Dprime", "Delta'(i omega) = I + sum_k T_k A_k zeta_k (slow-time derivative terms)",
+                mms.Dprime),
+        Formula("mms_alpha", "alpha for each parameter mu (rows in parameter order): "
+                "psi (-d Delta/d mu) phi / (psi Delta' phi)",
+                sp.ImmutableMatrix([(psi.T * mms.dDelta[p.name] * phi)[0, 0] / den for p in model.params])),
+        Formula("mms_beta", "beta = psi N / (psi Delta'(i omega) phi)",
+                (psi.T * sp.Matrix(mms.N))[0, 0] / den),
+        Formula("mms_slow_flow", "slow flow: A' = (alpha delta + beta |A|^2) A; polar form",
+                sp.Tuple(sp.Eq(sp.Symbol("dA/dt2"), (alpha_s * delta + beta_s * A * sp.conjugate(A)) * A),
+                         sp.Eq(sp.Symbol("dr/dt2"), sp.re(alpha_s) * delta * r + sp.re(beta_s) * r**3),
+                         sp.Eq(sp.Symbol("dtheta/dt2"), sp.im(alpha_s) * delta + sp.im(beta_s) * r**2))),
+    ]
+    return out
+
+
+def _det(M: sp.Matrix) -> sp.Expr:
+    """Laplace expansion without any simplification (SymPy's det tests entries for zero,
+    which is very slow on these exponential-laden entries)."""
+    if M.rows == 0:
+        return sp.Integer(1)
+    if M.rows == 1:
+        return M[0, 0]
+    return sp.Add(*[(-1) ** j * M[0, j] * _det(M.minor_submatrix(0, j)) for j in range(M.cols)
+                    if M[0, j] != 0])
+
+
+def _cofactor(M: sp.Matrix, i: int, j: int) -> sp.Expr:
+    return (-1) ** (i + j) * _det(M.minor_submatrix(i, j))

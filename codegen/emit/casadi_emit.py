@@ -159,7 +159,8 @@ def char_coefficients(model: DDEModel, la) -> tuple[CharInfo, list[sp.Expr]]:
     return CharInfo(len(terms), degree, powers), flat
 
 
-def model_kernels(model: DDEModel, prefix: str, la=None) -> tuple[str, list[Kernel], CharInfo | None]:
+def model_kernels(model: DDEModel, prefix: str, la=None, mms=None
+                  ) -> tuple[str, list[Kernel], CharInfo | None]:
     """C source of the CasADi kernels of ``model`` and their descriptions.
 
     Kernel signature (CasADi): inputs ``(t, u[n], ud[nd*n], p[np])``; outputs
@@ -204,6 +205,19 @@ def model_kernels(model: DDEModel, prefix: str, la=None) -> tuple[str, list[Kern
             cg.add(fn)
             kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()),
                                   int(fn.sz_w())))
+    from .mms_emit import derivative_functions, mms_functions
+    X = ca.vertcat(u, ud)
+    d2, d3, q = derivative_functions(f, X, n * (1 + nd))
+    for role, expr, ins in (("d2", d2, [u, ud, p, q[0], q[1]]), ("d3", d3, [u, ud, p, q[0], q[1], q[2]])):
+        fn = ca.Function(f"{prefix}{role}", ins, [expr])
+        cg.add(fn)
+        kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()), int(fn.sz_w())))
+    if mms is not None:
+        w = ca.SX.sym("omega")
+        out = mms_functions(model, mms, lambda e: sympy_to_casadi(e, symbols, memo), p, w)
+        fn = ca.Function(f"{prefix}mms", [p, w], [out])
+        cg.add(fn)
+        kernels.append(Kernel("mms", f"{prefix}mms", int(out.numel()), int(fn.sz_iw()), int(fn.sz_w())))
     return _deterministic(cg.dump()), kernels, info
 
 

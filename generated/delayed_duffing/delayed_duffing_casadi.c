@@ -25,11 +25,15 @@
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
+#define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -57,6 +61,7 @@ static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
 static const casadi_int casadi_s3[3] = {6, 1, 1};
 static const casadi_int casadi_s4[3] = {24, 1, 1};
+static const casadi_int casadi_s5[3] = {10, 1, 1};
 
 /* delayed_duffing_k_rhs:(i0,i1[2],i2[2],i3[4])->(o0[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -536,6 +541,410 @@ CASADI_SYMBOL_EXPORT int delayed_duffing_k_char_coef_dp_work(casadi_int *sz_arg,
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_char_coef_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* delayed_duffing_k_d2:(i0[2],i1[2],i2[4],i3[4],i4[4])->(o0[2]) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[2]? arg[2][2] : 0;
+  a1=arg[0]? arg[0][0] : 0;
+  a2=(2.*a1);
+  a3=arg[3]? arg[3][0] : 0;
+  a2=(a2*a3);
+  a4=arg[4]? arg[4][0] : 0;
+  a2=(a2*a4);
+  a5=(2.*a4);
+  a5=(a3*a5);
+  a5=(a1*a5);
+  a2=(a2+a5);
+  a1=(2.*a1);
+  a1=(a1*a4);
+  a3=(a3*a1);
+  a2=(a2+a3);
+  a0=(a0*a2);
+  a0=(-a0);
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_d2_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_d2_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_d2_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_d2_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_d2_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real delayed_duffing_k_d2_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_d2_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_d2_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_d2_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s2;
+    case 4: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_d2_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* delayed_duffing_k_d3:(i0[2],i1[2],i2[4],i3[4],i4[4],i5[4])->(o0[2]) */
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  a0=arg[2]? arg[2][2] : 0;
+  a1=arg[4]? arg[4][0] : 0;
+  a2=arg[3]? arg[3][0] : 0;
+  a3=arg[5]? arg[5][0] : 0;
+  a4=(2.*a3);
+  a4=(a2*a4);
+  a4=(a1*a4);
+  a5=(2.*a1);
+  a5=(a2*a5);
+  a5=(a5*a3);
+  a4=(a4+a5);
+  a3=(2.*a3);
+  a1=(a1*a3);
+  a2=(a2*a1);
+  a4=(a4+a2);
+  a0=(a0*a4);
+  a0=(-a0);
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_d3_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_d3_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_d3_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_d3_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_d3_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real delayed_duffing_k_d3_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_d3_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    case 5: return "i5";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_d3_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_d3_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s2;
+    case 4: return casadi_s2;
+    case 5: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_d3_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* delayed_duffing_k_mms:(i0[4],i1)->(o0[10]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=-2.;
+  a01=arg[1]? arg[1][0] : 0;
+  a02=arg[0]? arg[0][3] : 0;
+  a03=(a01*a02);
+  a03=sin(a03);
+  a04=arg[0]? arg[0][1] : 0;
+  a05=(a03*a04);
+  a06=(a05*a01);
+  a07=1.;
+  a08=(a01*a02);
+  a08=cos(a08);
+  a09=(a08*a04);
+  a07=(a07+a09);
+  a09=arg[0]? arg[0][0] : 0;
+  a09=(2.*a09);
+  a10=(a07*a09);
+  a06=(a06-a10);
+  a10=casadi_sq(a09);
+  a11=casadi_sq(a01);
+  a10=(a10+a11);
+  a06=(a06/a10);
+  a11=(a00*a06);
+  a12=casadi_sq(a09);
+  a13=casadi_sq(a01);
+  a12=(a12+a13);
+  a13=casadi_sq(a09);
+  a14=casadi_sq(a01);
+  a13=(a13+a14);
+  a12=(a12/a13);
+  a13=(a09*a12);
+  a14=(a08*a02);
+  a14=(a14*a04);
+  a14=(a14*a12);
+  a13=(a13-a14);
+  a13=(a13+a06);
+  a06=(a11*a13);
+  a05=(a05*a09);
+  a07=(a07*a01);
+  a05=(a05+a07);
+  a05=(a05/a10);
+  a00=(a00*a05);
+  a10=(a01*a12);
+  a02=(a03*a02);
+  a02=(a02*a04);
+  a02=(a02*a12);
+  a10=(a10+a02);
+  a10=(a10+a05);
+  a05=(a00*a10);
+  a06=(a06+a05);
+  a05=casadi_sq(a13);
+  a02=casadi_sq(a10);
+  a05=(a05+a02);
+  a06=(a06/a05);
+  if (res[0]!=0) res[0][0]=a06;
+  a00=(a00*a13);
+  a11=(a11*a10);
+  a00=(a00-a11);
+  a00=(a00/a05);
+  if (res[0]!=0) res[0][1]=a00;
+  a00=(a03*a12);
+  a05=(a00*a10);
+  a11=(a08*a12);
+  a06=(a11*a13);
+  a05=(a05-a06);
+  a06=casadi_sq(a13);
+  a02=casadi_sq(a10);
+  a06=(a06+a02);
+  a05=(a05/a06);
+  if (res[0]!=0) res[0][2]=a05;
+  a00=(a00*a13);
+  a11=(a11*a10);
+  a00=(a00+a11);
+  a00=(a00/a06);
+  if (res[0]!=0) res[0][3]=a00;
+  a00=0.;
+  if (res[0]!=0) res[0][4]=a00;
+  if (res[0]!=0) res[0][5]=a00;
+  a03=(a03*a04);
+  a03=(a03*a01);
+  a03=(a03*a12);
+  a00=(a03*a13);
+  a08=(a08*a04);
+  a08=(a08*a01);
+  a08=(a08*a12);
+  a01=(a08*a10);
+  a00=(a00+a01);
+  a01=casadi_sq(a13);
+  a04=casadi_sq(a10);
+  a01=(a01+a04);
+  a00=(a00/a01);
+  if (res[0]!=0) res[0][6]=a00;
+  a08=(a08*a13);
+  a03=(a03*a10);
+  a08=(a08-a03);
+  a08=(a08/a01);
+  if (res[0]!=0) res[0][7]=a08;
+  a08=-3.;
+  a01=arg[0]? arg[0][2] : 0;
+  a08=(a08*a01);
+  a08=(a08*a12);
+  a12=casadi_sq(a12);
+  a08=(a08*a12);
+  a12=(a08*a13);
+  a13=casadi_sq(a13);
+  a01=casadi_sq(a10);
+  a13=(a13+a01);
+  a12=(a12/a13);
+  if (res[0]!=0) res[0][8]=a12;
+  a08=(a08*a10);
+  a08=(a08/a13);
+  a08=(-a08);
+  if (res[0]!=0) res[0][9]=a08;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_mms_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_mms_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_mms_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_mms_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_mms_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_mms_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real delayed_duffing_k_mms_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_mms_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_mms_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_mms_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_mms_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_mms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_mms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

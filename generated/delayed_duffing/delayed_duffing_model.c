@@ -15,6 +15,9 @@ int delayed_duffing_k_jac_u(const double **arg, double **res, int *iw, double *w
 int delayed_duffing_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
 
 
 static int delayed_duffing_rhs(double t, const double *u, const double *ud,
@@ -80,6 +83,44 @@ static int delayed_duffing_char_coef_dp(const double *p, double *out)
 }
 
 
+static int delayed_duffing_d2(const double *u, const double *ud, const double *p,
+        const double *q, double *out)
+{
+    const double *arg[4];
+    double *res[1];
+    int iw[1];
+    double w[6];
+    arg[0] = u; arg[1] = ud; arg[2] = p; arg[3] = q; arg[4] = q + 4;
+    res[0] = out;
+    return delayed_duffing_k_d2(arg, res, iw, w, 0);
+}
+
+static int delayed_duffing_d3(const double *u, const double *ud, const double *p,
+        const double *q, double *out)
+{
+    const double *arg[6];
+    double *res[1];
+    int iw[1];
+    double w[6];
+    arg[0] = u; arg[1] = ud; arg[2] = p; arg[3] = q; arg[4] = q + 4;
+    arg[5] = q + 8;
+    res[0] = out;
+    return delayed_duffing_k_d3(arg, res, iw, w, 0);
+}
+
+
+static int delayed_duffing_mms(const double *p, double omega, double *out)
+{
+    const double *arg[2];
+    double *res[1];
+    int iw[1];
+    double w[15];
+    arg[0] = p; arg[1] = &omega;
+    res[0] = out;
+    return delayed_duffing_k_mms(arg, res, iw, w, 0);
+}
+
+
 /* D(lam) = sum_m c_m(lam) exp(-lam sum_k m_k tau_k): 2 terms of degree <= 2 */
 static const int char_powers[2] = { 0, 1 };
 
@@ -101,5 +142,8 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_jac_ud,
     2, 2, char_powers,
     delayed_duffing_char_coef,
-    delayed_duffing_char_coef_dp
+    delayed_duffing_char_coef_dp,
+    delayed_duffing_mms,
+    delayed_duffing_d2,
+    delayed_duffing_d3
 };

@@ -15,6 +15,9 @@ int friction_lugre_vdamp_k_jac_u(const double **arg, double **res, int *iw, doub
 int friction_lugre_vdamp_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_vdamp_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_vdamp_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_vdamp_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
 
 
 static int friction_lugre_vdamp_rhs(double t, const double *u, const double *ud,
@@ -80,6 +83,44 @@ static int friction_lugre_vdamp_char_coef_dp(const double *p, double *out)
 }
 
 
+static int friction_lugre_vdamp_d2(const double *u, const double *ud, const double *p,
+        const double *q, double *out)
+{
+    const double *arg[4];
+    double *res[1];
+    int iw[1];
+    double w[32];
+    arg[0] = u; arg[1] = ud; arg[2] = p; arg[3] = q; arg[4] = q + 6;
+    res[0] = out;
+    return friction_lugre_vdamp_k_d2(arg, res, iw, w, 0);
+}
+
+static int friction_lugre_vdamp_d3(const double *u, const double *ud, const double *p,
+        const double *q, double *out)
+{
+    const double *arg[6];
+    double *res[1];
+    int iw[1];
+    double w[55];
+    arg[0] = u; arg[1] = ud; arg[2] = p; arg[3] = q; arg[4] = q + 6;
+    arg[5] = q + 12;
+    res[0] = out;
+    return friction_lugre_vdamp_k_d3(arg, res, iw, w, 0);
+}
+
+
+static int friction_lugre_vdamp_mms(const double *p, double omega, double *out)
+{
+    const double *arg[2];
+    double *res[1];
+    int iw[1];
+    double w[97];
+    arg[0] = p; arg[1] = &omega;
+    res[0] = out;
+    return friction_lugre_vdamp_k_mms(arg, res, iw, w, 0);
+}
+
+
 /* D(lam) = sum_m c_m(lam) exp(-lam sum_k m_k tau_k): 2 terms of degree <= 3 */
 static const int char_powers[2] = { 0, 1 };
 
@@ -101,5 +142,8 @@ const dde_model dde_model_friction_lugre_vdamp = {
     friction_lugre_vdamp_jac_ud,
     2, 3, char_powers,
     friction_lugre_vdamp_char_coef,
-    friction_lugre_vdamp_char_coef_dp
+    friction_lugre_vdamp_char_coef_dp,
+    friction_lugre_vdamp_mms,
+    friction_lugre_vdamp_d2,
+    friction_lugre_vdamp_d3
 };

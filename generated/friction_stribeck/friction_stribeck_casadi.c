@@ -25,12 +25,16 @@
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
+#define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_sign CASADI_PREFIX(sign)
 #define casadi_sq CASADI_PREFIX(sq)
 
@@ -62,6 +66,7 @@ static const casadi_int casadi_s2[3] = {9, 1, 1};
 static const casadi_int casadi_s3[3] = {4, 1, 1};
 static const casadi_int casadi_s4[3] = {6, 1, 1};
 static const casadi_int casadi_s5[3] = {54, 1, 1};
+static const casadi_int casadi_s6[3] = {20, 1, 1};
 
 /* friction_stribeck_k_rhs:(i0,i1[2],i2[2],i3[9])->(o0[2]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -777,6 +782,1186 @@ CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_dp_work(casadi_int *sz_ar
 
 CASADI_SYMBOL_EXPORT int friction_stribeck_k_char_coef_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_stribeck_k_d2:(i0[2],i1[2],i2[9],i3[4],i4[4])->(o0[2]) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][7] : 0;
+  a01=arg[3]? arg[3][2] : 0;
+  a02=arg[3]? arg[3][0] : 0;
+  a01=(a01-a02);
+  a01=(a00*a01);
+  a02=arg[2]? arg[2][6] : 0;
+  a03=arg[0]? arg[0][1] : 0;
+  a02=(a02-a03);
+  a03=casadi_sign(a02);
+  a04=arg[2]? arg[2][2] : 0;
+  a05=arg[2]? arg[2][3] : 0;
+  a04=(a04-a05);
+  a05=casadi_sq(a02);
+  a06=arg[2]? arg[2][4] : 0;
+  a06=casadi_sq(a06);
+  a05=(a05/a06);
+  a05=(-a05);
+  a05=exp(a05);
+  a07=(2.*a02);
+  a08=arg[4]? arg[4][1] : 0;
+  a07=(a07*a08);
+  a07=(a07/a06);
+  a07=(a05*a07);
+  a09=(a04*a07);
+  a09=(a03*a09);
+  a10=arg[2]? arg[2][5] : 0;
+  a11=(a10*a08);
+  a09=(a09-a11);
+  a01=(a01*a09);
+  a02=(2.*a02);
+  a09=arg[3]? arg[3][1] : 0;
+  a02=(a02*a09);
+  a02=(a02/a06);
+  a11=(a05*a02);
+  a11=(a04*a11);
+  a11=(a03*a11);
+  a10=(a10*a09);
+  a11=(a11-a10);
+  a10=arg[4]? arg[4][2] : 0;
+  a12=arg[4]? arg[4][0] : 0;
+  a10=(a10-a12);
+  a10=(a00*a10);
+  a11=(a11*a10);
+  a10=arg[2]? arg[2][1] : 0;
+  a12=arg[1]? arg[1][0] : 0;
+  a13=arg[0]? arg[0][0] : 0;
+  a12=(a12-a13);
+  a00=(a00*a12);
+  a10=(a10+a00);
+  a02=(a02*a07);
+  a08=(-a08);
+  a08=(2.*a08);
+  a09=(a09*a08);
+  a09=(a09/a06);
+  a05=(a05*a09);
+  a02=(a02+a05);
+  a04=(a04*a02);
+  a03=(a03*a04);
+  a10=(a10*a03);
+  a11=(a11+a10);
+  a01=(a01+a11);
+  if (res[0]!=0) res[0][1]=a01;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d2_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_d2_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_d2_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_d2_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_d2_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_d2_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_stribeck_k_d2_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_d2_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_d2_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_d2_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s3;
+    case 4: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_d2_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d2_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d2_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_stribeck_k_d3:(i0[2],i1[2],i2[9],i3[4],i4[4],i5[4])->(o0[2]) */
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a00=arg[2]? arg[2][7] : 0;
+  a01=arg[3]? arg[3][2] : 0;
+  a02=arg[3]? arg[3][0] : 0;
+  a01=(a01-a02);
+  a01=(a00*a01);
+  a02=arg[2]? arg[2][6] : 0;
+  a03=arg[0]? arg[0][1] : 0;
+  a02=(a02-a03);
+  a03=casadi_sign(a02);
+  a04=arg[2]? arg[2][2] : 0;
+  a05=arg[2]? arg[2][3] : 0;
+  a04=(a04-a05);
+  a05=(2.*a02);
+  a06=arg[4]? arg[4][1] : 0;
+  a05=(a05*a06);
+  a07=arg[2]? arg[2][4] : 0;
+  a07=casadi_sq(a07);
+  a05=(a05/a07);
+  a08=casadi_sq(a02);
+  a08=(a08/a07);
+  a08=(-a08);
+  a08=exp(a08);
+  a09=(2.*a02);
+  a10=arg[5]? arg[5][1] : 0;
+  a09=(a09*a10);
+  a09=(a09/a07);
+  a09=(a08*a09);
+  a11=(a05*a09);
+  a10=(-a10);
+  a12=(2.*a10);
+  a12=(a06*a12);
+  a12=(a12/a07);
+  a12=(a08*a12);
+  a11=(a11+a12);
+  a12=(a04*a11);
+  a12=(a03*a12);
+  a01=(a01*a12);
+  a12=arg[4]? arg[4][2] : 0;
+  a13=arg[4]? arg[4][0] : 0;
+  a12=(a12-a13);
+  a12=(a00*a12);
+  a02=(2.*a02);
+  a13=arg[3]? arg[3][1] : 0;
+  a02=(a02*a13);
+  a02=(a02/a07);
+  a14=(a02*a09);
+  a10=(2.*a10);
+  a10=(a13*a10);
+  a10=(a10/a07);
+  a15=(a08*a10);
+  a14=(a14+a15);
+  a14=(a04*a14);
+  a14=(a03*a14);
+  a12=(a12*a14);
+  a05=(a08*a05);
+  a14=(a02*a05);
+  a06=(-a06);
+  a06=(2.*a06);
+  a13=(a13*a06);
+  a13=(a13/a07);
+  a08=(a08*a13);
+  a14=(a14+a08);
+  a14=(a04*a14);
+  a14=(a03*a14);
+  a08=arg[5]? arg[5][2] : 0;
+  a07=arg[5]? arg[5][0] : 0;
+  a08=(a08-a07);
+  a08=(a00*a08);
+  a14=(a14*a08);
+  a08=arg[2]? arg[2][1] : 0;
+  a07=arg[1]? arg[1][0] : 0;
+  a06=arg[0]? arg[0][0] : 0;
+  a07=(a07-a06);
+  a00=(a00*a07);
+  a08=(a08+a00);
+  a05=(a05*a10);
+  a02=(a02*a11);
+  a05=(a05+a02);
+  a13=(a13*a09);
+  a05=(a05+a13);
+  a04=(a04*a05);
+  a03=(a03*a04);
+  a08=(a08*a03);
+  a14=(a14+a08);
+  a12=(a12+a14);
+  a01=(a01+a12);
+  if (res[0]!=0) res[0][1]=a01;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d3_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_d3_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_d3_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_d3_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_d3_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_d3_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_stribeck_k_d3_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_d3_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    case 5: return "i5";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_d3_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_d3_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    case 2: return casadi_s2;
+    case 3: return casadi_s3;
+    case 4: return casadi_s3;
+    case 5: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_d3_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d3_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_d3_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_stribeck_k_mms:(i0[9],i1)->(o0[20]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42;
+  a00=-2.;
+  a01=arg[1]? arg[1][0] : 0;
+  a02=arg[0]? arg[0][8] : 0;
+  a03=(a01*a02);
+  a03=sin(a03);
+  a04=arg[0]? arg[0][7] : 0;
+  a05=arg[0]? arg[0][2] : 0;
+  a06=(a04*a05);
+  a07=arg[0]? arg[0][3] : 0;
+  a08=(a04*a07);
+  a06=(a06-a08);
+  a08=(a04*a07);
+  a09=arg[0]? arg[0][6] : 0;
+  a10=casadi_sq(a09);
+  a11=arg[0]? arg[0][4] : 0;
+  a12=casadi_sq(a11);
+  a13=(a10/a12);
+  a13=exp(a13);
+  a08=(a08*a13);
+  a06=(a06+a08);
+  a08=arg[0]? arg[0][5] : 0;
+  a14=(a04*a08);
+  a14=(a14*a09);
+  a14=(a14*a13);
+  a06=(a06+a14);
+  a14=(a03*a06);
+  a15=(a10/a12);
+  a15=(-a15);
+  a15=exp(a15);
+  a14=(a14*a15);
+  a16=arg[0]? arg[0][1] : 0;
+  a17=(a00*a16);
+  a17=(a17*a07);
+  a17=(a17*a09);
+  a18=arg[0]? arg[0][0] : 0;
+  a19=(a00*a18);
+  a20=casadi_sq(a11);
+  a19=(a19*a20);
+  a19=(a19*a13);
+  a17=(a17+a19);
+  a19=(2.*a16);
+  a19=(a19*a05);
+  a19=(a19*a09);
+  a17=(a17+a19);
+  a19=(a16*a08);
+  a19=(a19*a20);
+  a19=(a19*a13);
+  a17=(a17-a19);
+  a19=(a17/a12);
+  a19=(a19*a15);
+  a21=(a14*a19);
+  a22=(a04*a07);
+  a22=(a22-a13);
+  a23=(a04*a05);
+  a22=(a22-a23);
+  a23=(a04*a07);
+  a23=(a23*a13);
+  a22=(a22-a23);
+  a23=(a04*a08);
+  a23=(a23*a09);
+  a23=(a23*a13);
+  a22=(a22-a23);
+  a23=(a22*a15);
+  a24=(a01*a02);
+  a24=cos(a24);
+  a25=(a24*a06);
+  a25=(a25*a15);
+  a25=(a23+a25);
+  a26=(a25*a01);
+  a21=(a21-a26);
+  a26=casadi_sq(a19);
+  a27=casadi_sq(a01);
+  a26=(a26+a27);
+  a21=(a21/a26);
+  a27=(a00*a21);
+  a28=casadi_sq(a19);
+  a29=casadi_sq(a01);
+  a28=(a28+a29);
+  a29=casadi_sq(a19);
+  a30=casadi_sq(a01);
+  a29=(a29+a30);
+  a28=(a28/a29);
+  a29=(a01*a28);
+  a30=(a03*a02);
+  a30=(a30*a06);
+  a30=(a30*a15);
+  a30=(a30*a28);
+  a29=(a29-a30);
+  a29=(a29+a21);
+  a30=(a27*a29);
+  a25=(a25*a19);
+  a14=(a14*a01);
+  a25=(a25+a14);
+  a25=(a25/a26);
+  a26=(a00*a25);
+  a02=(a24*a02);
+  a02=(a02*a06);
+  a02=(a02*a15);
+  a02=(a02*a28);
+  a14=(a19*a28);
+  a02=(a02-a14);
+  a02=(a02-a25);
+  a14=(a26*a02);
+  a30=(a30-a14);
+  a14=casadi_sq(a02);
+  a31=casadi_sq(a29);
+  a14=(a14+a31);
+  a30=(a30/a14);
+  if (res[0]!=0) res[0][0]=a30;
+  a27=(a27*a02);
+  a26=(a26*a29);
+  a27=(a27+a26);
+  a27=(a27/a14);
+  if (res[0]!=0) res[0][1]=a27;
+  a27=(a00*a07);
+  a27=(a27*a09);
+  a14=(2.*a05);
+  a14=(a14*a09);
+  a27=(a27+a14);
+  a20=(a08*a20);
+  a20=(a20*a13);
+  a27=(a27-a20);
+  a27=(a27/a12);
+  a27=(a27*a15);
+  a20=(a27*a21);
+  a14=(a20*a29);
+  a27=(a27*a25);
+  a26=(a27*a02);
+  a14=(a14-a26);
+  a26=casadi_sq(a02);
+  a30=casadi_sq(a29);
+  a26=(a26+a30);
+  a14=(a14/a26);
+  if (res[0]!=0) res[0][2]=a14;
+  a20=(a20*a02);
+  a27=(a27*a29);
+  a20=(a20+a27);
+  a20=(a20/a26);
+  if (res[0]!=0) res[0][3]=a20;
+  a20=(a24*a04);
+  a20=(a20*a15);
+  a26=(a04*a15);
+  a20=(a20-a26);
+  a20=(a20*a28);
+  a26=(2.*a16);
+  a26=(a26*a09);
+  a26=(a26/a12);
+  a26=(a26*a15);
+  a27=(a26*a25);
+  a20=(a20-a27);
+  a27=(a20*a02);
+  a26=(a26*a21);
+  a14=(a03*a04);
+  a14=(a14*a15);
+  a14=(a14*a28);
+  a26=(a26-a14);
+  a14=(a26*a29);
+  a27=(a27+a14);
+  a14=casadi_sq(a02);
+  a30=casadi_sq(a29);
+  a14=(a14+a30);
+  a27=(a27/a14);
+  if (res[0]!=0) res[0][4]=a27;
+  a26=(a26*a02);
+  a20=(a20*a29);
+  a26=(a26-a20);
+  a26=(a26/a14);
+  if (res[0]!=0) res[0][5]=a26;
+  a26=(a04*a13);
+  a26=(a04-a26);
+  a26=(a26*a15);
+  a14=(a04*a13);
+  a14=(a14-a04);
+  a20=(a24*a14);
+  a20=(a20*a15);
+  a26=(a26+a20);
+  a26=(a26*a28);
+  a20=(a00*a16);
+  a20=(a20*a09);
+  a20=(a20/a12);
+  a20=(a20*a15);
+  a27=(a20*a25);
+  a26=(a26-a27);
+  a27=(a26*a02);
+  a20=(a20*a21);
+  a14=(a03*a14);
+  a14=(a14*a15);
+  a14=(a14*a28);
+  a20=(a20-a14);
+  a14=(a20*a29);
+  a27=(a27+a14);
+  a14=casadi_sq(a02);
+  a30=casadi_sq(a29);
+  a14=(a14+a30);
+  a27=(a27/a14);
+  if (res[0]!=0) res[0][6]=a27;
+  a20=(a20*a02);
+  a26=(a26*a29);
+  a20=(a20-a26);
+  a20=(a20/a14);
+  if (res[0]!=0) res[0][7]=a20;
+  a20=(a00*a04);
+  a20=(a20*a07);
+  a14=casadi_sq(a11);
+  a14=(a11*a14);
+  a20=(a20/a14);
+  a20=(a20*a10);
+  a20=(a20*a13);
+  a26=(a00*a04);
+  a26=(a26*a08);
+  a26=(a26/a14);
+  a27=casadi_sq(a09);
+  a27=(a27*a09);
+  a26=(a26*a27);
+  a26=(a26*a13);
+  a20=(a20+a26);
+  a20=(a20*a15);
+  a26=2.;
+  a30=(a26/a14);
+  a30=(a30*a10);
+  a30=(a30*a06);
+  a30=(a30*a15);
+  a20=(a20+a30);
+  a30=(a24*a20);
+  a31=(a26/a14);
+  a31=(a31*a10);
+  a31=(a31*a13);
+  a32=(2.*a04);
+  a32=(a32*a07);
+  a32=(a32/a14);
+  a32=(a32*a10);
+  a32=(a32*a13);
+  a31=(a31+a32);
+  a32=(2.*a04);
+  a32=(a32*a08);
+  a32=(a32/a14);
+  a32=(a32*a27);
+  a32=(a32*a13);
+  a31=(a31+a32);
+  a31=(a31*a15);
+  a30=(a30+a31);
+  a31=(a26/a14);
+  a31=(a31*a10);
+  a31=(a31*a22);
+  a31=(a31*a15);
+  a30=(a30+a31);
+  a30=(a30*a28);
+  a31=-4.;
+  a32=(a31*a11);
+  a32=(a32*a18);
+  a32=(a32*a13);
+  a33=(a00*a16);
+  a33=(a33*a08);
+  a33=(a33*a11);
+  a33=(a33*a13);
+  a32=(a32+a33);
+  a33=4.;
+  a34=(a33*a18);
+  a34=(a34/a11);
+  a34=(a34*a10);
+  a34=(a34*a13);
+  a32=(a32+a34);
+  a34=(2.*a16);
+  a34=(a34*a08);
+  a34=(a34/a11);
+  a34=(a34*a10);
+  a34=(a34*a13);
+  a32=(a32+a34);
+  a32=(a32/a12);
+  a32=(a32*a15);
+  a14=(a00/a14);
+  a14=(a14*a17);
+  a14=(a14*a15);
+  a32=(a32+a14);
+  a14=casadi_sq(a11);
+  a14=casadi_sq(a14);
+  a14=(a11*a14);
+  a26=(a26/a14);
+  a26=(a26*a10);
+  a26=(a26*a17);
+  a26=(a26*a15);
+  a32=(a32+a26);
+  a26=(a32*a25);
+  a30=(a30-a26);
+  a26=(a30*a02);
+  a32=(a32*a21);
+  a20=(a03*a20);
+  a20=(a20*a28);
+  a32=(a32-a20);
+  a20=(a32*a29);
+  a26=(a26+a20);
+  a20=casadi_sq(a02);
+  a14=casadi_sq(a29);
+  a20=(a20+a14);
+  a26=(a26/a20);
+  if (res[0]!=0) res[0][8]=a26;
+  a32=(a32*a02);
+  a30=(a30*a29);
+  a32=(a32-a30);
+  a32=(a32/a20);
+  if (res[0]!=0) res[0][9]=a32;
+  a32=(a24*a04);
+  a32=(a32*a09);
+  a20=(a04*a09);
+  a32=(a32-a20);
+  a32=(a32*a28);
+  a20=(a16*a25);
+  a32=(a32+a20);
+  a20=(a32*a02);
+  a30=(a03*a04);
+  a30=(a30*a09);
+  a30=(a30*a28);
+  a26=(a16*a21);
+  a30=(a30+a26);
+  a26=(a30*a29);
+  a20=(a20-a26);
+  a26=casadi_sq(a02);
+  a14=casadi_sq(a29);
+  a26=(a26+a14);
+  a20=(a20/a26);
+  if (res[0]!=0) res[0][10]=a20;
+  a30=(a30*a02);
+  a32=(a32*a29);
+  a30=(a30+a32);
+  a30=(a30/a26);
+  a30=(-a30);
+  if (res[0]!=0) res[0][11]=a30;
+  a30=(a04*a08);
+  a30=(a30*a13);
+  a26=(2.*a04);
+  a26=(a26*a07);
+  a26=(a26*a09);
+  a26=(a26/a12);
+  a26=(a26*a13);
+  a30=(a30+a26);
+  a26=(2.*a04);
+  a26=(a26*a08);
+  a26=(a26/a12);
+  a26=(a26*a10);
+  a26=(a26*a13);
+  a30=(a30+a26);
+  a30=(a30*a15);
+  a26=(a00*a09);
+  a26=(a26/a12);
+  a26=(a26*a06);
+  a26=(a26*a15);
+  a30=(a30+a26);
+  a26=(a24*a30);
+  a32=(a00*a09);
+  a32=(a32/a12);
+  a32=(a32*a13);
+  a20=(a04*a08);
+  a20=(a20*a13);
+  a32=(a32-a20);
+  a20=(a00*a04);
+  a20=(a20*a07);
+  a20=(a20*a09);
+  a20=(a20/a12);
+  a20=(a20*a13);
+  a32=(a32+a20);
+  a20=(a00*a04);
+  a20=(a20*a08);
+  a20=(a20/a12);
+  a20=(a20*a10);
+  a20=(a20*a13);
+  a32=(a32+a20);
+  a32=(a32*a15);
+  a26=(a26+a32);
+  a32=(a00*a09);
+  a32=(a32/a12);
+  a32=(a32*a22);
+  a32=(a32*a15);
+  a26=(a26+a32);
+  a26=(a26*a28);
+  a32=(a00*a16);
+  a32=(a32*a07);
+  a22=(2.*a16);
+  a22=(a22*a05);
+  a32=(a32+a22);
+  a31=(a31*a18);
+  a31=(a31*a09);
+  a31=(a31*a13);
+  a32=(a32+a31);
+  a31=(a00*a16);
+  a31=(a31*a08);
+  a31=(a31*a09);
+  a31=(a31*a13);
+  a32=(a32+a31);
+  a32=(a32/a12);
+  a32=(a32*a15);
+  a31=(a00*a09);
+  a18=casadi_sq(a11);
+  a18=casadi_sq(a18);
+  a31=(a31/a18);
+  a31=(a31*a17);
+  a31=(a31*a15);
+  a32=(a32+a31);
+  a31=(a32*a25);
+  a26=(a26-a31);
+  a31=(a26*a02);
+  a32=(a32*a21);
+  a30=(a03*a30);
+  a30=(a30*a28);
+  a32=(a32-a30);
+  a30=(a32*a29);
+  a31=(a31+a30);
+  a30=casadi_sq(a02);
+  a17=casadi_sq(a29);
+  a30=(a30+a17);
+  a31=(a31/a30);
+  if (res[0]!=0) res[0][12]=a31;
+  a32=(a32*a02);
+  a26=(a26*a29);
+  a32=(a32-a26);
+  a32=(a32/a30);
+  if (res[0]!=0) res[0][13]=a32;
+  a32=(a07-a05);
+  a30=(a07*a13);
+  a32=(a32-a30);
+  a30=(a08*a09);
+  a30=(a30*a13);
+  a32=(a32-a30);
+  a32=(a32*a15);
+  a30=(a05-a07);
+  a26=(a07*a13);
+  a30=(a30+a26);
+  a26=(a08*a09);
+  a26=(a26*a13);
+  a30=(a30+a26);
+  a26=(a24*a30);
+  a26=(a26*a15);
+  a32=(a32+a26);
+  a32=(a32*a28);
+  a26=(a32*a02);
+  a30=(a03*a30);
+  a30=(a30*a15);
+  a30=(a30*a28);
+  a13=(a30*a29);
+  a26=(a26-a13);
+  a13=casadi_sq(a02);
+  a31=casadi_sq(a29);
+  a13=(a13+a31);
+  a26=(a26/a13);
+  if (res[0]!=0) res[0][14]=a26;
+  a30=(a30*a02);
+  a32=(a32*a29);
+  a30=(a30+a32);
+  a30=(a30/a13);
+  a30=(-a30);
+  if (res[0]!=0) res[0][15]=a30;
+  a30=(a03*a01);
+  a30=(a30*a06);
+  a30=(a30*a15);
+  a30=(a30*a28);
+  a13=(a30*a02);
+  a32=(a24*a01);
+  a32=(a32*a06);
+  a32=(a32*a15);
+  a32=(a32*a28);
+  a26=(a32*a29);
+  a13=(a13+a26);
+  a26=casadi_sq(a02);
+  a31=casadi_sq(a29);
+  a26=(a26+a31);
+  a13=(a13/a26);
+  a13=(-a13);
+  if (res[0]!=0) res[0][16]=a13;
+  a30=(a30*a29);
+  a32=(a32*a02);
+  a30=(a30-a32);
+  a30=(a30/a26);
+  if (res[0]!=0) res[0][17]=a30;
+  a30=(2.*a09);
+  a30=(a30/a12);
+  a05=(a05-a07);
+  a30=(a30*a05);
+  a30=(a30*a15);
+  a30=(a30-a08);
+  a08=(a04*a30);
+  a30=(a04*a30);
+  a07=(a30*a28);
+  a26=(a07*a25);
+  a32=(a26*a03);
+  a07=(a07*a21);
+  a13=(a07*a24);
+  a32=(a32+a13);
+  a13=5.0000000000000000e-01;
+  a00=(a00/a12);
+  a00=(a00*a05);
+  a00=(a00*a15);
+  a33=(a33/a18);
+  a33=(a33*a10);
+  a33=(a33*a05);
+  a33=(a33*a15);
+  a00=(a00+a33);
+  a33=(a16*a00);
+  a10=(a13*a33);
+  a12=(a25*a21);
+  a12=(2.*a12);
+  a12=(a10*a12);
+  a31=(a08*a28);
+  a17=(a31*a21);
+  a12=(a12+a17);
+  a32=(a32-a12);
+  a12=(a24*a03);
+  a12=(2.*a12);
+  a12=(a12*a06);
+  a12=(a12*a15);
+  a01=(2.*a01);
+  a19=(a01*a19);
+  a12=(a12-a19);
+  a19=(a32*a12);
+  a17=casadi_sq(a25);
+  a22=casadi_sq(a21);
+  a17=(a17-a22);
+  a10=(a10*a17);
+  a31=(a31*a25);
+  a10=(a10+a31);
+  a07=(a07*a03);
+  a26=(a26*a24);
+  a07=(a07-a26);
+  a10=(a10+a07);
+  a07=casadi_sq(a01);
+  a26=casadi_sq(a24);
+  a31=casadi_sq(a03);
+  a26=(a26-a31);
+  a26=(a26*a06);
+  a26=(a26*a15);
+  a26=(a23+a26);
+  a07=(a07+a26);
+  a26=(a10*a07);
+  a19=(a19-a26);
+  a26=casadi_sq(a07);
+  a31=casadi_sq(a12);
+  a26=(a26+a31);
+  a19=(a19/a26);
+  a31=(a08*a19);
+  a17=(a31*a25);
+  a22=(a32*a07);
+  a20=(a10*a12);
+  a22=(a22+a20);
+  a22=(a22/a26);
+  a26=(a08*a22);
+  a20=(a26*a21);
+  a17=(a17+a20);
+  a20=(a08*a28);
+  a14=(a20*a25);
+  a34=(a08*a25);
+  a34=(a34*a28);
+  a14=(a14+a34);
+  a34=(a33*a25);
+  a35=(a34*a25);
+  a36=(a33*a21);
+  a37=(a36*a21);
+  a35=(a35+a37);
+  a14=(a14+a35);
+  a35=(a30*a28);
+  a37=(a35*a25);
+  a38=(a37*a24);
+  a35=(a35*a21);
+  a39=(a35*a03);
+  a38=(a38+a39);
+  a14=(a14-a38);
+  a38=(a30*a25);
+  a38=(a38*a28);
+  a39=(a38*a24);
+  a40=(a30*a21);
+  a40=(a40*a28);
+  a41=(a40*a03);
+  a39=(a39+a41);
+  a14=(a14-a39);
+  a06=(a06*a15);
+  a06=(a06+a23);
+  a14=(a14*a06);
+  a23=casadi_sq(a06);
+  a14=(a14/a23);
+  a39=(a08*a14);
+  a41=(a39*a25);
+  a20=(a20*a21);
+  a42=(a08*a21);
+  a42=(a42*a28);
+  a20=(a20-a42);
+  a34=(a34*a21);
+  a36=(a36*a25);
+  a34=(a34-a36);
+  a20=(a20+a34);
+  a37=(a37*a03);
+  a35=(a35*a24);
+  a37=(a37-a35);
+  a20=(a20+a37);
+  a40=(a40*a24);
+  a38=(a38*a03);
+  a40=(a40-a38);
+  a20=(a20+a40);
+  a20=(a20*a06);
+  a20=(a20/a23);
+  a23=(a08*a20);
+  a06=(a23*a21);
+  a41=(a41+a06);
+  a17=(a17-a41);
+  a32=(a01*a32);
+  a41=(a32*a07);
+  a01=(a01*a10);
+  a10=(a01*a12);
+  a41=(a41+a10);
+  a10=casadi_sq(a07);
+  a06=casadi_sq(a12);
+  a10=(a10+a06);
+  a41=(a41/a10);
+  a06=(a08*a41);
+  a06=(a06*a28);
+  a17=(a17-a06);
+  a32=(a32*a12);
+  a01=(a01*a07);
+  a32=(a32-a01);
+  a32=(a32/a10);
+  a10=(a33*a32);
+  a01=(a10*a21);
+  a33=(a33*a41);
+  a07=(a33*a25);
+  a01=(a01-a07);
+  a17=(a17+a01);
+  a14=(a30*a14);
+  a01=(a14*a25);
+  a20=(a30*a20);
+  a07=(a20*a21);
+  a01=(a01+a07);
+  a17=(a17+a01);
+  a01=(a04*a00);
+  a07=(a13*a01);
+  a07=(a07*a28);
+  a12=casadi_sq(a25);
+  a06=casadi_sq(a21);
+  a12=(a12-a06);
+  a06=(a07*a12);
+  a17=(a17-a06);
+  a06=-12.;
+  a06=(a06*a09);
+  a06=(a06/a18);
+  a06=(a06*a05);
+  a06=(a06*a15);
+  a18=8.;
+  a09=casadi_sq(a11);
+  a11=(a11*a09);
+  a11=casadi_sq(a11);
+  a18=(a18/a11);
+  a18=(a18*a27);
+  a18=(a18*a05);
+  a18=(a18*a15);
+  a06=(a06+a18);
+  a16=(a16*a06);
+  a16=(a13*a16);
+  a06=(a16*a25);
+  a18=(a06*a12);
+  a16=(a16*a21);
+  a15=(a25*a21);
+  a15=(2.*a15);
+  a05=(a16*a15);
+  a18=(a18+a05);
+  a17=(a17-a18);
+  a22=(a30*a22);
+  a18=(a22*a25);
+  a19=(a30*a19);
+  a05=(a19*a21);
+  a18=(a18-a05);
+  a05=(a24*a03);
+  a05=(2.*a05);
+  a27=(a18*a05);
+  a19=(a19*a25);
+  a22=(a22*a21);
+  a19=(a19+a22);
+  a22=casadi_sq(a24);
+  a11=casadi_sq(a03);
+  a22=(a22-a11);
+  a11=(a19*a22);
+  a27=(a27-a11);
+  a17=(a17+a27);
+  a41=(a30*a41);
+  a41=(a41*a28);
+  a27=(a41*a24);
+  a30=(a30*a32);
+  a30=(a30*a28);
+  a11=(a30*a03);
+  a27=(a27-a11);
+  a17=(a17+a27);
+  a01=(a01*a28);
+  a27=(a01*a25);
+  a11=(a27*a25);
+  a01=(a01*a21);
+  a09=(a01*a21);
+  a11=(a11+a09);
+  a17=(a17-a11);
+  a04=(a04*a00);
+  a13=(a13*a04);
+  a13=(a13*a28);
+  a00=(a13*a12);
+  a11=(a00*a24);
+  a13=(a13*a15);
+  a09=(a13*a03);
+  a11=(a11+a09);
+  a17=(a17+a11);
+  a04=(a04*a28);
+  a11=(a04*a25);
+  a09=(a11*a25);
+  a04=(a04*a21);
+  a40=(a04*a21);
+  a09=(a09+a40);
+  a40=(a09*a24);
+  a11=(a11*a21);
+  a04=(a04*a25);
+  a11=(a11-a04);
+  a04=(a11*a03);
+  a40=(a40+a04);
+  a17=(a17+a40);
+  a40=(a17*a02);
+  a39=(a39*a21);
+  a23=(a23*a25);
+  a39=(a39-a23);
+  a31=(a31*a21);
+  a26=(a26*a25);
+  a31=(a31-a26);
+  a39=(a39+a31);
+  a08=(a08*a32);
+  a08=(a08*a28);
+  a39=(a39-a08);
+  a33=(a33*a21);
+  a10=(a10*a25);
+  a33=(a33+a10);
+  a39=(a39-a33);
+  a20=(a20*a25);
+  a14=(a14*a21);
+  a20=(a20-a14);
+  a39=(a39+a20);
+  a07=(a07*a15);
+  a39=(a39+a07);
+  a06=(a06*a15);
+  a16=(a16*a12);
+  a06=(a06-a16);
+  a39=(a39+a06);
+  a19=(a19*a05);
+  a18=(a18*a22);
+  a19=(a19+a18);
+  a39=(a39+a19);
+  a41=(a41*a03);
+  a30=(a30*a24);
+  a41=(a41+a30);
+  a39=(a39+a41);
+  a01=(a01*a25);
+  a27=(a27*a21);
+  a01=(a01-a27);
+  a39=(a39+a01);
+  a00=(a00*a03);
+  a13=(a13*a24);
+  a00=(a00-a13);
+  a39=(a39+a00);
+  a11=(a11*a24);
+  a09=(a09*a03);
+  a11=(a11-a09);
+  a39=(a39+a11);
+  a11=(a39*a29);
+  a40=(a40+a11);
+  a11=casadi_sq(a02);
+  a09=casadi_sq(a29);
+  a11=(a11+a09);
+  a40=(a40/a11);
+  if (res[0]!=0) res[0][18]=a40;
+  a39=(a39*a02);
+  a17=(a17*a29);
+  a39=(a39-a17);
+  a39=(a39/a11);
+  if (res[0]!=0) res[0][19]=a39;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_mms_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_mms_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_mms_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_stribeck_k_mms_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_mms_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_stribeck_k_mms_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_stribeck_k_mms_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_mms_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_stribeck_k_mms_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_mms_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_stribeck_k_mms_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s6;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_mms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_stribeck_k_mms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

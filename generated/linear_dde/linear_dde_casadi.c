@@ -25,10 +25,16 @@
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
+#define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_s5 CASADI_PREFIX(s5)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -45,6 +51,8 @@
   #endif
 #endif
 
+casadi_real casadi_sq(casadi_real x) { return x*x;}
+
 CASADI_SYMBOL_EXPORT int linear_dde_k__casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int linear_dde_k__casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
@@ -52,6 +60,8 @@ static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {3, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
 static const casadi_int casadi_s3[3] = {12, 1, 1};
+static const casadi_int casadi_s4[3] = {2, 1, 1};
+static const casadi_int casadi_s5[3] = {8, 1, 1};
 
 /* linear_dde_k_rhs:(i0,i1,i2,i3[3])->(o0) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -487,6 +497,315 @@ CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_dp_work(casadi_int *sz_arg, casa
 
 CASADI_SYMBOL_EXPORT int linear_dde_k_char_coef_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* linear_dde_k_d2:(i0,i1,i2[3],i3[2],i4[2])->(o0) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d2_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_d2_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_d2_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_d2_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_d2_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_d2_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real linear_dde_k_d2_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_d2_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_d2_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_d2_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s4;
+    case 4: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_d2_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d2_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d2_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* linear_dde_k_d3:(i0,i1,i2[3],i3[2],i4[2],i5[2])->(o0) */
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d3_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_d3_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_d3_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_d3_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_d3_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_d3_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real linear_dde_k_d3_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_d3_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    case 5: return "i5";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_d3_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_d3_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s4;
+    case 4: return casadi_s4;
+    case 5: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_d3_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d3_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_d3_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* linear_dde_k_mms:(i0[3],i1)->(o0[8]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8;
+  a0=arg[1]? arg[1][0] : 0;
+  a1=arg[0]? arg[0][2] : 0;
+  a2=(a0*a1);
+  a2=sin(a2);
+  a3=(a2*a1);
+  a4=arg[0]? arg[0][0] : 0;
+  a3=(a3*a4);
+  a5=(a2*a3);
+  a6=(a0*a1);
+  a6=cos(a6);
+  a7=1.;
+  a1=(a6*a1);
+  a1=(a1*a4);
+  a7=(a7-a1);
+  a1=(a6*a7);
+  a5=(a5-a1);
+  a1=casadi_sq(a7);
+  a8=casadi_sq(a3);
+  a1=(a1+a8);
+  a5=(a5/a1);
+  if (res[0]!=0) res[0][0]=a5;
+  a5=(a2*a7);
+  a8=(a6*a3);
+  a5=(a5+a8);
+  a5=(a5/a1);
+  if (res[0]!=0) res[0][1]=a5;
+  a5=casadi_sq(a7);
+  a1=casadi_sq(a3);
+  a5=(a5+a1);
+  a1=(a7/a5);
+  if (res[0]!=0) res[0][2]=a1;
+  a5=(a3/a5);
+  a5=(-a5);
+  if (res[0]!=0) res[0][3]=a5;
+  a2=(a2*a4);
+  a2=(a2*a0);
+  a5=(a2*a7);
+  a6=(a6*a4);
+  a6=(a6*a0);
+  a0=(a6*a3);
+  a5=(a5+a0);
+  a0=casadi_sq(a7);
+  a4=casadi_sq(a3);
+  a0=(a0+a4);
+  a5=(a5/a0);
+  if (res[0]!=0) res[0][4]=a5;
+  a6=(a6*a7);
+  a2=(a2*a3);
+  a6=(a6-a2);
+  a6=(a6/a0);
+  if (res[0]!=0) res[0][5]=a6;
+  a6=0.;
+  if (res[0]!=0) res[0][6]=a6;
+  if (res[0]!=0) res[0][7]=a6;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_mms_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_mms_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_mms_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void linear_dde_k_mms_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_mms_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int linear_dde_k_mms_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real linear_dde_k_mms_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_mms_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* linear_dde_k_mms_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_mms_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* linear_dde_k_mms_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_mms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int linear_dde_k_mms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);

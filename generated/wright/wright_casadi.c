@@ -25,10 +25,15 @@
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
+#define casadi_f5 CASADI_PREFIX(f5)
+#define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
 #define casadi_s3 CASADI_PREFIX(s3)
+#define casadi_s4 CASADI_PREFIX(s4)
+#define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
 #ifndef CASADI_SYMBOL_EXPORT
@@ -45,6 +50,8 @@
   #endif
 #endif
 
+casadi_real casadi_sq(casadi_real x) { return x*x;}
+
 CASADI_SYMBOL_EXPORT int wright_k__casadi_int_size(void) { return (int) sizeof(casadi_int); }
 CASADI_SYMBOL_EXPORT int wright_k__casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
@@ -52,6 +59,7 @@ static const casadi_int casadi_s0[3] = {1, 1, 1};
 static const casadi_int casadi_s1[3] = {2, 1, 1};
 static const casadi_int casadi_s2[3] = {4, 1, 1};
 static const casadi_int casadi_s3[3] = {8, 1, 1};
+static const casadi_int casadi_s4[3] = {6, 1, 1};
 
 /* wright_k_rhs:(i0,i1,i2,i3[2])->(o0) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -488,6 +496,385 @@ CASADI_SYMBOL_EXPORT int wright_k_char_coef_dp_work(casadi_int *sz_arg, casadi_i
 
 CASADI_SYMBOL_EXPORT int wright_k_char_coef_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
   if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* wright_k_d2:(i0,i1,i2[2],i3[2],i4[2])->(o0) */
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3;
+  a0=arg[2]? arg[2][0] : 0;
+  a1=arg[3]? arg[3][1] : 0;
+  a1=(a0*a1);
+  a2=arg[4]? arg[4][0] : 0;
+  a1=(a1*a2);
+  a2=arg[3]? arg[3][0] : 0;
+  a3=arg[4]? arg[4][1] : 0;
+  a0=(a0*a3);
+  a2=(a2*a0);
+  a1=(a1+a2);
+  a1=(-a1);
+  if (res[0]!=0) res[0][0]=a1;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f5(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d2_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_d2_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_d2_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_d2_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int wright_k_d2_n_in(void) { return 5;}
+
+CASADI_SYMBOL_EXPORT casadi_int wright_k_d2_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real wright_k_d2_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* wright_k_d2_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* wright_k_d2_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* wright_k_d2_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* wright_k_d2_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d2_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d2_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 5*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* wright_k_d3:(i0,i1,i2[2],i3[2],i4[2],i5[2])->(o0) */
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d3_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_d3_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_d3_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_d3_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int wright_k_d3_n_in(void) { return 6;}
+
+CASADI_SYMBOL_EXPORT casadi_int wright_k_d3_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real wright_k_d3_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* wright_k_d3_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    case 2: return "i2";
+    case 3: return "i3";
+    case 4: return "i4";
+    case 5: return "i5";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* wright_k_d3_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* wright_k_d3_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    case 1: return casadi_s0;
+    case 2: return casadi_s1;
+    case 3: return casadi_s1;
+    case 4: return casadi_s1;
+    case 5: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* wright_k_d3_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d3_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_d3_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 6*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* wright_k_mms:(i0[2],i1)->(o0[6]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=arg[1]? arg[1][0] : 0;
+  a01=arg[0]? arg[0][1] : 0;
+  a02=(a00*a01);
+  a02=sin(a02);
+  a03=(a02*a01);
+  a04=arg[0]? arg[0][0] : 0;
+  a03=(a03*a04);
+  a05=(a02*a03);
+  a06=(a00*a01);
+  a06=cos(a06);
+  a07=1.;
+  a01=(a06*a01);
+  a01=(a01*a04);
+  a07=(a07-a01);
+  a01=(a06*a07);
+  a05=(a05-a01);
+  a01=casadi_sq(a07);
+  a08=casadi_sq(a03);
+  a01=(a01+a08);
+  a05=(a05/a01);
+  if (res[0]!=0) res[0][0]=a05;
+  a05=(a02*a07);
+  a08=(a06*a03);
+  a05=(a05+a08);
+  a05=(a05/a01);
+  if (res[0]!=0) res[0][1]=a05;
+  a05=(a02*a04);
+  a05=(a05*a00);
+  a01=(a05*a07);
+  a08=(a06*a04);
+  a08=(a08*a00);
+  a09=(a08*a03);
+  a01=(a01+a09);
+  a09=casadi_sq(a07);
+  a10=casadi_sq(a03);
+  a09=(a09+a10);
+  a01=(a01/a09);
+  if (res[0]!=0) res[0][2]=a01;
+  a08=(a08*a07);
+  a05=(a05*a03);
+  a08=(a08-a05);
+  a08=(a08/a09);
+  if (res[0]!=0) res[0][3]=a08;
+  a08=(a04*a06);
+  a08=(2.*a08);
+  a08=(a08*a04);
+  a09=casadi_sq(a04);
+  a08=(a08/a09);
+  a09=(a04*a08);
+  a08=(a04*a08);
+  a05=(a08*a06);
+  a09=(a09+a05);
+  a05=(a04*a02);
+  a01=casadi_sq(a06);
+  a10=casadi_sq(a02);
+  a01=(a01-a10);
+  a01=(a04*a01);
+  a10=(a05*a01);
+  a11=(a04*a06);
+  a00=(2.*a00);
+  a12=(a06*a02);
+  a12=(2.*a12);
+  a12=(a04*a12);
+  a00=(a00-a12);
+  a12=(a11*a00);
+  a10=(a10+a12);
+  a12=casadi_sq(a01);
+  a13=casadi_sq(a00);
+  a12=(a12+a13);
+  a10=(a10/a12);
+  a13=(a04*a10);
+  a14=(a13*a02);
+  a05=(a05*a00);
+  a11=(a11*a01);
+  a05=(a05-a11);
+  a05=(a05/a12);
+  a12=(a04*a05);
+  a11=(a12*a06);
+  a14=(a14-a11);
+  a09=(a09+a14);
+  a05=(a04*a05);
+  a14=casadi_sq(a06);
+  a11=casadi_sq(a02);
+  a14=(a14-a11);
+  a11=(a05*a14);
+  a04=(a04*a10);
+  a10=(a06*a02);
+  a10=(2.*a10);
+  a01=(a04*a10);
+  a11=(a11+a01);
+  a09=(a09-a11);
+  a11=(a09*a07);
+  a05=(a05*a10);
+  a04=(a04*a14);
+  a05=(a05-a04);
+  a08=(a08*a02);
+  a12=(a12*a02);
+  a13=(a13*a06);
+  a12=(a12+a13);
+  a08=(a08+a12);
+  a05=(a05-a08);
+  a08=(a05*a03);
+  a11=(a11+a08);
+  a08=casadi_sq(a07);
+  a12=casadi_sq(a03);
+  a08=(a08+a12);
+  a11=(a11/a08);
+  if (res[0]!=0) res[0][4]=a11;
+  a05=(a05*a07);
+  a09=(a09*a03);
+  a05=(a05-a09);
+  a05=(a05/a08);
+  if (res[0]!=0) res[0][5]=a05;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_mms_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_mms_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_mms_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void wright_k_mms_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int wright_k_mms_n_in(void) { return 2;}
+
+CASADI_SYMBOL_EXPORT casadi_int wright_k_mms_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real wright_k_mms_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* wright_k_mms_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    case 1: return "i1";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* wright_k_mms_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* wright_k_mms_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* wright_k_mms_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_mms_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int wright_k_mms_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 2*sizeof(const casadi_real*);
   if (sz_res) *sz_res = 1*sizeof(casadi_real*);
   if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
   if (sz_w) *sz_w = 0*sizeof(casadi_real);
