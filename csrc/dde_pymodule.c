@@ -578,6 +578,88 @@ static PyObject *py_hopf_continue(PyObject *self, PyObject *args)
     return out;
 }
 
+/* mms(name, p, omega) -> tuple of 2*np + 2 floats */
+static PyObject *py_mms(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *op;
+    double omega;
+    if (!PyArg_ParseTuple(args, "sOd", &name, &op, &omega))
+        return NULL;
+    const dde_model *m = model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    if (m->mms == NULL) {
+        PyErr_Format(PyExc_ValueError, "model %s has no MMS kernel", name);
+        return NULL;
+    }
+    Py_buffer bp;
+    if (get_doubles(op, &bp, m->np, "params") != 0)
+        return NULL;
+    Py_ssize_t nout = 2 * (Py_ssize_t)m->np + 2;
+    double *out = PyMem_Malloc((size_t)nout * sizeof(double));
+    PyObject *res = NULL;
+    if (out == NULL) {
+        PyErr_NoMemory();
+    } else if (m->mms((const double *)bp.buf, omega, out) != 0) {
+        PyErr_Format(PyExc_ValueError, "MMS kernel of %s failed", name);
+    } else {
+        res = PyTuple_New(nout);
+        for (Py_ssize_t i = 0; res && i < nout; ++i)
+            PyTuple_SET_ITEM(res, i, PyFloat_FromDouble(out[i]));
+    }
+    PyMem_Free(out);
+    PyBuffer_Release(&bp);
+    return res;
+}
+
+/* dkernel(name, order, u, ud, p, q) -> bytes (n doubles): order 2 or 3 */
+static PyObject *py_dkernel(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    int order;
+    PyObject *ou, *oud, *op, *oq;
+    if (!PyArg_ParseTuple(args, "siOOOO", &name, &order, &ou, &oud, &op, &oq))
+        return NULL;
+    const dde_model *m = model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    if (order != 2 && order != 3) {
+        PyErr_Format(PyExc_ValueError, "order must be 2 or 3, got %d", order);
+        return NULL;
+    }
+    dde_dkernel k = order == 2 ? m->d2 : m->d3;
+    Py_ssize_t nx = (Py_ssize_t)m->n * (1 + m->nd);
+    Py_buffer bu, bud, bp, bq;
+    if (get_doubles(ou, &bu, m->n, "u") != 0)
+        return NULL;
+    if (get_doubles(oud, &bud, (Py_ssize_t)m->nd * m->n, "ud") != 0) {
+        PyBuffer_Release(&bu);
+        return NULL;
+    }
+    if (get_doubles(op, &bp, m->np, "p") != 0) {
+        PyBuffer_Release(&bu); PyBuffer_Release(&bud);
+        return NULL;
+    }
+    if (get_doubles(oq, &bq, order * nx, "q") != 0) {
+        PyBuffer_Release(&bu); PyBuffer_Release(&bud); PyBuffer_Release(&bp);
+        return NULL;
+    }
+    PyObject *out = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)m->n * (Py_ssize_t)sizeof(double));
+    double dummy = 0.0;
+    if (out != NULL && k((const double *)bu.buf, bud.len ? (const double *)bud.buf : &dummy,
+                         (const double *)bp.buf, (const double *)bq.buf,
+                         (double *)PyBytes_AS_STRING(out)) != 0) {
+        Py_DECREF(out);
+        out = NULL;
+        PyErr_Format(PyExc_RuntimeError, "d%d kernel of %s failed", order, name);
+    }
+    PyBuffer_Release(&bu); PyBuffer_Release(&bud); PyBuffer_Release(&bp); PyBuffer_Release(&bq);
+    return out;
+}
+
 static PyObject *py_methods(PyObject *self, PyObject *noargs)
 {
     (void)self; (void)noargs;
@@ -605,6 +687,8 @@ static PyMethodDef module_methods[] = {
     {"methods", py_methods, METH_NOARGS, "Integration methods: {name: order}."},
     {"char_eval", py_char_eval, METH_VARARGS,
      "char_eval(name, p, lam, with_dp) -> (D, dD/dlam, dD/dp or None)."},
+    {"mms", py_mms, METH_VARARGS, "mms(name, p, omega) -> (Re/Im alpha per parameter..., Re beta, Im beta)."},
+    {"dkernel", py_dkernel, METH_VARARGS, "dkernel(name, order, u, ud, p, q) -> directional derivative."},
     {"char_coef", py_char_coef, METH_VARARGS,
      "char_coef(name, p) -> (nterms, degree, powers, coefficients as bytes)."},
     {"hopf_newton", py_hopf_newton, METH_VARARGS,

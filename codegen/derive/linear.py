@@ -86,7 +86,9 @@ class _Atoms:
             if isinstance(fa, sp.exp):
                 c, b = fa.args[0].as_coeff_Mul()
                 if c.is_Rational:
-                    sub[fa] = self._sym(sp.exp(b), bool(b.is_real)) ** c
+                    # base exp(-b) (decaying for b = v^2/v_s^2 > 0): the cancelled forms
+                    # then hold exp(-v^2/...) and cannot overflow for large velocities
+                    sub[fa] = self._sym(sp.exp(-b), bool(b.is_real)) ** (-c)
                     continue
             sub[fa] = self._sym(fa, False)
         return e.xreplace(sub) if sub else e

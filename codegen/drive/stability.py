@@ -210,6 +210,8 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         p = p0.copy()
         p[iv] = q
         P, Q = _pq(ext, m.name, p)
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
+            return "nonfinite", np.zeros(0), np.zeros(0)
         if not np.any(Q):
             # no delayed term (e.g. Kc = 0): an ODE; branches are the roots of P in
             # the upper half-plane and their real parts vanish at the Hopf points

@@ -65,7 +65,7 @@ static int friction_lugre_vdamp_char_coef(const double *p, double *out)
     const double *arg[1];
     double *res[1];
     int iw[1];
-    double w[19];
+    double w[21];
     arg[0] = p;
     res[0] = out;
     return friction_lugre_vdamp_k_char_coef(arg, res, iw, w, 0);
@@ -76,7 +76,7 @@ static int friction_lugre_vdamp_char_coef_dp(const double *p, double *out)
     const double *arg[1];
     double *res[1];
     int iw[1];
-    double w[93];
+    double w[95];
     arg[0] = p;
     res[0] = out;
     return friction_lugre_vdamp_k_char_coef_dp(arg, res, iw, w, 0);
@@ -114,7 +114,7 @@ static int friction_lugre_vdamp_mms(const double *p, double omega, double *out)
     const double *arg[2];
     double *res[1];
     int iw[1];
-    double w[97];
+    double w[96];
     arg[0] = p; arg[1] = &omega;
     res[0] = out;
     return friction_lugre_vdamp_k_mms(arg, res, iw, w, 0);

@@ -114,7 +114,7 @@ static int friction_stribeck_mms(const double *p, double omega, double *out)
     const double *arg[2];
     double *res[1];
     int iw[1];
-    double w[43];
+    double w[40];
     arg[0] = p; arg[1] = &omega;
     res[0] = out;
     return friction_stribeck_k_mms(arg, res, iw, w, 0);
