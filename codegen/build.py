@@ -24,10 +24,9 @@ GENERATED = REPO_ROOT / "generated"
 
 
 def _model_files(name: str | DDEModel) -> dict[str, str]:
-    from .derive.formulas import linear_formulas
+    from .derive.formulas import linear_formulas, mms_formulas
     from .derive.linear import derive_linear
     from .derive.mms import derive_mms
-    from .derive.formulas import mms_formulas
     from .emit.formulas import formula_files
     from .emit.kernels import kernel_files
 

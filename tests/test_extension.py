@@ -86,7 +86,9 @@ def test_c_core_test_program(tmp_path):
     exe = tmp_path / "test_dde_core"
     srcs = [str(REPO / "csrc" / f) for f in
             ("dde_solver.c", "dde_history.c", "dde_linalg.c", "dde_dopri5.c", "dde_rodas.c")]
-    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{REPO / 'csrc'}", *srcs,
+    # the test models leave the optional trailing kernels of dde_model unset (zero)
+    flags = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-missing-field-initializers"]
+    subprocess.run(["gcc", *flags, f"-I{REPO / 'csrc'}", *srcs,
                     str(REPO / "tests" / "c" / "test_dde_core.c"), "-lm", "-o", str(exe)], check=True)
     r = subprocess.run([str(exe)], capture_output=True, text=True,
                        env=dict(os.environ, DDE_TEST_QUICK="1"))

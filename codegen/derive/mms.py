@@ -105,12 +105,12 @@ def derive_mms(model: DDEModel, la: LinearAnalysis) -> MMSResult:
                 v = at_eq(d2)
                 if v != 0:
                     B[(i, j, k)] = v
-                for l in range(k, nx):
-                    d3 = sp.diff(d2, X[l])
+                for m3 in range(k, nx):
+                    d3 = sp.diff(d2, X[m3])
                     if d3 != 0:
                         v3 = at_eq(d3)
                         if v3 != 0:
-                            C[(i, j, k, l)] = v3
+                            C[(i, j, k, m3)] = v3
 
     phi = list(sp.symbols(f"phi_1:{n + 1}"))
     phib = list(sp.symbols(f"phibar_1:{n + 1}"))
@@ -153,9 +153,9 @@ def derive_mms(model: DDEModel, la: LinearAnalysis) -> MMSResult:
         # (1/2) sum_jk B_ijk X_j X_k; cross term of order 3: sum_jk B_ijk X1_j X2_k
         F2[i] += sp.Rational(1, 2) * mult * v * X1[j] * X1[k]
         F3[i] += v * (X1[j] * X2[k] + (X1[k] * X2[j] if j != k else 0))
-    for (i, j, k, l), v in ((key, Cs[key]) for key in C):
-        mult = sym_factor((j, k, l))
-        F3[i] += sp.Rational(1, 6) * mult * v * X1[j] * X1[k] * X1[l]
+    for (i, j, k, m3), v in ((key, Cs[key]) for key in C):
+        mult = sym_factor((j, k, m3))
+        F3[i] += sp.Rational(1, 6) * mult * v * X1[j] * X1[k] * X1[m3]
 
     def coeff(e, a, ab, epow):
         e = sp.expand(e)
@@ -167,12 +167,12 @@ def derive_mms(model: DDEModel, la: LinearAnalysis) -> MMSResult:
 
     # linear operators at the Hopf point, with zeta_k = e^{-i omega T_k}
     A0, Ak = la.A0, [la.A[d] for d in model.delays]
-    I = sp.eye(n)
-    Delta_iw = sp.I * OMEGA * I - A0 - sum((Ak[k] * zeta[k] for k in range(K)), sp.zeros(n, n))
-    Delta_2iw = 2 * sp.I * OMEGA * I - A0 - sum((Ak[k] * zeta[k] ** 2 for k in range(K)), sp.zeros(n, n))
+    eye = sp.eye(n)
+    Delta_iw = sp.I * OMEGA * eye - A0 - sum((Ak[k] * zeta[k] for k in range(K)), sp.zeros(n, n))
+    Delta_2iw = 2 * sp.I * OMEGA * eye - A0 - sum((Ak[k] * zeta[k] ** 2 for k in range(K)), sp.zeros(n, n))
     Delta_0 = -A0 - sum(Ak, sp.zeros(n, n))
     taus = [model.param(d) for d in model.delays]
-    Dprime = I + sum((taus[k] * Ak[k] * zeta[k] for k in range(K)), sp.zeros(n, n))
+    Dprime = eye + sum((taus[k] * Ak[k] * zeta[k] for k in range(K)), sp.zeros(n, n))
     dDelta = {}
     for prm in model.params:
         s = prm.symbol
