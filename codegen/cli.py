@@ -15,6 +15,7 @@ _COMMANDS = {
     "hopf": "all Hopf points along one parameter (--vary NAME --range LO HI [--json])",
     "chart": "stability chart in a parameter plane (--x NAME LO HI --y NAME LO HI --out FILE)",
     "surface": "stability surface in (v_b, Kc, T) (--out FILE)",
+    "reproduce": "the paper's analyses for P0: figures and report.md ([--quick] [--out DIR])",
 }
 
 
@@ -37,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
         if cmd == "simulate":
             from .drive.simulate_cli import main as simulate_main
             return simulate_main(rest)
+        if cmd == "reproduce":
+            from .drive.reproduce import main as reproduce_main
+            return reproduce_main(rest)
         if cmd in ("hopf", "chart", "surface"):
             from .drive import stability_cli
             return getattr(stability_cli, f"{cmd}_main")(rest)

@@ -1,0 +1,374 @@
+"""``python -m codegen reproduce``: the paper's analyses for P0, figures and a report.
+
+Every number in ``report.md`` is computed in the run that writes it; each of
+the four findings of SPEC section 2.5 is stated as *holds* or *does not hold*
+from those numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main", "reproduce"]
+
+MODEL = "friction_lugre"
+
+
+@dataclass
+class Report:
+    lines: list[str] = field(default_factory=list)
+    numbers: dict = field(default_factory=dict)
+    timings: dict = field(default_factory=dict)
+
+    def h(self, text: str) -> None:
+        self.lines += ["", f"## {text}", ""]
+
+    def p(self, text: str) -> None:
+        self.lines.append(text)
+
+
+def _save(fig, out: Path, name: str, files: list[str]) -> None:
+    for ext in ("png", "pdf"):
+        path = out / f"{name}.{ext}"
+        fig.savefig(path, dpi=130)
+        files.append(path.name)
+
+
+def _hopf_table(rep: Report, title: str, pts, crit) -> None:
+    rep.p(f"**{title}**")
+    rep.p("")
+    rep.p("| v_b | omega | crossing | Re alpha | Re beta | kind | amplitude coefficient |")
+    rep.p("|---|---|---|---|---|---|---|")
+    for h, c in zip(pts, crit):
+        rep.p(f"| {h.value:.8f} | {h.omega:.6f} | {h.crossing} | {c.alpha.real:.6g} | {c.beta.real:.6g} "
+              f"| {c.kind} | {c.amplitude_coefficient:.4g} |")
+    rep.p("")
+
+
+def friction_loops(out: Path, files: list[str], quick: bool) -> dict:
+    """LuGre friction against v_r for prescribed oscillating sliding, beside the static curve."""
+    import matplotlib.pyplot as plt
+    from scipy.integrate import solve_ivp
+
+    from ..models import get_model
+    P = get_model(MODEL).defaults
+
+    def g(v):
+        return P["mu_k"] + (P["mu_s"] - P["mu_k"]) * np.exp(-(v / P["v_s"]) ** 2)
+
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    vv = np.linspace(-1.2, 1.2, 600)
+    ax.plot(vv, np.sign(vv) * g(vv), "k--", lw=1, label="static Stribeck sign(v) g(v)")
+    widths = {}
+    for Om in (0.5, 2.0, 8.0):
+        def vr(t):
+            return 0.5 + 0.45 * np.sin(Om * t)
+
+        def rhs(t, z):
+            v = vr(t)
+            return [v - P["sigma0"] * abs(v) * z[0] / g(v)]
+        t_end = 6 * 2 * math.pi / Om
+        te = np.linspace(4 * 2 * math.pi / Om, t_end, 2000)
+        s = solve_ivp(rhs, (0, t_end), [g(0.5) / P["sigma0"]], method="Radau", t_eval=te,
+                      rtol=1e-9, atol=1e-13)
+        v = vr(s.t)
+        z = s.y[0]
+        dz = v - P["sigma0"] * np.abs(v) * z / g(v)
+        f = P["sigma0"] * z + P["sigma1"] * dz + P["sigma2"] * v
+        ax.plot(v, f, lw=1.1, label=f"LuGre, forcing frequency {Om:g}")
+        # loop width at v_r = 0.5: difference between the two branches
+        near = np.abs(v - 0.5) < 0.01
+        widths[Om] = float(f[near].max() - f[near].min())
+    ax.set_xlabel("relative velocity v_r (non-dimensional)")
+    ax.set_ylabel("friction per unit normal load f")
+    ax.set_title("LuGre friction hysteresis (v_r = 0.5 + 0.45 sin(W t))")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, out, "friction_hysteresis", files)
+    plt.close(fig)
+    return widths
+
+
+def reproduce(out: Path, quick: bool = False) -> Path:
+    """Run every analysis for P0 and write figures and ``report.md`` into ``out``."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import codegen
+    from ..models import get_model
+    from .criticality import criticality_along, mms_coefficients
+    from .stability import gain_delay_curves, hopf_points, stability_chart
+
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write_test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ValueError(f"--out: cannot write into {out}: {exc}") from None
+    m = get_model(MODEL)
+    rep = Report()
+    files: list[str] = []
+    t_all = time.perf_counter()
+    rep.p("# Reproduction report: delayed normal control of friction-induced vibrations (P0)")
+    rep.p("")
+    rep.p(f"Model `{m.name}`; parameters P0: " + ", ".join(f"{k}={v:g}" for k, v in m.defaults.items())
+          + ". Every number below was computed by this run (`python -m codegen reproduce"
+          + (" --quick" if quick else "") + "`).")
+
+    # 1. friction loops
+    t0 = time.perf_counter()
+    widths = friction_loops(out, files, quick)
+    rep.timings["friction loops"] = time.perf_counter() - t0
+    rep.h("LuGre friction hysteresis")
+    rep.p("Width of the friction loop at v_r = 0.5 for forcing frequencies "
+          + ", ".join(f"{k:g}: {v:.4g}" for k, v in widths.items())
+          + " (the loop widens with frequency: dynamic friction, absent from the static law).")
+
+    # 2. Hopf points in v_b, uncontrolled and controlled
+    t0 = time.perf_counter()
+    unc = hopf_points(m, {"Kc": 0.0}, "v_b", (0.05, 3.0))
+    unc_c = [mms_coefficients(m, h.params, "v_b", h.omega) for h in unc]
+    ctl_params = {"Kc": 0.5, "T": 1.0}
+    ctl = hopf_points(m, ctl_params, "v_b", (0.05, 3.0))
+    ctl_c = [mms_coefficients(m, h.params, "v_b", h.omega) for h in ctl]
+    rep.timings["Hopf points and MMS"] = time.perf_counter() - t0
+    rep.h("Hopf points in v_b and their criticality (MMS)")
+    _hopf_table(rep, "Uncontrolled (Kc = 0)", unc, unc_c)
+    _hopf_table(rep, f"Controlled (Kc = {ctl_params['Kc']}, T = {ctl_params['T']})", ctl, ctl_c)
+    rep.numbers["uncontrolled_hopf"] = [(h.value, h.omega, c.kind) for h, c in zip(unc, unc_c)]
+    rep.numbers["controlled_hopf"] = [(h.value, h.omega, c.kind) for h, c in zip(ctl, ctl_c)]
+
+    # 3. stability charts
+    t0 = time.perf_counter()
+    vbs = (0.3, 0.5) if quick else (0.3, 0.4, 0.6)
+    labels = 12 if quick else 30
+    fig, axes = plt.subplots(1, len(vbs), figsize=(5 * len(vbs), 4.2))
+    for ax, vb in zip(np.atleast_1d(axes), vbs):
+        ch = stability_chart(m, {"v_b": vb}, ("Kc", 0.0, 3.0), ("T", 0.05, 10.0), labels=labels)
+        ch.plot(ax, title=f"(Kc, T) at v_b = {vb}")
+        _colour_criticality(ax, m, {"v_b": vb}, ch.curves, criticality_along)
+    fig.tight_layout()
+    _save(fig, out, "chart_Kc_T", files)
+    plt.close(fig)
+    ch = stability_chart(m, {"T": 1.0}, ("v_b", 0.05, 1.5), ("Kc", 0.0, 3.0), labels=labels)
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    ch.plot(ax, title="(v_b, Kc) at T = 1; red: subcritical, blue: supercritical")
+    ghs = _colour_criticality(ax, m, {"T": 1.0}, ch.curves, criticality_along)
+    for g in ghs:
+        ax.plot(g.x, g.y, "k*", ms=10)
+    fig.tight_layout()
+    _save(fig, out, "chart_vb_Kc", files)
+    plt.close(fig)
+    rep.timings["stability charts"] = time.perf_counter() - t0
+    rep.h("Stability charts and generalised Hopf points")
+    rep.p(f"(Kc, T) charts at v_b = {', '.join(map(str, vbs))}; (v_b, Kc) chart at T = 1 "
+          f"({len(ch.curves)} Hopf curve(s)). Region labels are the numbers of unstable roots.")
+    rep.p("Generalised Hopf points (Re beta = 0) on the (v_b, Kc) chart at T = 1: "
+          + ("; ".join(f"v_b = {g.x:.8f}, Kc = {g.y:.8f}, omega = {g.omega:.6f}" for g in ghs)
+             if ghs else "none found") + ".")
+    rep.numbers["generalised_hopf_T1"] = [(g.x, g.y, g.omega) for g in ghs]
+
+    # 4. stability surface with the criticality curve
+    t0 = time.perf_counter()
+    sub_frac = _surface(out, files, m, quick, gain_delay_curves)
+    rep.timings["stability surface"] = time.perf_counter() - t0
+    rep.h("Stability surface")
+    rep.p(f"Surface (v_b, Kc(omega), T_0(omega)) of the first delay branch, coloured by the sign of "
+          f"Re beta: {100 * sub_frac:.1f}% of its sampled points are subcritical, "
+          f"{100 * (1 - sub_frac):.1f}% supercritical; the criticality curve (Re beta = 0) separates them.")
+
+    # 5. the re-entrant case, found by search
+    t0 = time.perf_counter()
+    reentrant = _find_reentrant(m, quick)
+    rep.timings["re-entrant search"] = time.perf_counter() - t0
+    rep.h("Re-entrant case (found by search)")
+    if reentrant is None:
+        rep.p("No control parameters with a bounded unstable window in v_b, supercritical at both ends, "
+              "were found on the search grid.")
+    else:
+        (Kc_r, T_r), pts_r, crit_r = reentrant
+        rep.p(f"Kc = {Kc_r:.4g}, T = {T_r:.4g}: stable for v_b < {pts_r[0].value:.6f} and v_b > "
+              f"{pts_r[1].value:.6f}, unstable in between; Re beta = {crit_r[0].beta.real:.4g} and "
+              f"{crit_r[1].beta.real:.4g} (both supercritical).")
+    rep.numbers["reentrant"] = None if reentrant is None else {
+        "Kc": reentrant[0][0], "T": reentrant[0][1],
+        "hopf": [(h.value, c.kind) for h, c in zip(reentrant[1], reentrant[2])]}
+
+    # 6. time histories
+    t0 = time.perf_counter()
+    th = _time_histories(out, files, m, unc, ctl_params, ctl, codegen)
+    rep.timings["time histories"] = time.perf_counter() - t0
+    rep.h("Time histories")
+    for k, v in th.items():
+        rep.p(f"- {k}: late peak-to-peak of x = {v:.4g}")
+    rep.numbers["time_histories"] = th
+
+    # findings
+    rep.h("Findings of the paper (SPEC 2.5), as computed")
+    f1 = bool(unc) and unc_c[-1].kind == "subcritical" and unc[-1].crossing == "-"
+    rep.p(f"1. The uncontrolled system loses stability (decreasing v_b through v_b = "
+          f"{unc[-1].value:.6f}) through a subcritical Hopf bifurcation: **{'holds' if f1 else 'does not hold'}**."
+          if unc else "1. No Hopf point of the uncontrolled system found: **does not hold**.")
+    f2 = bool(ctl) and all(c.kind == "supercritical" for c in ctl_c) and (
+        not unc or ctl[-1].value < unc[-1].value)
+    rep.p(f"2. The delayed normal control (Kc = {ctl_params['Kc']}, T = {ctl_params['T']}) shrinks the "
+          f"unstable range of v_b and makes the bifurcation supercritical: **{'holds' if f2 else 'does not hold'}**.")
+    f3 = 0.0 < sub_frac < 1.0
+    rep.p(f"3. The criticality curve splits the stability surface into sub- and supercritical parts: "
+          f"**{'holds' if f3 else 'does not hold'}**.")
+    f4 = reentrant is not None
+    rep.p(f"4. There are control parameters with stability at low and high v_b, vibration in between, "
+          f"supercritical at both ends: **{'holds' if f4 else 'does not hold'}**.")
+    rep.numbers["findings"] = {"1": f1, "2": f2, "3": f3, "4": f4}
+
+    rep.h("Run times")
+    for k, v in rep.timings.items():
+        rep.p(f"- {k}: {v:.2f} s")
+    rep.p(f"- total: {time.perf_counter() - t_all:.2f} s")
+    rep.h("Figures")
+    rep.p(", ".join(sorted(files)))
+    (out / "report.md").write_text("\n".join(rep.lines) + "\n")
+    (out / "report.json").write_text(json.dumps(rep.numbers, indent=1, default=str) + "\n")
+    return out / "report.md"
+
+
+def _colour_criticality(ax, m, params, curves, criticality_along):
+    ghs = []
+    for c in curves:
+        rb, g = criticality_along(m, params, c)
+        ghs += g
+        for k in range(len(c.x) - 1):
+            if np.isfinite(rb[k]):
+                ax.plot(c.x[k:k + 2], c.y[k:k + 2], "-", lw=2.2,
+                        color="tab:red" if rb[k] > 0 else "tab:blue")
+    return ghs
+
+
+def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves) -> float:
+    import matplotlib.pyplot as plt
+
+    from ..extension import extension_for_model
+    ext = extension_for_model(m.name)
+    n_vb, n_w = (25, 150) if quick else (60, 400)
+    vbs = np.linspace(0.05, 1.5, n_vb)
+    w = np.linspace(0.3, 4.0, n_w)
+    K = np.full((n_vb, n_w), np.nan)
+    T = np.full((n_vb, n_w), np.nan)
+    RB = np.full((n_vb, n_w), np.nan)
+    base = m.resolve()
+    ik, it = m.param_names.index("Kc"), m.param_names.index("T")
+    for i, vb in enumerate(vbs):
+        (c,) = gain_delay_curves(m, dict(base, v_b=vb), w, branches=1)
+        ok = np.isfinite(c.x) & (c.x >= 0) & (c.x <= 3) & (c.y > 0) & (c.y <= 10)
+        p = np.array(m.param_vector(dict(base, v_b=vb)))
+        for j in np.nonzero(ok)[0]:
+            p[ik], p[it] = c.x[j], c.y[j]
+            K[i, j], T[i, j] = c.x[j], c.y[j]
+            RB[i, j] = ext.mms(m.name, p, w[j])[-2]
+    fig = plt.figure(figsize=(7, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    V = np.repeat(vbs[:, None], n_w, axis=1)
+    colours = np.where(RB > 0, 0.85, 0.25)
+    from matplotlib import cm
+    ax.plot_surface(V, K, T, facecolors=cm.coolwarm(np.nan_to_num(colours, nan=0.5)), linewidth=0,
+                    antialiased=False, alpha=0.8, shade=False)
+    # criticality curve: sign changes of Re beta along omega
+    cx, cy, cz = [], [], []
+    for i in range(n_vb):
+        for j in range(n_w - 1):
+            a, b = RB[i, j], RB[i, j + 1]
+            if np.isfinite(a) and np.isfinite(b) and a * b < 0:
+                s = a / (a - b)
+                cx.append(vbs[i])
+                cy.append(K[i, j] + s * (K[i, j + 1] - K[i, j]))
+                cz.append(T[i, j] + s * (T[i, j + 1] - T[i, j]))
+    ax.scatter(cx, cy, cz, color="k", s=6, label="criticality curve (Re beta = 0)")
+    ax.set_xlabel("v_b")
+    ax.set_ylabel("Kc")
+    ax.set_zlabel("T")
+    ax.set_title("stability surface: red subcritical, blue supercritical")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, out, "stability_surface", files)
+    plt.close(fig)
+    fin = np.isfinite(RB)
+    return float(np.mean(RB[fin] > 0)) if fin.any() else 0.0
+
+
+def _find_reentrant(m, quick: bool):
+    """Search (Kc, T) for exactly two Hopf points in v_b (+ then -), both supercritical."""
+    from .criticality import mms_coefficients
+    from .stability import hopf_points
+    Ks = np.linspace(0.2, 1.5, 6 if quick else 14)
+    Ts = np.linspace(0.4, 2.0, 5 if quick else 12)
+    best = None
+    for Kc in Ks:
+        for T in Ts:
+            pts = hopf_points(m, {"Kc": float(Kc), "T": float(T)}, "v_b", (0.05, 1.5), grid=150)
+            if len(pts) != 2 or [h.crossing for h in pts] != ["+", "-"]:
+                continue
+            crit = [mms_coefficients(m, h.params, "v_b", h.omega) for h in pts]
+            if all(c.kind == "supercritical" for c in crit):
+                width = pts[1].value - pts[0].value
+                if best is None or width > best[0]:
+                    best = (width, (float(Kc), float(T)), pts, crit)
+    return None if best is None else best[1:]
+
+
+def _time_histories(out: Path, files: list[str], m, unc, ctl_params, ctl, codegen) -> dict:
+    import matplotlib.pyplot as plt
+
+    from .equilibrium import equilibrium
+    cases = []
+    if unc:
+        v = unc[-1].value + 0.02
+        cases.append((f"uncontrolled, v_b = {v:.3f}, large perturbation (stick-slip)", {"Kc": 0.0, "v_b": v}, 1.0))
+        cases.append((f"uncontrolled, v_b = {v:.3f}, small perturbation (decays)", {"Kc": 0.0, "v_b": v}, 1e-3))
+    if len(ctl) == 2:
+        v = 0.5 * (ctl[0].value + ctl[1].value)
+        cases.append((f"controlled, v_b = {v:.3f} (small cycle)", dict(ctl_params, v_b=v), 1.0))
+    res = {}
+    fig, axes = plt.subplots(len(cases), 2, figsize=(10, 3 * len(cases)), squeeze=False)
+    for (label, prm, dx), (a1, a2) in zip(cases, axes):
+        vals = m.resolve(prm)
+        u0 = equilibrium(m, vals) + np.array([dx, 0.0, 0.0])
+        r = codegen.integrate(m, vals, (0, 400), u0, rtol=1e-8, atol=1e-11,
+                              t_eval=np.linspace(0, 400, 40001))
+        a1.plot(r.t, r.y[0], lw=0.6)
+        a1.set_xlabel("t (non-dimensional)")
+        a1.set_ylabel("x")
+        a1.set_title(label, fontsize=9)
+        late = r.t > 300
+        a2.plot(r.y[0][late], r.y[1][late], lw=0.8)
+        a2.set_xlabel("x")
+        a2.set_ylabel("v = x'")
+        a2.set_title("phase portrait, t > 300", fontsize=9)
+        res[label] = float(r.y[0][late].max() - r.y[0][late].min())
+    fig.tight_layout()
+    _save(fig, out, "time_histories", files)
+    plt.close(fig)
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m codegen reproduce",
+                                 description="the paper's analyses for P0: figures and report.md")
+    ap.add_argument("--quick", action="store_true", help="coarser grids (under 2 minutes)")
+    ap.add_argument("--out", default="results", help="output folder (default results/)")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    path = reproduce(Path(args.out), quick=args.quick)
+    print(f"wrote {path} and figures in {os.path.dirname(os.path.abspath(path))} "
+          f"({time.perf_counter() - t0:.1f} s)")
+    return 0
