@@ -97,8 +97,8 @@ def friction_loops(out: Path, files: list[str], quick: bool) -> dict:
     return widths
 
 
-def reproduce(out: Path, quick: bool = False) -> Path:
-    """Run every analysis for P0 and write figures and ``report.md`` into ``out``."""
+def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Path:
+    """Run every analysis for P0 (overridden by ``params``) and write figures and ``report.md``."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -117,6 +117,12 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     except OSError as exc:
         raise ValueError(f"--out: cannot write into {out}: {exc}") from None
     m = get_model(MODEL)
+    if params:
+        # a user's variant of P0: the model's defaults become the given values
+        from ..model import Param
+        vals = m.resolve(params, scope="equilibrium")
+        m.params = tuple(Param(p.name, vals[p.name], p.positive, p.doc) for p in m.params)
+        m.name = MODEL  # same compiled kernels, other defaults
     rep = Report()
     files: list[str] = []
     t_all = time.perf_counter()
@@ -218,7 +224,8 @@ def reproduce(out: Path, quick: bool = False) -> Path:
     rep.h("Findings of the paper (SPEC 2.5), as computed")
     f1 = bool(unc) and unc_c[-1].kind == "subcritical" and unc[-1].crossing == "-"
     rep.p(f"1. The uncontrolled system loses stability (decreasing v_b through v_b = "
-          f"{unc[-1].value:.6f}) through a subcritical Hopf bifurcation: **{'holds' if f1 else 'does not hold'}**."
+          f"{unc[-1].value:.6f}) through a subcritical Hopf bifurcation: "
+          f"**{'holds' if f1 else 'does not hold'}**."
           if unc else "1. No Hopf point of the uncontrolled system found: **does not hold**.")
     f2 = bool(ctl) and all(c.kind == "supercritical" for c in ctl_c) and (
         not unc or ctl[-1].value < unc[-1].value)
@@ -255,13 +262,15 @@ def _colour_criticality(ax, m, params, curves, criticality_along):
     return ghs
 
 
-def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves) -> float:
+def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves, name: str = "stability_surface",
+             bounds: tuple = ((0.05, 1.5), (0.0, 3.0), (0.0, 10.0))) -> float:
     import matplotlib.pyplot as plt
 
     from ..extension import extension_for_model
     ext = extension_for_model(m.name)
     n_vb, n_w = (25, 150) if quick else (60, 400)
-    vbs = np.linspace(0.05, 1.5, n_vb)
+    (vlo, vhi), (klo, khi), (tlo, thi) = bounds
+    vbs = np.linspace(vlo, vhi, n_vb)
     w = np.linspace(0.3, 4.0, n_w)
     K = np.full((n_vb, n_w), np.nan)
     T = np.full((n_vb, n_w), np.nan)
@@ -270,7 +279,7 @@ def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves) -> 
     ik, it = m.param_names.index("Kc"), m.param_names.index("T")
     for i, vb in enumerate(vbs):
         (c,) = gain_delay_curves(m, dict(base, v_b=vb), w, branches=1)
-        ok = np.isfinite(c.x) & (c.x >= 0) & (c.x <= 3) & (c.y > 0) & (c.y <= 10)
+        ok = np.isfinite(c.x) & (c.x >= klo) & (c.x <= khi) & (c.y > max(tlo, 0)) & (c.y <= thi)
         p = np.array(m.param_vector(dict(base, v_b=vb)))
         for j in np.nonzero(ok)[0]:
             p[ik], p[it] = c.x[j], c.y[j]
@@ -300,7 +309,7 @@ def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves) -> 
     ax.set_title("stability surface: red subcritical, blue supercritical")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    _save(fig, out, "stability_surface", files)
+    _save(fig, out, name, files)
     plt.close(fig)
     fin = np.isfinite(RB)
     return float(np.mean(RB[fin] > 0)) if fin.any() else 0.0
@@ -339,6 +348,8 @@ def _time_histories(out: Path, files: list[str], m, unc, ctl_params, ctl, codege
         v = 0.5 * (ctl[0].value + ctl[1].value)
         cases.append((f"controlled, v_b = {v:.3f} (small cycle)", dict(ctl_params, v_b=v), 1.0))
     res = {}
+    if not cases:
+        return res
     fig, axes = plt.subplots(len(cases), 2, figsize=(10, 3 * len(cases)), squeeze=False)
     for (label, prm, dx), (a1, a2) in zip(cases, axes):
         vals = m.resolve(prm)
@@ -366,9 +377,11 @@ def main(argv: list[str] | None = None) -> int:
                                  description="the paper's analyses for P0: figures and report.md")
     ap.add_argument("--quick", action="store_true", help="coarser grids (under 2 minutes)")
     ap.add_argument("--out", default="results", help="output folder (default results/)")
+    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="change a parameter of P0")
     args = ap.parse_args(argv)
+    from .simulate_cli import parse_assignments
     t0 = time.perf_counter()
-    path = reproduce(Path(args.out), quick=args.quick)
+    path = reproduce(Path(args.out), quick=args.quick, params=parse_assignments(args.set, "--set"))
     print(f"wrote {path} and figures in {os.path.dirname(os.path.abspath(path))} "
           f"({time.perf_counter() - t0:.1f} s)")
     return 0

@@ -96,12 +96,21 @@ def chart_main(argv: list[str] | None = None) -> int:
     _check_writable(args.out)
     fig, ax = plt.subplots(figsize=(6.5, 5))
     fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
-    ch.plot(ax, title=f"{model.name}" + (f" ({fixed})" if fixed else ""))
+    ch.plot(ax, title=f"{model.name}" + (f" ({fixed})" if fixed else "")
+            + "\nred: subcritical, blue: supercritical, *: generalised Hopf")
+    ghs = []
+    if extension_has_mms(model):
+        from .criticality import criticality_along
+        from .reproduce import _colour_criticality
+        ghs = _colour_criticality(ax, model, params, ch.curves, criticality_along)
+        for g in ghs:
+            ax.plot(g.x, g.y, "k*", ms=10)
     fig.tight_layout()
     fig.savefig(args.out, dpi=130)
     plt.close(fig)
     js = ch.to_json()
-    js.update(model=model.name, params=model.resolve(params), wall_time_s=wall)
+    js.update(model=model.name, params=model.resolve(params), wall_time_s=wall,
+              generalised_hopf=[{"x": g.x, "y": g.y, "omega": g.omega} for g in ghs])
     jpath = str(args.out).rsplit(".", 1)[0] + ".json"
     with open(jpath, "w") as f:
         json.dump(js, f)
@@ -128,11 +137,24 @@ def surface_main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     model = get_model(args.model)
     params = parse_assignments(args.set, "--set")
+    _check_writable(args.out)
     t0 = time.perf_counter()
+    if extension_has_mms(model) and model.control_gain == "Kc":
+        # the surface coloured by the sign of Re beta, with the criticality curve
+        from pathlib import Path
+
+        from .reproduce import _surface
+        from .stability import gain_delay_curves
+        files: list[str] = []
+        out = Path(args.out)
+        frac = _surface(out.parent, files, model, False, gain_delay_curves, name=out.stem,
+                        bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)))
+        print(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s); "
+              f"{100 * frac:.1f}% of the surface is subcritical")
+        return 0
     s = stability_surface(model, params, tuple(args.v_b), tuple(args.kc), tuple(args.t),
                           branches=args.branches)
     wall = time.perf_counter() - t0
-    _check_writable(args.out)
     fig = plt.figure(figsize=(7, 5.5))
     ax = fig.add_subplot(projection="3d")
     V = np.repeat(s["v_b"][:, None], len(s["omega"]), axis=1)
@@ -147,6 +169,17 @@ def surface_main(argv: list[str] | None = None) -> int:
     plt.close(fig)
     print(f"wrote {args.out} ({wall:.2f} s)")
     return 0
+
+
+def extension_has_mms(model) -> bool:
+    from ..extension import extension_for_model
+    try:
+        ext = extension_for_model(model.name)
+        p = np.ascontiguousarray(model.param_vector(model.defaults), dtype=float)
+        ext.mms(model.name, p, 1.0)
+        return True
+    except (ValueError, ImportError):
+        return False
 
 
 def _check_writable(path: str) -> None:

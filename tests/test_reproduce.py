@@ -1,0 +1,56 @@
+"""`python -m codegen reproduce --quick`: every figure, and findings computed, not written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+FIGURES = ["friction_hysteresis", "chart_Kc_T", "chart_vb_Kc", "stability_surface", "time_histories",
+           "bifurcation_uncontrolled", "bifurcation_controlled", "bifurcation_reentrant"]
+
+
+def _run(tmp_path, *extra):
+    out = tmp_path / "res"
+    r = subprocess.run([sys.executable, "-m", "codegen", "reproduce", "--quick", "--out", str(out), *extra],
+                       cwd=tmp_path, capture_output=True, text=True)
+    return r, out
+
+
+@pytest.fixture(scope="module")
+def p0_run(tmp_path_factory):
+    return _run(tmp_path_factory.mktemp("p0"))
+
+
+def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
+    r, out = p0_run
+    assert r.returncode == 0, r.stderr[-3000:]
+    for name in FIGURES:
+        for ext in ("png", "pdf"):
+            assert (out / f"{name}.{ext}").stat().st_size > 1000, name
+    text = (out / "report.md").read_text()
+    assert text.count("**holds**") == 4
+    nums = json.loads((out / "report.json").read_text())
+    assert nums["findings"] == {"1": True, "2": True, "3": True, "4": True}
+    kinds = [k for _, _, k in nums["uncontrolled_hopf"]]
+    assert kinds[-1] == "subcritical"
+
+
+def test_report_follows_the_computation(tmp_path, p0_run):
+    """Without the Stribeck drop (mu_s close to mu_k) there is no negative damping: the
+    uncontrolled system has no Hopf point and finding 1 must be reported as not holding."""
+    r, out = _run(tmp_path, "--set", "mu_s=0.26")
+    assert r.returncode == 0, r.stderr[-3000:]
+    text = (out / "report.md").read_text()
+    assert "1. No Hopf point of the uncontrolled system found: **does not hold**" in text
+    assert text != (p0_run[1] / "report.md").read_text()
+
+
+def test_unwritable_output_folder(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = subprocess.run([sys.executable, "-m", "codegen", "reproduce", "--quick", "--out", str(blocker / "sub")],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2 and "--out" in r.stderr and "Traceback" not in r.stderr
