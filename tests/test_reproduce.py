@@ -51,6 +51,6 @@ def test_report_follows_the_computation(tmp_path, p0_run):
 def test_unwritable_output_folder(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    r = subprocess.run([sys.executable, "-m", "codegen", "reproduce", "--quick", "--out", str(blocker / "sub")],
-                       cwd=tmp_path, capture_output=True, text=True)
+    r = subprocess.run([sys.executable, "-m", "codegen", "reproduce", "--quick",
+                        "--out", str(blocker / "sub")], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 2 and "--out" in r.stderr and "Traceback" not in r.stderr

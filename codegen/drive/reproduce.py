@@ -69,10 +69,10 @@ def friction_loops(out: Path, files: list[str], quick: bool) -> dict:
     ax.plot(vv, np.sign(vv) * g(vv), "k--", lw=1, label="static Stribeck sign(v) g(v)")
     widths = {}
     for Om in (0.5, 2.0, 8.0):
-        def vr(t):
+        def vr(t, Om=Om):
             return 0.5 + 0.45 * np.sin(Om * t)
 
-        def rhs(t, z):
+        def rhs(t, z, vr=vr):
             v = vr(t)
             return [v - P["sigma0"] * abs(v) * z[0] / g(v)]
         t_end = 6 * 2 * math.pi / Om
@@ -104,6 +104,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
     import matplotlib.pyplot as plt
 
     import codegen
+
     from ..models import get_model
     from .criticality import criticality_along, mms_coefficients
     from .stability import gain_delay_curves, hopf_points, stability_chart
@@ -230,7 +231,8 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
     f2 = bool(ctl) and all(c.kind == "supercritical" for c in ctl_c) and (
         not unc or ctl[-1].value < unc[-1].value)
     rep.p(f"2. The delayed normal control (Kc = {ctl_params['Kc']}, T = {ctl_params['T']}) shrinks the "
-          f"unstable range of v_b and makes the bifurcation supercritical: **{'holds' if f2 else 'does not hold'}**.")
+          "unstable range of v_b and makes the bifurcation supercritical: "
+          f"**{'holds' if f2 else 'does not hold'}**.")
     f3 = 0.0 < sub_frac < 1.0
     rep.p(f"3. The criticality curve splits the stability surface into sub- and supercritical parts: "
           f"**{'holds' if f3 else 'does not hold'}**.")
@@ -342,8 +344,9 @@ def _time_histories(out: Path, files: list[str], m, unc, ctl_params, ctl, codege
     cases = []
     if unc:
         v = unc[-1].value + 0.02
-        cases.append((f"uncontrolled, v_b = {v:.3f}, large perturbation (stick-slip)", {"Kc": 0.0, "v_b": v}, 1.0))
-        cases.append((f"uncontrolled, v_b = {v:.3f}, small perturbation (decays)", {"Kc": 0.0, "v_b": v}, 1e-3))
+        unc_p = {"Kc": 0.0, "v_b": v}
+        cases.append((f"uncontrolled, v_b = {v:.3f}, large perturbation (stick-slip)", unc_p, 1.0))
+        cases.append((f"uncontrolled, v_b = {v:.3f}, small perturbation (decays)", unc_p, 1e-3))
     if len(ctl) == 2:
         v = 0.5 * (ctl[0].value + ctl[1].value)
         cases.append((f"controlled, v_b = {v:.3f} (small cycle)", dict(ctl_params, v_b=v), 1.0))
