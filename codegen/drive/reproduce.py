@@ -221,17 +221,39 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
         rep.p(f"- {k}: late peak-to-peak of x = {v:.4g}")
     rep.numbers["time_histories"] = th
 
+    # 7. bifurcation diagrams by simulation (up and down sweeps) against MMS
+    t0 = time.perf_counter()
+    rep.h("Bifurcation diagrams in v_b (simulation, up and down sweeps, against MMS)")
+    diagrams = [("bifurcation_uncontrolled", "uncontrolled (Kc = 0)", {"Kc": 0.0}, unc, unc_c,
+                 (0.55, 0.95)),
+                ("bifurcation_controlled", f"controlled (Kc = {ctl_params['Kc']}, T = {ctl_params['T']})",
+                 ctl_params, ctl, ctl_c, (0.2, 0.6))]
+    if reentrant is not None:
+        (Kc_r, T_r), pts_r, crit_r = reentrant
+        lo = max(0.05, pts_r[0].value - 0.1)
+        diagrams.append(("bifurcation_reentrant", f"re-entrant case (Kc = {Kc_r:.3g}, T = {T_r:.3g})",
+                         {"Kc": Kc_r, "T": T_r}, pts_r, crit_r, (lo, pts_r[1].value + 0.1)))
+    hyst = {}
+    for name, title, prm, pts, crit, rng in diagrams:
+        hyst[name] = _bifurcation_diagram(out, files, m, name, title, prm, pts, crit, rng, quick, rep)
+    rep.timings["bifurcation diagrams"] = time.perf_counter() - t0
+    rep.numbers["hysteresis"] = hyst
+
     # findings
     rep.h("Findings of the paper (SPEC 2.5), as computed")
-    f1 = bool(unc) and unc_c[-1].kind == "subcritical" and unc[-1].crossing == "-"
+    f1 = bool(unc) and unc_c[-1].kind == "subcritical" and unc[-1].crossing == "-" and \
+        hyst.get("bifurcation_uncontrolled", {}).get("hysteresis", False)
     rep.p(f"1. The uncontrolled system loses stability (decreasing v_b through v_b = "
-          f"{unc[-1].value:.6f}) through a subcritical Hopf bifurcation: "
+          f"{unc[-1].value:.6f}) through a subcritical Hopf bifurcation (Re beta > 0, and the "
+          f"simulated up and down sweeps differ): "
           f"**{'holds' if f1 else 'does not hold'}**."
           if unc else "1. No Hopf point of the uncontrolled system found: **does not hold**.")
     f2 = bool(ctl) and all(c.kind == "supercritical" for c in ctl_c) and (
-        not unc or ctl[-1].value < unc[-1].value)
+        not unc or ctl[-1].value < unc[-1].value) and not hyst.get(
+        "bifurcation_controlled", {}).get("hysteresis", True)
     rep.p(f"2. The delayed normal control (Kc = {ctl_params['Kc']}, T = {ctl_params['T']}) shrinks the "
-          "unstable range of v_b and makes the bifurcation supercritical: "
+          "unstable range of v_b and makes the bifurcation supercritical (Re beta < 0 at both ends, "
+          "no hysteresis in simulation): "
           f"**{'holds' if f2 else 'does not hold'}**.")
     f3 = 0.0 < sub_frac < 1.0
     rep.p(f"3. The criticality curve splits the stability surface into sub- and supercritical parts: "
@@ -250,6 +272,55 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
     (out / "report.md").write_text("\n".join(rep.lines) + "\n")
     (out / "report.json").write_text(json.dumps(rep.numbers, indent=1, default=str) + "\n")
     return out / "report.md"
+
+
+def _bifurcation_diagram(out: Path, files: list[str], m, name: str, title: str, prm: dict, pts, crit,
+                         rng: tuple, quick: bool, rep: Report) -> dict:
+    """Up/down simulation sweep in v_b with the MMS branches and the linear boundary."""
+    import matplotlib.pyplot as plt
+
+    from .sweep import bifurcation_sweep
+    n = 13 if quick else 41
+    values = np.linspace(rng[0], rng[1], n)
+    t_max = 2000.0 if quick else 5000.0
+    ds = bifurcation_sweep(m, prm, "v_b", values, direction="both", t_settle=40.0, t_max=t_max,
+                           window=20.0, tol=1e-2, perturb={"x": 0.05})
+    up = np.asarray(ds["ptp_x"].sel(direction="up"))
+    down = np.asarray(ds["ptp_x"].sel(direction="down"))
+    capped = np.asarray(ds["capped"]).astype(bool)
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    ax.plot(values, up, "o-", ms=4, color="tab:orange", label="simulation, v_b increasing")
+    ax.plot(values, down, "s--", ms=4, mfc="none", color="tab:green", label="simulation, v_b decreasing")
+    for h, c in zip(pts, crit):
+        if not rng[0] <= h.value <= rng[1]:
+            continue
+        ax.axvline(h.value, color="grey", lw=0.8, ls=":")
+        d = np.linspace(0, 0.06, 200)   # MMS is a local (small-amplitude) result
+        v = h.value + c.side * d
+        inside = (v >= rng[0]) & (v <= rng[1])
+        amp = 2 * c.amplitude_coefficient * np.sqrt(d)   # peak-to-peak = 2 x amplitude
+        keep = inside & (amp < 2.5)
+        ax.plot(v[keep], amp[keep], "k-" if c.kind == "supercritical" else "k--", lw=1.2,
+                label=f"MMS branch at v_b = {h.value:.4f} ({c.kind})")
+    ax.set_xlabel("belt velocity v_b (non-dimensional)")
+    ax.set_ylabel("peak-to-peak of x (non-dimensional)")
+    ax.set_title(f"bifurcation diagram, {title}", fontsize=10)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, out, name, files)
+    plt.close(fig)
+    scale = max(1e-12, float(np.nanmax(np.concatenate([up, down]))))
+    diff = np.abs(up - down) / scale
+    settled = ~capped.any(axis=0)          # both directions converged at this v_b
+    differ = (diff > 0.2) & settled
+    hyst = bool(differ.any())
+    where = values[differ]
+    rep.p(f"- {title}: {n} points in [{rng[0]:.3g}, {rng[1]:.3g}], up/down sweeps "
+          + (f"differ (hysteresis) for v_b in [{where.min():.3f}, {where.max():.3f}]" if hyst
+             else "agree (no hysteresis)")
+          + f"; largest peak-to-peak {scale:.3g}; {int(capped.sum())} point(s) hit the time cap.")
+    return {"hysteresis": hyst, "max_ptp": scale, "capped": int(capped.sum()),
+            "values": values.tolist(), "up": up.tolist(), "down": down.tolist()}
 
 
 def _colour_criticality(ax, m, params, curves, criticality_along):

@@ -1,0 +1,298 @@
+"""Sweep engine: exactness against serial calls, resume after interruption, Dask, bad input, hysteresis."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+
+xr = pytest.importorskip("xarray")
+
+from codegen.drive.stability import hopf_points  # noqa: E402
+from codegen.drive.sweep import (  # noqa: E402
+    HopfTask,
+    SimulationTask,
+    bifurcation_sweep,
+    journal_path,
+    run_sweep,
+)
+
+# short simulations: a few milliseconds each
+TASK = SimulationTask(model="friction_lugre", t_end=60.0, perturb={"x": 1.0}, window=30.0, rtol=1e-6)
+GRID = {"v_b": [0.5, 0.6, 0.76, 0.9], "Kc": [0.0, 0.5]}
+
+
+class Interrupted(Exception):
+    """Stands for a crash in the middle of a sweep."""
+
+
+class CountingTask:
+    """Wraps a task: records the points it finished, optionally raises on the k-th call.
+
+    It describes itself as the wrapped task, so that a sweep run with it and one
+    run with the plain task are the same sweep.
+    """
+
+    def __init__(self, inner, fail_at: int | None = None, exc: type[BaseException] = Interrupted):
+        self.inner, self.fail_at, self.exc = inner, fail_at, exc
+        self.model, self.params = inner.model, inner.params
+        self.calls = 0
+        self.finished: list[tuple] = []
+        self._lock = threading.Lock()
+
+    def describe(self):
+        return self.inner.describe()
+
+    def __call__(self, point):
+        with self._lock:
+            self.calls += 1
+            k = self.calls
+        if self.fail_at is not None and k == self.fail_at:
+            raise self.exc(f"interrupted at call {k}")
+        res = self.inner(point)
+        with self._lock:
+            self.finished.append(tuple(sorted(point.items())))
+        return res
+
+
+def _grid_points(grid):
+    return [(("Kc", kc), ("v_b", vb)) for vb in grid["v_b"] for kc in grid["Kc"]]
+
+
+def _journal_lines(out):
+    with open(journal_path(out)) as fh:
+        return [json.loads(ln) for ln in fh]
+
+
+# -- (1) exactness ---------------------------------------------------------------------
+
+def test_grid_sweep_equals_serial_calls_exactly():
+    ds = run_sweep(TASK, GRID, workers=2, progress=False)
+    assert ds.sizes == {"v_b": 4, "Kc": 2}
+    np.testing.assert_array_equal(ds["v_b"].values, GRID["v_b"])
+    np.testing.assert_array_equal(ds["Kc"].values, GRID["Kc"])
+    assert set(ds.data_vars) == {"ptp_x", "max_abs_v", "stick_fraction", "period", "status"}
+    for i, vb in enumerate(GRID["v_b"]):
+        for j, kc in enumerate(GRID["Kc"]):
+            ref = TASK({"v_b": vb, "Kc": kc})
+            for k, v in ref.items():
+                got = ds[k].values[i, j]
+                assert got == v or (math.isnan(got) and math.isnan(v)), (k, vb, kc, got, v)
+    assert (ds["status"] == 0).all()
+    # stick-slip at v_b = 0.5 (large amplitude, velocity up to the belt's), a small decay at 0.9
+    assert ds["ptp_x"].sel(v_b=0.5, Kc=0.0) > 1.0 and ds["stick_fraction"].sel(v_b=0.5, Kc=0.0) > 0
+    assert abs(ds["period"].sel(v_b=0.5, Kc=0.0) - 2 * math.pi) < 0.2
+    # self-describing, no dates: two sweeps (any number of workers) are identical
+    assert ds.attrs["model"] == "friction_lugre"
+    assert ds.attrs["param_xi"] == 0.05 and ds.attrs["param_T"] == 1.0
+    assert "param_v_b" not in ds.attrs and "param_Kc" not in ds.attrs
+    assert json.loads(ds.attrs["task"]) == json.loads(json.dumps(TASK.describe()))
+    assert ds.attrs["codegen_version"]
+    assert run_sweep(TASK, GRID, workers=1, progress=False).identical(ds)
+
+
+def test_list_sweep_layout_and_netcdf_roundtrip(tmp_path):
+    pts = [{"v_b": 0.6}, {"v_b": 0.76, "Kc": 0.5}, {"Kc": 0.2}]
+    out = tmp_path / "list.nc"
+    ds = run_sweep(TASK, pts, out=out, workers=2, progress=False)
+    assert ds.sizes == {"point": 3}
+    # varied parameters are coordinates along `point`, the fixed value where a point omits one
+    np.testing.assert_array_equal(ds["v_b"].values, [0.6, 0.76, 0.5])
+    np.testing.assert_array_equal(ds["Kc"].values, [0.0, 0.5, 0.2])
+    for i, p in enumerate(pts):
+        assert ds["ptp_x"].values[i] == TASK(p)["ptp_x"]
+    assert out.exists() and not os.path.exists(journal_path(out))
+    assert xr.load_dataset(out, engine="scipy").identical(ds)
+
+
+def test_hopf_task():
+    task = HopfTask("friction_lugre", "v_b", (0.05, 3.0))
+    ds = run_sweep(task, {"Kc": [0.0, 0.5]}, workers=2, progress=False)
+    ref = hopf_points("friction_lugre", {"Kc": 0.0}, "v_b", (0.05, 3.0))
+    assert ds["n_hopf"].sel(Kc=0.0) == len(ref) == 2
+    assert ds["first_value"].sel(Kc=0.0) == ref[0].value
+    assert ds["first_crossing"].sel(Kc=0.0) == 1
+    with pytest.raises(ValueError, match="'v_b'"):
+        run_sweep(task, {"v_b": [0.5]}, progress=False)
+
+
+def test_progress_line_for_a_long_sweep(capsys):
+    def slow(point):
+        time.sleep(0.35)
+        return {"y": point["a"] * 2}
+
+    ds = run_sweep(slow, {"a": [1.0, 2.0, 3.0, 4.0]}, workers=1, progress=True)
+    np.testing.assert_array_equal(ds["y"].values, [2.0, 4.0, 6.0, 8.0])
+    err = capsys.readouterr().err
+    assert "4/4 points" in err and "points/s" in err
+    run_sweep(slow, {"a": [1.0]}, workers=1, progress=True)
+    assert capsys.readouterr().err == ""        # short sweeps stay quiet
+
+
+# -- (2) resume ------------------------------------------------------------------------
+
+def test_resume_after_keyboard_interrupt_recomputes_nothing(tmp_path):
+    reference = run_sweep(TASK, GRID, out=tmp_path / "ref.nc", workers=2, progress=False)
+    out = tmp_path / "sweep.nc"
+    first = CountingTask(TASK, fail_at=4, exc=KeyboardInterrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(first, GRID, out=out, workers=1, progress=False)
+    assert not out.exists()
+    lines = _journal_lines(out)
+    assert lines[0]["n_points"] == 8
+    # points 0-2 finished before the interrupt at point 3; point 4 may have started
+    # before the interrupt was seen, and is then journaled as well
+    journaled = sorted(rec["i"] for rec in lines[1:])
+    assert journaled in ([0, 1, 2], [0, 1, 2, 4])
+    order = _grid_points(GRID)
+    assert sorted(order.index(p) for p in first.finished) == journaled
+
+    second = CountingTask(TASK)
+    ds = run_sweep(second, GRID, out=out, workers=1, progress=False)
+    assert second.calls == 8 - len(journaled)
+    assert not set(first.finished) & set(second.finished)
+    assert sorted(first.finished + second.finished) == sorted(_grid_points(GRID))
+    assert ds.identical(reference)
+    assert xr.load_dataset(out, engine="scipy").identical(reference)
+    assert out.read_bytes() == (tmp_path / "ref.nc").read_bytes()      # no dates, no paths
+    assert not os.path.exists(journal_path(out))
+
+    # a finished sweep is read back, not recomputed
+    third = CountingTask(TASK)
+    assert run_sweep(third, GRID, out=out, progress=False).identical(reference)
+    assert third.calls == 0
+
+
+def test_resume_parallel_and_after_a_cut_journal_line(tmp_path):
+    reference = run_sweep(TASK, GRID, workers=2, progress=False)
+    out = tmp_path / "sweep.nc"
+    first = CountingTask(TASK, fail_at=5)
+    with pytest.raises(Interrupted):
+        run_sweep(first, GRID, out=out, workers=2, progress=False)
+    # every point that finished is in the journal, even those finishing after the failure
+    assert len(_journal_lines(out)) == 1 + len(first.finished)
+    # a crash while writing leaves a cut last line: it is dropped and its point recomputed
+    with open(journal_path(out), "a") as fh:
+        fh.write('{"i": 7, "resu')
+    second = CountingTask(TASK)
+    ds = run_sweep(second, GRID, out=out, workers=2, progress=False)
+    assert not set(first.finished) & set(second.finished)
+    assert sorted(first.finished + second.finished) == sorted(_grid_points(GRID))
+    assert ds.identical(reference)
+
+
+def test_journal_or_file_of_another_sweep_is_refused(tmp_path):
+    out = tmp_path / "sweep.nc"
+    with pytest.raises(Interrupted):
+        run_sweep(CountingTask(TASK, fail_at=3), GRID, out=out, workers=1, progress=False)
+    other_points = {"v_b": [0.5, 0.6], "Kc": [0.0, 0.5]}
+    with pytest.raises(ValueError, match="different sweep.*points"):
+        run_sweep(TASK, other_points, out=out, progress=False)
+    other_task = SimulationTask(t_end=70.0, window=30.0)
+    with pytest.raises(ValueError, match="different sweep.*task"):
+        run_sweep(other_task, GRID, out=out, progress=False)
+    run_sweep(TASK, GRID, out=out, progress=False)
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(other_task, GRID, out=out, progress=False)
+
+
+# -- (3) Dask ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("processes", [False, True])
+def test_dask_cluster_equals_local_sweep(processes):
+    distributed = pytest.importorskip("dask.distributed")
+    local = run_sweep(TASK, GRID, workers=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=processes,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        assert run_sweep(TASK, GRID, scheduler=client, progress=False).identical(local)
+        by_address = run_sweep(TASK, GRID, scheduler=cluster.scheduler_address, chunk=3, progress=False)
+        assert by_address.identical(local)
+
+
+# -- (4) bad input -----------------------------------------------------------------------
+
+def test_unknown_parameter_and_empty_points():
+    with pytest.raises(ValueError, match="'bogus'"):
+        run_sweep(TASK, {"v_b": [0.5], "bogus": [1.0]}, progress=False)
+    with pytest.raises(ValueError, match="'vb'"):
+        run_sweep(TASK, [{"v_b": 0.5}, {"vb": 0.6}], progress=False)
+    with pytest.raises(ValueError, match="empty"):
+        run_sweep(TASK, {}, progress=False)
+    with pytest.raises(ValueError, match="empty"):
+        run_sweep(TASK, {"v_b": []}, progress=False)
+    with pytest.raises(ValueError, match="empty"):
+        run_sweep(TASK, [], progress=False)
+    with pytest.raises(ValueError, match="delay T"):
+        run_sweep(TASK, {"T": [1.0, -1.0]}, progress=False)          # a delay must be > 0
+    with pytest.raises(ValueError, match="1-D"):
+        run_sweep(TASK, {"v_b": 0.5}, progress=False)
+    with pytest.raises(ValueError, match="workers"):
+        run_sweep(TASK, {"v_b": [0.5]}, workers=0, progress=False)
+    with pytest.raises(ValueError, match="scalar"):
+        run_sweep(lambda p: {"y": "text"}, [{"a": 1.0}], progress=False)
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
+    pytest.importorskip("dask.distributed")
+    task = CountingTask(TASK)
+    t0 = time.monotonic()
+    with pytest.raises((ConnectionError, ValueError), match="127.0.0.1:1"):
+        run_sweep(task, GRID, out=tmp_path / "sweep.nc", scheduler="tcp://127.0.0.1:1",
+                  connect_timeout=2.0, progress=False)
+    assert time.monotonic() - t0 < 10.0
+    assert os.listdir(tmp_path) == [] and task.calls == 0
+
+
+def test_unwritable_out_folder_fails_before_computing(tmp_path):
+    task = CountingTask(TASK)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    for out in (blocker / "sweep.nc", tmp_path / "missing" / "sweep.nc"):
+        with pytest.raises(ValueError, match="out") as info:
+            run_sweep(task, GRID, out=out, progress=False)
+        assert str(out) in str(info.value)
+    with pytest.raises(ValueError, match="directory"):
+        run_sweep(task, GRID, out=tmp_path, progress=False)
+    assert task.calls == 0 and sorted(os.listdir(tmp_path)) == ["a_file"]
+
+
+# -- (5) hysteresis ----------------------------------------------------------------------
+
+def test_bifurcation_sweep_shows_hysteresis_around_subcritical_hopf():
+    """Kc = 0: the equilibrium loses stability below v_b ~ 0.7386 (subcritical Hopf).
+
+    Above it the stable equilibrium coexists with the large stick-slip cycle.  The
+    up sweep starts on the unstable equilibrium at 0.68, reaches the cycle and stays
+    on it up to 0.80; the down sweep starts near the equilibrium at 0.80 and stays
+    there down to the Hopf point, leaving it only below.
+    """
+    (hopf,) = [h for h in hopf_points("friction_lugre", {"Kc": 0.0}, "v_b", (0.6, 0.9))]
+    assert hopf.crossing == "-" and 0.73 < hopf.value < 0.745
+    values = np.linspace(0.68, 0.80, 7)
+    ds = bifurcation_sweep("friction_lugre", {"Kc": 0.0}, "v_b", values, perturb={"x": 0.05},
+                           t_settle=50.0, window=20.0, t_max=400.0, tol=1e-2)
+    assert ds.sizes == {"direction": 2, "v_b": 7}
+    assert list(ds["direction"].values) == ["up", "down"]
+    assert (ds["status"] == 0).all()
+    up, down = ds.sel(direction="up"), ds.sel(direction="down")
+    above = values > hopf.value + 0.005
+    # bistable range: the cycle on the way up, the equilibrium on the way down
+    assert np.all(up["ptp_x"].values[above] > 1.2)
+    assert np.all(down["ptp_x"].values[above] < 0.05)
+    assert np.all(up["max_abs_v"].values[above] > 0.95 * values[above])   # slips up to the belt speed
+    at = {"v_b": 0.76}
+    assert up["ptp_x"].sel(at) > 30 * down["ptp_x"].sel(at)
+    # near the equilibrium: the frequency of the Hopf pair
+    assert abs(down["period"].sel(at) - 2 * math.pi / hopf.omega) < 0.02
+    # the up sweep converged at every point; the cycle's amplitude grows with v_b
+    assert not up["capped"].any() and np.all(np.diff(up["ptp_x"].values) > 0)
+    # below the Hopf point both sweeps end on the same cycle
+    assert abs(up["ptp_x"].sel(v_b=0.68) - down["ptp_x"].sel(v_b=0.68)) < 1e-2
+    assert np.all(ds["t_used"].values <= 400.0)
+    assert ds.attrs["model"] == "friction_lugre" and ds.attrs["vary"] == "v_b"
