@@ -45,11 +45,11 @@ def _save(fig, out: Path, name: str, files: list[str]) -> None:
 def _hopf_table(rep: Report, title: str, pts, crit) -> None:
     rep.p(f"**{title}**")
     rep.p("")
-    rep.p("| v_b | omega | crossing | Re alpha | Re beta | kind | amplitude coefficient |")
+    rep.p("| v_b | omega | crossing | alpha (for v_b) | beta | kind | amplitude coefficient |")
     rep.p("|---|---|---|---|---|---|---|")
     for h, c in zip(pts, crit):
-        rep.p(f"| {h.value:.8f} | {h.omega:.6f} | {h.crossing} | {c.alpha.real:.6g} | {c.beta.real:.6g} "
-              f"| {c.kind} | {c.amplitude_coefficient:.4g} |")
+        rep.p(f"| {h.value:.8f} | {h.omega:.6f} | {h.crossing} | {c.alpha.real:.6g} {c.alpha.imag:+.6g}i "
+              f"| {c.beta.real:.6g} {c.beta.imag:+.6g}i | {c.kind} | {c.amplitude_coefficient:.4g} |")
     rep.p("")
 
 
