@@ -258,9 +258,10 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
     f3 = 0.0 < sub_frac < 1.0
     rep.p(f"3. The criticality curve splits the stability surface into sub- and supercritical parts: "
           f"**{'holds' if f3 else 'does not hold'}**.")
-    f4 = reentrant is not None
+    f4 = reentrant is not None and not hyst.get("bifurcation_reentrant", {}).get("hysteresis", True)
     rep.p(f"4. There are control parameters with stability at low and high v_b, vibration in between, "
-          f"supercritical at both ends: **{'holds' if f4 else 'does not hold'}**.")
+          f"supercritical at both ends (and no hysteresis in simulation): "
+          f"**{'holds' if f4 else 'does not hold'}**.")
     rep.numbers["findings"] = {"1": f1, "2": f2, "3": f3, "4": f4}
 
     rep.h("Run times")
@@ -295,7 +296,7 @@ def _bifurcation_diagram(out: Path, files: list[str], m, name: str, title: str, 
         if not rng[0] <= h.value <= rng[1]:
             continue
         ax.axvline(h.value, color="grey", lw=0.8, ls=":")
-        d = np.linspace(0, 0.06, 200)   # MMS is a local (small-amplitude) result
+        d = np.linspace(0, 0.03, 200)   # MMS is a local (small-amplitude) result
         v = h.value + c.side * d
         inside = (v >= rng[0]) & (v <= rng[1])
         amp = 2 * c.amplitude_coefficient * np.sqrt(d)   # peak-to-peak = 2 x amplitude
@@ -310,9 +311,11 @@ def _bifurcation_diagram(out: Path, files: list[str], m, name: str, title: str, 
     _save(fig, out, name, files)
     plt.close(fig)
     scale = max(1e-12, float(np.nanmax(np.concatenate([up, down]))))
-    diff = np.abs(up - down) / scale
     settled = ~capped.any(axis=0)          # both directions converged at this v_b
-    differ = (diff > 0.2) & settled
+    # coexisting attractors, not the lag of a slow transient near a boundary: one sweep on a
+    # large cycle (half the largest amplitude or more), the other at most a tenth of it
+    hi_, lo_ = np.maximum(up, down), np.minimum(up, down)
+    differ = (hi_ >= 0.5 * scale) & (lo_ <= 0.1 * hi_) & settled
     hyst = bool(differ.any())
     where = values[differ]
     rep.p(f"- {title}: {n} points in [{rng[0]:.3g}, {rng[1]:.3g}], up/down sweeps "
@@ -389,7 +392,10 @@ def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves, nam
 
 
 def _find_reentrant(m, quick: bool):
-    """Search (Kc, T) for exactly two Hopf points in v_b (+ then -), both supercritical."""
+    """Search (Kc, T) for exactly two Hopf points in v_b (+ then -), both supercritical.
+
+    Among the candidates with an unstable window of width >= 0.1 in v_b, the one whose
+    smaller -Re beta is largest is returned (the most robustly supercritical)."""
     from .criticality import mms_coefficients
     from .stability import hopf_points
     Ks = np.linspace(0.2, 1.5, 6 if quick else 14)
@@ -401,10 +407,11 @@ def _find_reentrant(m, quick: bool):
             if len(pts) != 2 or [h.crossing for h in pts] != ["+", "-"]:
                 continue
             crit = [mms_coefficients(m, h.params, "v_b", h.omega) for h in pts]
-            if all(c.kind == "supercritical" for c in crit):
-                width = pts[1].value - pts[0].value
-                if best is None or width > best[0]:
-                    best = (width, (float(Kc), float(T)), pts, crit)
+            if all(c.kind == "supercritical" for c in crit) and pts[1].value - pts[0].value >= 0.1:
+                # the most robustly supercritical: far from any generalised Hopf point
+                margin = min(-c.beta.real for c in crit)
+                if best is None or margin > best[0]:
+                    best = (margin, (float(Kc), float(T)), pts, crit)
     return None if best is None else best[1:]
 
 
