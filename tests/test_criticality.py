@@ -139,3 +139,26 @@ def test_hopf_cli_reports_criticality(tmp_path):
     for p in pts:
         assert p["re_beta"] / p["lyapunov"] == pytest.approx(1.0, rel=1e-8)
         assert p["amplitude_coefficient"] > 0
+
+
+def test_double_hopf_point_is_refused():
+    """Where two Hopf curves of the (Kc, T) chart at v_b = 0.4 cross, two pairs sit on the
+    imaginary axis: criticality there is a clear error, not a number."""
+    from scipy.optimize import fsolve
+
+    m = get_model("friction_lugre")
+    ext = load_extension()
+    base = m.resolve({"v_b": 0.4})
+
+    def F(z):
+        K, T, w1, w2 = z
+        p = np.array(m.param_vector(m.resolve(dict(base, Kc=K, T=T))))
+        d1 = ext.char_eval(m.name, p, 1j * w1, False)[0]
+        d2 = ext.char_eval(m.name, p, 1j * w2, False)[0]
+        return [d1.real, d1.imag, d2.real, d2.imag]
+
+    # start: the crossing read off the continuation curves (bench chart, v_b = 0.4)
+    K, T, w1, w2 = fsolve(F, [1.4057, 6.5134, 1.3874, 1.0174], xtol=1e-14)
+    assert abs(w1 - w2) > 0.1 and max(map(abs, F([K, T, w1, w2]))) < 1e-9
+    with pytest.raises(ValueError, match="double Hopf"):
+        mms_coefficients(m, dict(base, Kc=K, T=T), "Kc", w1)
