@@ -171,3 +171,41 @@ def test_simulate_cli_bad_input(args, match, tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert match in r.stderr and "Traceback" not in r.stderr
+
+
+@settings(max_examples=1500, deadline=None, suppress_health_check=list(HealthCheck))
+@given(model=st.sampled_from(MODELS + ["nope"]), pv=st.lists(floats, max_size=4), w=floats, w2=floats,
+       i1=st.integers(-2, 14), i2=st.integers(-2, 14), box=st.tuples(floats, floats, floats, floats),
+       steps=st.tuples(floats, floats, floats), tol=floats, maxit=st.integers(-2, 40),
+       maxpts=st.integers(-5, 300), order=st.integers(0, 4), q=arrays, u=arrays,
+       which=st.integers(0, 5))
+def test_stability_entry_points_never_crash(model, pv, w, w2, i1, i2, box, steps, tol, maxit, maxpts,
+                                            order, q, u, which):
+    """char_eval, char_coef, hopf_newton, hopf_continue, mms and dkernel on random input."""
+    p = _vec(model, pv) if model in MODELS else np.ones(3)
+    calls = [
+        lambda: EXT.char_eval(model, p, complex(w, w2), bool(i1 % 2)),
+        lambda: EXT.char_coef(model, p),
+        lambda: EXT.hopf_newton(model, p, i1, w, tol, maxit),
+        lambda: EXT.hopf_continue(model, p, i1, i2, box, w, 1 if i2 % 2 else -1, steps, tol, maxit, maxpts),
+        lambda: EXT.mms(model, p, w),
+        lambda: EXT.dkernel(model, order, u, u, p, q),
+    ]
+    try:
+        calls[which]()
+    except (ValueError, TypeError, RuntimeError, OverflowError, MemoryError):
+        pass
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=list(HealthCheck))
+@given(scale=st.lists(st.floats(0.2, 3.0), min_size=11, max_size=11), w=st.floats(1e-3, 20),
+       h=st.floats(1e-4, 0.5), maxpts=st.integers(2, 400))
+def test_continuation_on_structurally_valid_random_input(scale, w, h, maxpts):
+    """Valid box and options, random parameters and frequency (mostly not a Hopf point):
+    the continuation returns a status and what it traced, never crashes."""
+    p = np.asarray(EXT.info("friction_lugre")["defaults"], dtype=float) * np.asarray(scale)
+    r = EXT.hopf_continue("friction_lugre", p, 9, 10, (0.0, 3.0, 0.05, 10.0), w, 1,
+                          (h, 1e-7, max(h, 0.03)), 1e-12, 8, maxpts)
+    assert isinstance(r["status"], int) and isinstance(r["message"], str)
+    n = len(np.frombuffer(r["x"]))
+    assert 0 <= n <= maxpts
