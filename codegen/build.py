@@ -167,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=None, help="processes for the derivations")
     ap.add_argument("--no-compile", action="store_true", help="derive and emit only")
     ap.add_argument("--force", action="store_true", help="derive and compile even if nothing changed")
+    ap.add_argument("--build-dir", type=Path, default=None,
+                    help="folder for CMake's build trees (default: build/ in the repository)")
     args = ap.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
@@ -201,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.no_compile:
         return 0
     try:
-        path, compiled = compile_extension(out, module, force=args.force)
+        path, compiled = compile_extension(out, module, build_root=args.build_dir, force=args.force)
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

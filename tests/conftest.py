@@ -8,6 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import settings
+
+# tests write only to tmp_path: no example database in the source tree
+settings.register_profile("codegen", database=None)
+settings.load_profile("codegen")
 
 from codegen.build import GENERATED
 from codegen.emit.formulas import load_formula

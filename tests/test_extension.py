@@ -112,8 +112,9 @@ def test_user_model_builds_into_its_own_extension(tmp_path):
     src.write_text(USER_MODEL)
     env = dict(os.environ, CODEGEN_LIB_DIR=str(tmp_path / "lib"))
     gen = tmp_path / "gen"
-    b = subprocess.run([sys.executable, "-m", "codegen", "build", "--model", str(src), "--out", str(gen)],
-                       cwd=tmp_path, env=env, capture_output=True, text=True)
+    b = subprocess.run([sys.executable, "-m", "codegen", "build", "--model", str(src), "--out", str(gen),
+                        "--build-dir", str(tmp_path / "cmake")], cwd=tmp_path, env=env,
+                       capture_output=True, text=True)
     assert b.returncode == 0, b.stderr
     assert (gen / "user_vdp" / "formulas" / "char_function.tex").is_file()
     assert list((tmp_path / "lib").glob("_dde_user_vdp*"))
