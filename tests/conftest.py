@@ -3,20 +3,23 @@
 from __future__ import annotations
 
 import functools
+import tempfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
+from hypothesis import configuration as hypothesis_configuration
 from hypothesis import settings
-
-# tests write only to tmp_path: no example database in the source tree
-settings.register_profile("codegen", database=None)
-settings.load_profile("codegen")
 
 from codegen.build import GENERATED
 from codegen.emit.formulas import load_formula
 from codegen.models import BUILTIN_MODELS, get_model
+
+# tests write only to temporary folders: no example database or cache in the source tree
+hypothesis_configuration.set_hypothesis_home_dir(tempfile.mkdtemp(prefix="codegen-hypothesis-"))
+settings.register_profile("codegen", database=None)
+settings.load_profile("codegen")
 
 REPO = Path(__file__).resolve().parent.parent
 FRICTION_MODELS = [m for m in BUILTIN_MODELS if m.startswith("friction_")]
