@@ -229,8 +229,9 @@ class JitcddePeer:
     """
 
     def __init__(self, sigma0: float):
-        import symengine
-        from jitcdde import jitcdde, t, y
+        from jitcdde import jitcdde
+
+        from codegen.drive.peers import jitcdde_friction_rhs
 
         class Counting(jitcdde):
             attempts = 0
@@ -244,19 +245,9 @@ class JitcddePeer:
 
         self._cls = Counting
         p = parameters("A", sigma0)
-        kc, vb = symengine.symbols("Kc v_b")
-
-        def g(v):
-            return p["mu_k"] + (p["mu_s"] - p["mu_k"]) * symengine.exp(-(v / p["v_s"]) ** 2)
-
-        vr = vb - y(1)
-        dz = vr - p["sigma0"] * abs(vr) * y(2) / g(vr)
-        f = p["sigma0"] * y(2) + p["sigma1"] * dz + p["sigma2"] * vr
-        rhs = [y(1),
-               -2 * p["xi"] * y(1) - y(0) + (p["N0"] + kc * (y(0, t - p["T"]) - y(0))) * f,
-               dz]
+        rhs, control = jitcdde_friction_rhs(p, control=("Kc", "v_b"))
         t0 = time.perf_counter()
-        self.dde = Counting(rhs, control_pars=[kc, vb], max_delay=p["T"], verbose=False)
+        self.dde = Counting(rhs, control_pars=control, max_delay=p["T"], verbose=False)
         # setuptools must not see this project's pyproject.toml in the cwd
         with tempfile.TemporaryDirectory() as tmp, _chdir(tmp), warnings.catch_warnings():
             warnings.simplefilter("ignore")

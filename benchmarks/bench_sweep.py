@@ -42,17 +42,12 @@ def timed(fn, repeats):
 
 def jitcdde_sweep(values, t_point):
     import jitcdde
-    import symengine as se
+
+    from codegen.drive.peers import jitcdde_friction_rhs
 
     m = get_model("friction_lugre")
     P = m.resolve({"Kc": 0.0})
-    vb = se.Symbol("vb")
-    y, t = jitcdde.y, jitcdde.t
-    vr = vb - y(1)
-    g = P["mu_k"] + (P["mu_s"] - P["mu_k"]) * se.exp(-(vr / P["v_s"]) ** 2)
-    dz = vr - P["sigma0"] * abs(vr) * y(2) / g
-    f = P["sigma0"] * y(2) + P["sigma1"] * dz + P["sigma2"] * vr
-    rhs = [y(1), -2 * P["xi"] * y(1) - y(0) + (P["N0"] + P["Kc"] * (y(0, t - P["T"]) - y(0))) * f, dz]
+    rhs, (vb,) = jitcdde_friction_rhs(P, control=("v_b",))
     cwd = os.getcwd()
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)  # JiTCDDE compiles in the working directory

@@ -128,10 +128,12 @@ static PyObject *py_info(PyObject *self, PyObject *args)
             PyTuple_SET_ITEM(delays, k, PyLong_FromLong(m->delay_index[k]));
         for (int j = 0; j < m->np; ++j)
             PyTuple_SET_ITEM(defaults, j, PyFloat_FromDouble(m->param_defaults[j]));
-        out = Py_BuildValue("{s:s,s:i,s:i,s:i,s:O,s:O,s:O,s:O,s:i}", "name", m->name, "n", m->n,
-                            "np", m->np, "nd", m->nd, "states", states, "params", params,
+        out = Py_BuildValue("{s:s,s:i,s:i,s:i,s:O,s:O,s:O,s:O,s:i,s:O,s:O}", "name", m->name,
+                            "n", m->n, "np", m->np, "nd", m->nd, "states", states, "params", params,
                             "delay_index", delays, "defaults", defaults,
-                            "autonomous", m->autonomous);
+                            "autonomous", m->autonomous,
+                            "has_char", m->char_nterms > 0 ? Py_True : Py_False,
+                            "has_mms", m->mms != NULL ? Py_True : Py_False);
     }
     Py_XDECREF(states); Py_XDECREF(params); Py_XDECREF(delays); Py_XDECREF(defaults);
     return out;

@@ -118,17 +118,12 @@ def test_flagship_controlled_matches_jitcdde(method, tmp_path, monkeypatch):
     """Kc = 0.5, T = 1, v_b = 0.47 (delayed normal control) against JiTCDDE over ~6 periods."""
     jitcdde = pytest.importorskip("jitcdde")
     monkeypatch.chdir(tmp_path)  # JiTCDDE compiles with setuptools in the working directory
-    import symengine as se
+    from codegen.drive.peers import jitcdde_friction_rhs
     m = get_model("friction_lugre")
     vals = m.resolve({"Kc": 0.5, "T": 1.0, "v_b": 0.47})
     u0 = equilibrium(m, vals) + np.array([0.5, 0.0, 0.0])
-    y, t = jitcdde.y, jitcdde.t
     P = vals
-    vr = P["v_b"] - y(1)
-    g = P["mu_k"] + (P["mu_s"] - P["mu_k"]) * se.exp(-(vr / P["v_s"]) ** 2)
-    dz = vr - P["sigma0"] * abs(vr) * y(2) / g
-    f = P["sigma0"] * y(2) + P["sigma1"] * dz + P["sigma2"] * vr
-    rhs = [y(1), -2 * P["xi"] * y(1) - y(0) + (P["N0"] + P["Kc"] * (y(0, t - P["T"]) - y(0))) * f, dz]
+    rhs, _ = jitcdde_friction_rhs(P)
     dde = jitcdde.jitcdde(rhs, max_delay=P["T"], verbose=False)
     dde.constant_past(u0, time=0.0)
     dde.set_integration_parameters(rtol=1e-10, atol=1e-12, first_step=1e-4, max_step=0.01)

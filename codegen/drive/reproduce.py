@@ -53,7 +53,7 @@ def _hopf_table(rep: Report, title: str, pts, crit) -> None:
     rep.p("")
 
 
-def friction_loops(out: Path, files: list[str], quick: bool) -> dict:
+def friction_loops(out: Path, files: list[str]) -> dict:
     """LuGre friction against v_r for prescribed oscillating sliding, beside the static curve."""
     import matplotlib.pyplot as plt
     from scipy.integrate import solve_ivp
@@ -107,7 +107,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
 
     from ..models import get_model
     from .criticality import criticality_along, mms_coefficients
-    from .stability import gain_delay_curves, hopf_points, stability_chart
+    from .stability import hopf_points, stability_chart
 
     out = Path(out)
     try:
@@ -123,7 +123,6 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
         from ..model import Param
         vals = m.resolve(params, scope="equilibrium")
         m.params = tuple(Param(p.name, vals[p.name], p.positive, p.doc) for p in m.params)
-        m.name = MODEL  # same compiled kernels, other defaults
     rep = Report()
     files: list[str] = []
     t_all = time.perf_counter()
@@ -135,7 +134,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
 
     # 1. friction loops
     t0 = time.perf_counter()
-    widths = friction_loops(out, files, quick)
+    widths = friction_loops(out, files)
     rep.timings["friction loops"] = time.perf_counter() - t0
     rep.h("LuGre friction hysteresis")
     rep.p("Width of the friction loop at v_r = 0.5 for forcing frequencies "
@@ -188,7 +187,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
 
     # 4. stability surface with the criticality curve
     t0 = time.perf_counter()
-    sub_frac = _surface(out, files, m, quick, gain_delay_curves)
+    sub_frac = _surface(out, files, m, *((25, 150) if quick else (60, 400)))
     rep.timings["stability surface"] = time.perf_counter() - t0
     rep.h("Stability surface")
     rep.p(f"Surface (v_b, Kc(omega), T_0(omega)) of the first delay branch, coloured by the sign of "
@@ -338,28 +337,24 @@ def _colour_criticality(ax, m, params, curves, criticality_along):
     return ghs
 
 
-def _surface(out: Path, files: list[str], m, quick: bool, gain_delay_curves, name: str = "stability_surface",
+def _surface(out: Path, files: list[str], m, n_vb: int, n_w: int, name: str = "stability_surface",
              bounds: tuple = ((0.05, 1.5), (0.0, 3.0), (0.0, 10.0))) -> float:
+    """The first delay branch of the stability surface, coloured by the sign of Re beta."""
     import matplotlib.pyplot as plt
 
     from ..extension import extension_for_model
+    from .stability import stability_surface
     ext = extension_for_model(m.name)
-    n_vb, n_w = (25, 150) if quick else (60, 400)
-    (vlo, vhi), (klo, khi), (tlo, thi) = bounds
-    vbs = np.linspace(vlo, vhi, n_vb)
     w = np.linspace(0.3, 4.0, n_w)
-    K = np.full((n_vb, n_w), np.nan)
-    T = np.full((n_vb, n_w), np.nan)
+    surf = stability_surface(m, None, *bounds, n_vb=n_vb, branches=1, omega=w)
+    vbs, K, T = surf["v_b"], surf["Kc"][0], surf["T"][0]
     RB = np.full((n_vb, n_w), np.nan)
     base = m.resolve()
     ik, it = m.param_names.index("Kc"), m.param_names.index("T")
     for i, vb in enumerate(vbs):
-        (c,) = gain_delay_curves(m, dict(base, v_b=vb), w, branches=1)
-        ok = np.isfinite(c.x) & (c.x >= klo) & (c.x <= khi) & (c.y > max(tlo, 0)) & (c.y <= thi)
         p = np.array(m.param_vector(dict(base, v_b=vb)))
-        for j in np.nonzero(ok)[0]:
-            p[ik], p[it] = c.x[j], c.y[j]
-            K[i, j], T[i, j] = c.x[j], c.y[j]
+        for j in np.nonzero(np.isfinite(K[i]))[0]:
+            p[ik], p[it] = K[i, j], T[i, j]
             RB[i, j] = ext.mms(m.name, p, w[j])[-2]
     fig = plt.figure(figsize=(7, 5.5))
     ax = fig.add_subplot(projection="3d")

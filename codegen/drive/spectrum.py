@@ -54,6 +54,7 @@ import scipy.linalg
 from ..extension import extension_for_model
 from ..model import DDEModel
 from .equilibrium import equilibrium
+from .integrate import _as_model
 
 __all__ = [
     "N_MAX",
@@ -140,15 +141,6 @@ class SpectrumInfo:
 
 
 # -- linearisation ------------------------------------------------------------------------------
-
-def _as_model(model: str | DDEModel) -> DDEModel:
-    if isinstance(model, DDEModel):
-        return model
-    if not isinstance(model, str):
-        raise ValueError(f"model must be a DDEModel or a model name, got {type(model).__name__}")
-    from ..models import get_model
-    return get_model(model)
-
 
 def linearization(model: str | DDEModel, params: Mapping[str, float] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -547,12 +547,13 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
 
 def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[str, float] | None = None,
                       v_b: tuple = (0.05, 1.5), Kc: tuple = (0.0, 3.0), T: tuple = (0.0, 10.0), *,
-                      n_vb: int = 60, n_omega: int = 400, branches: int = 10) -> dict:
+                      n_vb: int = 60, n_omega: int = 400, branches: int = 10,
+                      omega: np.ndarray | None = None) -> dict:
     """The stability surface in ``(v_b, Kc, T)``: the closed-form ``(Kc, T)`` curves at each ``v_b``.
 
-    Returns a dict with ``v_b`` (n_vb), ``omega`` (n_omega) and, per branch
-    ``k``, arrays ``Kc[k]``, ``T[k]`` of shape ``(n_vb, n_omega)`` (NaN outside
-    the box).
+    Returns a dict with ``v_b`` (n_vb), ``omega`` (``omega``, default ``n_omega``
+    points on (0, 6]) and, per branch ``k``, arrays ``Kc[k]``, ``T[k]`` of shape
+    ``(n_vb, len(omega))`` (NaN outside the box and where ``T <= 0``).
     """
     m = _as_model(model)
     vlo, vhi = _check_range(*v_b, argname="v_b range")
@@ -561,13 +562,13 @@ def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[
     if vlo <= 0:
         raise ValueError(f"v_b range must be > 0 (pure sliding), got ({vlo}, {vhi})")
     vbs = np.linspace(vlo, vhi, n_vb)
-    w = np.linspace(6.0 / n_omega, 6.0, n_omega)
-    Ks = np.full((branches, n_vb, n_omega), np.nan)
-    Ts = np.full((branches, n_vb, n_omega), np.nan)
+    w = np.linspace(6.0 / n_omega, 6.0, n_omega) if omega is None else np.asarray(omega, dtype=float)
+    Ks = np.full((branches, n_vb, len(w)), np.nan)
+    Ts = np.full((branches, n_vb, len(w)), np.nan)
     base = m.resolve(params, scope="equilibrium")
     for i, vb in enumerate(vbs):
         for k, c in enumerate(gain_delay_curves(m, dict(base, v_b=vb), w, branches)):
-            ok = (c.x >= klo) & (c.x <= khi) & (c.y >= tlo) & (c.y <= thi)
+            ok = (c.x >= klo) & (c.x <= khi) & (c.y >= tlo) & (c.y > 0) & (c.y <= thi)
             Ks[k, i] = np.where(ok, c.x, np.nan)
             Ts[k, i] = np.where(ok, c.y, np.nan)
     return {"v_b": vbs, "omega": w, "Kc": Ks, "T": Ts}

@@ -144,10 +144,9 @@ def surface_main(argv: list[str] | None = None) -> int:
         from pathlib import Path
 
         from .reproduce import _surface
-        from .stability import gain_delay_curves
         files: list[str] = []
         out = Path(args.out)
-        frac = _surface(out.parent, files, model, False, gain_delay_curves, name=out.stem,
+        frac = _surface(out.parent, files, model, 60, 400, name=out.stem,
                         bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)))
         print(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s); "
               f"{100 * frac:.1f}% of the surface is subcritical")
@@ -172,14 +171,9 @@ def surface_main(argv: list[str] | None = None) -> int:
 
 
 def extension_has_mms(model) -> bool:
+    """Whether the compiled model carries the MMS kernel (needs a closed-form equilibrium)."""
     from ..extension import extension_for_model
-    try:
-        ext = extension_for_model(model.name)
-        p = np.ascontiguousarray(model.param_vector(model.defaults), dtype=float)
-        ext.mms(model.name, p, 1.0)
-        return True
-    except (ValueError, ImportError):
-        return False
+    return bool(extension_for_model(model.name).info(model.name)["has_mms"])
 
 
 def _check_writable(path: str) -> None:

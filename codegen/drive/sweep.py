@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..model import DDEModel
-from .integrate import METHODS, _as_model, integrate
+from .integrate import METHODS, _as_model, _positive, integrate
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray
@@ -88,16 +88,6 @@ def _import_xarray():
         raise ImportError("sweeps return xarray Datasets: pip install 'codegen[dask]' "
                           "(or pip install xarray)") from None
     return xr
-
-
-def _positive_float(x, name: str) -> float:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {x!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be > 0 and finite, got {x!r}")
-    return v
 
 
 def _state_offsets(model: DDEModel, perturb: Mapping[str, float] | None, name: str) -> np.ndarray:
@@ -218,13 +208,13 @@ class SimulationTask:
         m = _as_model(self.model)
         self.params = dict(self.params)
         m.resolve(self.params)
-        self.t_end = _positive_float(self.t_end, "t_end")
-        self.window = _positive_float(self.window, "window")
+        self.t_end = _positive(self.t_end, "t_end")
+        self.window = _positive(self.window, "window")
         if self.window > self.t_end:
             raise ValueError(f"window must be <= t_end, got window={self.window}, t_end={self.t_end}")
-        self.dt_eval = _positive_float(self.dt_eval, "dt_eval")
-        self.rtol = _positive_float(self.rtol, "rtol")
-        self.atol = _positive_float(self.atol, "atol")
+        self.dt_eval = _positive(self.dt_eval, "dt_eval")
+        self.rtol = _positive(self.rtol, "rtol")
+        self.atol = _positive(self.atol, "atol")
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         self.perturb = dict(self.perturb)
@@ -798,7 +788,7 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
                          f"'tcp://HOST:PORT', got {type(scheduler).__name__}")
     if scheduler is not None and workers is not None:
         raise ValueError("workers applies to local runs; with a scheduler the cluster's workers are used")
-    connect_timeout = _positive_float(connect_timeout, "connect_timeout")
+    connect_timeout = _positive(connect_timeout, "connect_timeout")
 
     desc = json.loads(_canonical(_describe(task)))
     version = _package_version()
@@ -1064,13 +1054,13 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     t_settle = float(t_settle)
     if not (math.isfinite(t_settle) and t_settle >= 0):
         raise ValueError(f"t_settle must be >= 0, got {t_settle!r}")
-    window = _positive_float(window, "window")
-    t_max = _positive_float(t_max, "t_max")
+    window = _positive(window, "window")
+    t_max = _positive(t_max, "t_max")
     if t_settle + 2 * window > t_max * (1 + 1e-12):
         raise ValueError(f"t_max must be >= t_settle + 2 window = {t_settle + 2 * window:g}, got {t_max:g}")
-    tol = _positive_float(tol, "tol")
-    amp_tol = _positive_float(amp_tol, "amp_tol")
-    dt_eval = _positive_float(dt_eval, "dt_eval")
+    tol = _positive(tol, "tol")
+    amp_tol = _positive(amp_tol, "amp_tol")
+    dt_eval = _positive(dt_eval, "dt_eval")
     pert = _state_offsets(m, perturb if perturb is not None else {m.states[0]: 0.05}, "perturb")
     all_vals = [m.resolve({**base, vary: float(q)}, scope="equilibrium") for q in vs]
     for vals in all_vals:

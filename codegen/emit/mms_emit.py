@@ -152,17 +152,18 @@ class _Converter:
 
 def mms_functions(model: DDEModel, mms: MMSResult, real_conv, p: ca.SX, omega: ca.SX) -> ca.SX:
     """The output vector of the MMS kernel, as SX in ``p`` and ``omega``."""
-    n, K = mms.n, len(model.delays)
+    n = mms.n
     taus = [real_conv(model.param(d)) for d in model.delays]
     zeta = [CX(ca.cos(omega * t), -ca.sin(omega * t)) for t in taus]
     base = {OMEGA: CX(omega)}
     base.update({z: v for z, v in zip(mms.zeta, zeta)})
 
-    def mat(M, extra):
-        conv = _Converter(real_conv, {**base, **extra})
-        return [[conv(M[i, j]) for j in range(n)] for i in range(n)], conv
+    lin = _Converter(real_conv, base)   # the linear operators hold omega, zeta and parameters only
 
-    D1, _ = mat(mms.Delta_iw, {})
+    def mat(M):
+        return [[lin(M[i, j]) for j in range(n)] for i in range(n)]
+
+    D1 = mat(mms.Delta_iw)
     # phi: first column of adj(Delta) = cofactors of its first row; psi: first row of adj
     phi = [_cofactor(D1, 0, i) for i in range(n)]
     phi = [c / phi[0] for c in phi]
@@ -174,8 +175,8 @@ def mms_functions(model: DDEModel, mms: MMSResult, real_conv, p: ca.SX, omega: c
     conv = _Converter(real_conv, {**base, **vals, **tens})
     F20 = [conv(e) for e in mms.F2_20]
     F11 = [conv(e) for e in mms.F2_11]
-    D2, _ = mat(mms.Delta_2iw, {})
-    D0, _ = mat(mms.Delta_0, {})
+    D2 = mat(mms.Delta_2iw)
+    D0 = mat(mms.Delta_0)
     h20 = _solve(D2, F20)
     h11 = _solve(D0, F11)
     vals.update({s: v for s, v in zip(mms.h20, h20)})
@@ -183,7 +184,7 @@ def mms_functions(model: DDEModel, mms: MMSResult, real_conv, p: ca.SX, omega: c
     vals.update({s: v for s, v in zip(mms.h11, h11)})
     conv = _Converter(real_conv, {**base, **vals, **tens})
     N = [conv(e) for e in mms.N]
-    Dp, _ = mat(mms.Dprime, {})
+    Dp = mat(mms.Dprime)
 
     def bilinear(M):
         out = CX(0.0)
@@ -195,7 +196,7 @@ def mms_functions(model: DDEModel, mms: MMSResult, real_conv, p: ca.SX, omega: c
     den = bilinear(Dp)
     outs = []
     for prm in model.params:
-        Md, _ = mat(mms.dDelta[prm.name], {})
+        Md = mat(mms.dDelta[prm.name])
         a = bilinear(Md) / den
         outs += [a.re, a.im]
     beta = CX(0.0)
@@ -203,7 +204,6 @@ def mms_functions(model: DDEModel, mms: MMSResult, real_conv, p: ca.SX, omega: c
         beta = beta + psi[i] * N[i]
     beta = beta / den
     outs += [beta.re, beta.im]
-    del K
     return ca.vertcat(*outs)
 
 
