@@ -38,7 +38,8 @@ if(NOT DDE_KERNEL_SOURCES OR NOT EXISTS "${DDE_GENERATED_DIR}/registry.c")
 endif()
 
 Python_add_library(${DDE_MODULE_NAME} MODULE WITH_SOABI
-  csrc/dde_pymodule.c "${DDE_GENERATED_DIR}/registry.c" ${DDE_KERNEL_SOURCES})
+  csrc/dde_pymodule.c csrc/dde_py_common.c csrc/dde_py_integrate.c csrc/dde_py_stability.c csrc/dde_py_mms.c
+  "${DDE_GENERATED_DIR}/registry.c" ${DDE_KERNEL_SOURCES})
 target_compile_definitions(${DDE_MODULE_NAME} PRIVATE DDE_MODULE_NAME=${DDE_MODULE_NAME})
 target_link_libraries(${DDE_MODULE_NAME} PRIVATE dde_core)
 install(TARGETS ${DDE_MODULE_NAME} DESTINATION codegen)

@@ -9,7 +9,7 @@ grid of belt velocities (exact Hopf points).  beta is evaluated (1) through
 the emitted C kernel, (2) through ``sympy.lambdify`` of the same derived MMS
 formulas (adjugate eigenvectors, h20/h11 solves and the secular coefficient N,
 linear algebra in NumPy), and (3) through the numerical normal form
-(:func:`codegen.drive.criticality.lyapunov_coefficient`).  The two slow ways
+(:func:`codegen.analysis.criticality.lyapunov_coefficient`).  The two slow ways
 run on ``--slow-points`` of the points; times per point and ratios are printed,
 with the largest relative difference between the three.
 """
@@ -23,12 +23,12 @@ import warnings
 import numpy as np
 import sympy as sp
 
-from codegen.build import REPO_ROOT
+from codegen.analysis import gain_delay_curves
+from codegen.analysis.criticality import lyapunov_coefficient
+from codegen.build.extension import load_extension
+from codegen.build.pipeline import REPO_ROOT
 from codegen.derive.linear import OMEGA, derive_linear
 from codegen.derive.mms import derive_mms
-from codegen.drive.criticality import lyapunov_coefficient
-from codegen.drive.stability import gain_delay_curves
-from codegen.extension import load_extension
 from codegen.models import get_model
 
 

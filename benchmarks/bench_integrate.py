@@ -230,8 +230,7 @@ class JitcddePeer:
 
     def __init__(self, sigma0: float):
         from jitcdde import jitcdde
-
-        from codegen.drive.peers import jitcdde_friction_rhs
+        from peers import jitcdde_friction_rhs
 
         class Counting(jitcdde):
             attempts = 0

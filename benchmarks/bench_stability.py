@@ -24,9 +24,9 @@ import warnings
 
 import numpy as np
 
-from codegen.drive.spectrum import rightmost_roots
-from codegen.drive.stability import gain_delay_curves, hopf_curves, stability_chart, stability_surface
-from codegen.extension import load_extension
+from codegen.analysis import gain_delay_curves, hopf_curves, stability_chart, stability_surface
+from codegen.analysis.spectrum import rightmost_roots
+from codegen.build.extension import load_extension
 from codegen.models import get_model
 
 

@@ -6,7 +6,7 @@ Run::
 
 (1) A ``--points``-point two-way (up and down) bifurcation diagram of the
 uncontrolled flagship across its subcritical Hopf point, by
-:func:`codegen.drive.sweep.bifurcation_sweep`, on 1 worker (directions one
+:func:`codegen.sweep.bifurcation_sweep`, on 1 worker (directions one
 after the other) and on 2 (up and down concurrently; the extension releases
 the GIL): median wall times and the scaling.  (2) In the same run, the same
 kind of continuation sweep with JiTCDDE as the integrator against ours on a
@@ -26,9 +26,9 @@ import time
 import numpy as np
 
 import codegen
-from codegen.drive.equilibrium import equilibrium
-from codegen.drive.sweep import bifurcation_sweep
 from codegen.models import get_model
+from codegen.simulate.equilibrium import equilibrium
+from codegen.sweep import bifurcation_sweep
 
 
 def timed(fn, repeats):
@@ -42,8 +42,7 @@ def timed(fn, repeats):
 
 def jitcdde_sweep(values, t_point):
     import jitcdde
-
-    from codegen.drive.peers import jitcdde_friction_rhs
+    from peers import jitcdde_friction_rhs
 
     m = get_model("friction_lugre")
     P = m.resolve({"Kc": 0.0})

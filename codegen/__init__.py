@@ -1,13 +1,39 @@
 """Friction-induced vibrations under time-delayed feedback: symbolic model to compiled analysis.
 
-Architecture (one-way at build time): ``models`` <- ``derive`` (SymPy) <- ``emit``
-(CasADi, Jinja2 -> ``generated/``) <- ``build`` (CMake).  At run time: CLI ->
-driver -> compiled extension.
+The house has one room per concern and the arrows run one way.  Build time:
+``models`` <- ``derive`` (SymPy) <- ``emit`` (CasADi, Jinja2 -> ``generated/``)
+<- ``build`` (CMake).  Run time: ``cli`` -> ``paper`` -> ``sweep`` -> ``analysis``
+-> ``simulate`` -> ``build.extension`` -> the compiled C core.  This module
+exports the public API documented in the README.
 """
 
 from . import models
-from .drive import DDEResult, integrate
+from .analysis import (
+    HopfCurve,
+    HopfPoint,
+    StabilityChart,
+    count_unstable,
+    criticality_along,
+    delay_switches,
+    gain_delay_curves,
+    hopf_curves,
+    hopf_points,
+    lyapunov_coefficient,
+    mms_coefficients,
+    rightmost_roots,
+    stability_chart,
+    stability_surface,
+)
 from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
+from .models import FrictionLaw, friction_oscillator, get_model
+from .simulate import DDEResult, DenseSolution, equilibrium, integrate
+from .sweep import HopfTask, SimulationTask, bifurcation_sweep, run_sweep
 
-__all__ = ["Constraint", "DDEModel", "DDEResult", "Param", "delayed_symbol", "integrate", "models",
-           "param_symbol", "state_symbol"]
+__all__ = [
+    "Constraint", "DDEModel", "DDEResult", "DenseSolution", "FrictionLaw", "HopfCurve", "HopfPoint",
+    "HopfTask", "Param", "SimulationTask", "StabilityChart", "bifurcation_sweep", "count_unstable",
+    "criticality_along", "delay_switches", "delayed_symbol", "equilibrium", "friction_oscillator",
+    "gain_delay_curves", "get_model", "hopf_curves", "hopf_points", "integrate", "lyapunov_coefficient",
+    "mms_coefficients", "models", "param_symbol", "rightmost_roots", "run_sweep", "stability_chart",
+    "stability_surface", "state_symbol",
+]

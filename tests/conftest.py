@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import sys
 import tempfile
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import sympy as sp
 from hypothesis import configuration as hypothesis_configuration
 from hypothesis import settings
 
-from codegen.build import GENERATED
+from codegen.build.pipeline import GENERATED
 from codegen.emit.formulas import load_formula
 from codegen.models import BUILTIN_MODELS, get_model
 
@@ -22,6 +23,8 @@ settings.register_profile("codegen", database=None)
 settings.load_profile("codegen")
 
 REPO = Path(__file__).resolve().parent.parent
+# peer models (JiTCDDE) are not library code: they live beside the benchmarks
+sys.path.insert(0, str(REPO / "benchmarks"))
 FRICTION_MODELS = [m for m in BUILTIN_MODELS if m.startswith("friction_")]
 
 

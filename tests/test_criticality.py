@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.drive.criticality import criticality_along, lyapunov_coefficient, mms_coefficients
-from codegen.drive.equilibrium import equilibrium
-from codegen.drive.stability import hopf_curves, hopf_points
-from codegen.extension import load_extension
+from codegen.analysis import hopf_curves, hopf_points
+from codegen.analysis.criticality import criticality_along, lyapunov_coefficient, mms_coefficients
+from codegen.build.extension import load_extension
 from codegen.models import get_model
+from codegen.simulate.equilibrium import equilibrium
 
 CASES = [("friction_lugre", "v_b", (0.05, 2.0)), ("friction_lugre_vdamp", "v_b", (0.05, 2.0)),
          ("friction_stribeck", "v_b", (0.05, 2.0)), ("friction_lugre", "Kc", (0.0, 3.0)),

@@ -13,8 +13,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from codegen.compile import BuildError, compile_extension
-from codegen.extension import load_extension
+from codegen.build.compile import BuildError, compile_extension
+from codegen.build.extension import load_extension
 
 from .conftest import REPO
 

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from codegen.build import GENERATED, generate_files, stale_files, write_files
+from codegen.build.pipeline import GENERATED, generate_files, stale_files, write_files
 from codegen.models import BUILTIN_MODELS
 
 from .conftest import REPO

@@ -10,10 +10,10 @@ import pytest
 import sympy as sp
 
 import codegen
-from codegen.drive.equilibrium import equilibrium
-from codegen.drive.reference import reference_kernels
-from codegen.extension import extension_for_model
+from codegen.build.extension import extension_for_model
 from codegen.models import BUILTIN_MODELS, get_model
+from codegen.simulate.equilibrium import equilibrium
+from codegen.simulate.reference import reference_kernels
 
 METHODS = ["dopri5", "rodas4"]
 ORDER = {"dopri5": 5, "rodas4": 4}
@@ -118,7 +118,7 @@ def test_flagship_controlled_matches_jitcdde(method, tmp_path, monkeypatch):
     """Kc = 0.5, T = 1, v_b = 0.47 (delayed normal control) against JiTCDDE over ~6 periods."""
     jitcdde = pytest.importorskip("jitcdde")
     monkeypatch.chdir(tmp_path)  # JiTCDDE compiles with setuptools in the working directory
-    from codegen.drive.peers import jitcdde_friction_rhs
+    from peers import jitcdde_friction_rhs
     m = get_model("friction_lugre")
     vals = m.resolve({"Kc": 0.5, "T": 1.0, "v_b": 0.47})
     u0 = equilibrium(m, vals) + np.array([0.5, 0.0, 0.0])

@@ -1,4 +1,4 @@
-"""Tests of the characteristic roots (``codegen.drive.spectrum``) against independent results.
+"""Tests of the characteristic roots (``codegen.analysis.spectrum``) against independent results.
 
 * ``linear_dde`` (``lam = b + W_j(-a T e^{-bT}) / T``) and Wright's equation
   (``lam + a e^{-lam} = 0``) against SciPy's Lambert W;
@@ -20,16 +20,16 @@ from scipy.optimize import brentq, minimize_scalar
 from scipy.special import lambertw
 
 import codegen
-from codegen.drive.equilibrium import equilibrium
-from codegen.drive.spectrum import (
+from codegen.analysis.spectrum import (
     N_MIN,
     count_unstable,
     crossing_direction,
     generator_matrix,
     rightmost_roots,
 )
-from codegen.extension import extension_for_model
+from codegen.build.extension import extension_for_model
 from codegen.models import get_model
+from codegen.simulate.equilibrium import equilibrium
 
 # Newton on det Delta converges quadratically to simple roots: polished roots
 # are exact to a few ulps of |lam| (measured <= 2e-16 relative), so 1e-10

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from codegen.drive.spectrum import count_unstable, rightmost_roots
-from codegen.drive.stability import (
+from codegen.analysis import (
     delay_switches,
     gain_delay_curves,
     hopf_curves,
     hopf_points,
     stability_chart,
 )
-from codegen.extension import load_extension
+from codegen.analysis.spectrum import count_unstable, rightmost_roots
+from codegen.build.extension import load_extension
 from codegen.models import get_model
 
 EXT = load_extension()

@@ -13,8 +13,8 @@ import pytest
 
 xr = pytest.importorskip("xarray")
 
-from codegen.drive.stability import hopf_points  # noqa: E402
-from codegen.drive.sweep import (  # noqa: E402
+from codegen.analysis import hopf_points  # noqa: E402
+from codegen.sweep import (  # noqa: E402
     HopfTask,
     SimulationTask,
     bifurcation_sweep,

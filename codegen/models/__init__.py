@@ -1,4 +1,6 @@
-"""Model library: the flagship friction oscillator, its friction laws, check models.
+"""The models room: the library of models (friction laws, the flagship, check models), lookup by name.
+
+May import: ``model`` only (the bottom of the house, with ``codegen/model.py``).
 
 ``get_model(name)`` returns a model by its registry name::
 
@@ -10,7 +12,9 @@ Users register their own with :func:`register_model` (or pass a
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
+from functools import lru_cache
 
 from ..model import DDEModel
 from .checks import delayed_duffing, linear_dde, wright
@@ -26,6 +30,7 @@ __all__ = [
     "dimensionalize",
     "friction_law",
     "friction_oscillator",
+    "as_model",
     "get_model",
     "linear_dde",
     "nondimensionalize",
@@ -63,3 +68,21 @@ def get_model(model: str | DDEModel) -> DDEModel:
         return _REGISTRY[model]()
     except KeyError:
         raise ValueError(f"unknown model {model!r}; known: {', '.join(sorted(_REGISTRY))}") from None
+
+
+_lookup_lock = threading.Lock()
+
+
+@lru_cache(maxsize=64)
+def _cached_model(name: str) -> DDEModel:
+    return get_model(name)
+
+
+def as_model(model: str | DDEModel) -> DDEModel:
+    """``model`` as a DDEModel: passed through, or built once per name (thread-safe, cached)."""
+    if isinstance(model, DDEModel):
+        return model
+    if not isinstance(model, str):
+        raise ValueError(f"model must be a DDEModel or a model name, got {type(model).__name__}")
+    with _lookup_lock:
+        return _cached_model(model)

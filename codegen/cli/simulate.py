@@ -10,40 +10,18 @@ import time
 
 import numpy as np
 
-__all__ = ["main", "parse_assignments", "late_peak_to_peak"]
+from ..simulate.equilibrium import equilibrium
+from ..simulate.integrate import METHODS, integrate
+from ..simulate.measures import late_peak_to_peak
+from .common import add_model_options, check_output_file, model_from_args, perturbation
 
-
-def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
-    """``["a=1", "b=2.5"]`` -> ``{"a": 1.0, "b": 2.5}``, ValueError naming the bad item."""
-    out: dict[str, float] = {}
-    for it in items or []:
-        if "=" not in it:
-            raise ValueError(f"{what} expects NAME=VALUE, got {it!r}")
-        k, v = it.split("=", 1)
-        try:
-            out[k.strip()] = float(v)
-        except ValueError:
-            raise ValueError(f"{what} {k.strip()} must be a number, got {v!r}") from None
-    return out
-
-
-def late_peak_to_peak(sol, t_end: float, window: float, states: tuple[str, ...]) -> dict[str, float]:
-    """Peak-to-peak of each state over ``[t_end - window, t_end]`` from the dense output."""
-    t0 = max(sol.t_min, t_end - window)
-    npts = int(min(200_000, max(2_000, 50 * (t_end - t0))))
-    y = sol(np.linspace(t0, t_end, npts))
-    return {s: float(y[i].max() - y[i].min()) for i, s in enumerate(states)}
+__all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ..models import get_model
-    from .equilibrium import equilibrium
-    from .integrate import METHODS, integrate
-
     ap = argparse.ArgumentParser(prog="python -m codegen simulate",
                                  description="integrate a model from its equilibrium plus a perturbation")
-    ap.add_argument("--model", default="friction_lugre", help="model name (default friction_lugre)")
-    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
+    add_model_options(ap)
     ap.add_argument("--perturb", action="append", metavar="STATE=DELTA",
                     help="added to the equilibrium for the constant initial past")
     ap.add_argument("--t-end", type=float, default=1000.0)
@@ -59,15 +37,14 @@ def main(argv: list[str] | None = None) -> int:
         raise ValueError(f"--t-end must be > 0, got {args.t_end}")
     if not (math.isfinite(args.window) and args.window > 0):
         raise ValueError(f"--window must be > 0, got {args.window}")
-    model = get_model(args.model)
-    params = parse_assignments(args.set, "--set")
-    perturb = parse_assignments(args.perturb, "--perturb")
-    for k in perturb:
-        if k not in model.states:
-            raise ValueError(f"--perturb: unknown state {k!r}; states: {', '.join(model.states)}")
+    model, params = model_from_args(args)
+    offsets = perturbation(model, args.perturb)
+    for flag in ("out", "plot"):
+        if getattr(args, flag):
+            check_output_file(getattr(args, flag), f"--{flag}")
     vals = model.resolve(params)
     ue = equilibrium(model, vals)
-    u0 = ue + np.array([perturb.get(s, 0.0) for s in model.states])
+    u0 = ue + offsets
     t0 = time.perf_counter()
     r = integrate(model, vals, (0.0, args.t_end), u0, method=args.method, rtol=args.rtol,
                   atol=args.atol, dense_output=True)

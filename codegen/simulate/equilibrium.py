@@ -12,10 +12,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ..extension import extension_for_model
+from ..build.extension import extension_for_model
 from ..model import DDEModel
 
-__all__ = ["equilibrium"]
+__all__ = ["equilibrium", "state_offsets"]
 
 
 def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
@@ -56,3 +56,18 @@ def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
         if np.max(np.abs(du)) <= tol * max(1.0, np.max(np.abs(u))):
             return u
     raise ValueError(f"no equilibrium of model {model.name} found by Newton from {list(u)}")
+
+
+def state_offsets(model: DDEModel, perturb: Mapping[str, float] | None, name: str) -> np.ndarray:
+    """Offsets from the equilibrium by state name, shape (n,); ``name`` names the argument in errors."""
+    d = np.zeros(model.n)
+    for k, v in (perturb or {}).items():
+        if k not in model.states:
+            raise ValueError(f"{name}: unknown state {k!r}; states: {', '.join(model.states)}")
+        try:
+            d[model.states.index(k)] = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}[{k!r}] must be a number, got {v!r}") from None
+    if not np.all(np.isfinite(d)):
+        raise ValueError(f"{name} must be finite")
+    return d

@@ -49,12 +49,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 
-from ..extension import extension_for_model
+from ..build.extension import extension_for_model
 from ..model import DDEModel
-from .equilibrium import equilibrium
-from .integrate import _as_model
+from ..models import as_model
+from ..simulate.equilibrium import equilibrium
+from ..simulate.validate import check_int
+from .pseudospectral import N_MIN, balance, generator_matrix
 
 __all__ = [
     "N_MAX",
@@ -68,8 +69,6 @@ __all__ = [
     "rightmost_roots",
 ]
 
-#: Smallest accepted number of Chebyshev intervals ``N``.
-N_MIN = 4
 #: First ``N`` of the automatic selection.
 N_START = 20
 #: Largest ``N`` of the automatic selection (the matrix has ``n (N_MAX + 1)`` rows).
@@ -170,7 +169,7 @@ def linearization(model: str | DDEModel, params: Mapping[str, float] | None = No
         For invalid parameters (naming them), non-autonomous models, a failed
         equilibrium Newton, or non-finite Jacobians.
     """
-    m = _as_model(model)
+    m = as_model(model)
     if not m.autonomous:
         raise ValueError(f"model {m.name} is not autonomous: its linearisation has no constant "
                          "characteristic equation")
@@ -193,104 +192,6 @@ def linearization(model: str | DDEModel, params: Mapping[str, float] | None = No
 
 
 # -- discretisation -------------------------------------------------------------------------------
-
-def _balance(A0: np.ndarray, A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``S^{-1} A_0 S`` and ``S^{-1} A_k S``, ``S`` diagonal (powers of 2) balancing ``|A_0| + sum |A_k|``.
-
-    A similarity of the state space: the characteristic roots are unchanged,
-    but the pseudospectral matrix, whose differentiation blocks hide the
-    state scales from LAPACK's own balancing, becomes well scaled.  For LuGre
-    friction at ``sigma0 = 1e5`` (``|A_0| ~ 5e6``) this takes the error of the
-    raw rightmost roots from ~1e-8 to ~1e-12.
-    """
-    _, (s, _) = scipy.linalg.matrix_balance(np.abs(A0) + np.abs(A).sum(axis=0), permute=False,
-                                            separate=True)
-    ratio = s[None, :] / s[:, None]
-    return A0 * ratio, A * ratio[None, :, :]
-
-
-def _cheb_nodes(N: int) -> np.ndarray:
-    """Chebyshev extremal nodes ``x_j = cos(j pi / N)``, ``j = 0..N`` (from 1 down to -1)."""
-    # sin form: symmetric to the last bit (Trefethen, Spectral Methods in MATLAB, cheb.m note)
-    return np.sin(np.pi * (N - 2.0 * np.arange(N + 1)) / (2.0 * N))
-
-
-def _cheb_diff(x: np.ndarray) -> np.ndarray:
-    """Differentiation matrix on the Chebyshev extremal nodes ``x`` (shape (N+1, N+1)).
-
-    ``D_ij = (c_i / c_j) (-1)^(i+j) / (x_i - x_j)`` for ``i != j`` with
-    ``c_0 = c_N = 2``, ``c_j = 1`` otherwise; the diagonal by the negative row
-    sum (exact differentiation of constants, better rounding).
-    """
-    N = len(x) - 1
-    c = np.ones(N + 1)
-    c[0] = c[-1] = 2.0
-    c *= (-1.0) ** np.arange(N + 1)
-    dx = x[:, None] - x[None, :] + np.eye(N + 1)
-    D = np.outer(c, 1.0 / c) / dx
-    D -= np.diag(D.sum(axis=1))
-    return D
-
-
-def _bary_row(x: np.ndarray, s: float) -> np.ndarray:
-    """Lagrange basis ``l_j(s)`` on the Chebyshev extremal nodes (barycentric formula)."""
-    N = len(x) - 1
-    diff = s - x
-    hit = np.flatnonzero(diff == 0.0)
-    if hit.size:
-        row = np.zeros(N + 1)
-        row[hit[0]] = 1.0
-        return row
-    w = (-1.0) ** np.arange(N + 1)
-    w[0] *= 0.5
-    w[-1] *= 0.5
-    t = w / diff
-    return t / t.sum()
-
-
-def generator_matrix(A0: np.ndarray, A: np.ndarray, taus: np.ndarray, N: int) -> np.ndarray:
-    """Pseudospectral approximation of the infinitesimal generator.
-
-    Parameters
-    ----------
-    A0 : ndarray, shape (n, n)
-        Jacobian with respect to ``u(t)``.
-    A : ndarray, shape (nd, n, n)
-        Jacobians with respect to ``u(t - tau_k)``.
-    taus : ndarray, shape (nd,)
-        Delays, ``> 0``, ``nd >= 1``.
-    N : int
-        Number of Chebyshev intervals on ``[-tau_max, 0]``, ``>= N_MIN``.
-
-    Returns
-    -------
-    ndarray, shape (n (N + 1), n (N + 1))
-        Block ``(i, j)`` (``n x n``) acts on ``phi(theta_j)``; block row 0 is the
-        splicing condition ``A_0 phi(0) + sum_k A_k phi(-tau_k)``, block rows
-        ``1..N`` the derivative ``phi'(theta_i)``.
-    """
-    A0 = np.asarray(A0, dtype=float)
-    A = np.asarray(A, dtype=float)
-    taus = np.asarray(taus, dtype=float)
-    n = A0.shape[0] if A0.ndim == 2 else -1
-    if A0.shape != (n, n) or A.shape != (len(taus), n, n) or taus.ndim != 1:
-        raise ValueError(f"A0 must have shape (n, n), A shape (nd, n, n) and taus shape (nd,); got "
-                         f"{A0.shape}, {A.shape}, {taus.shape}")
-    if not len(taus) or not np.all(np.isfinite(taus)) or np.any(taus <= 0):
-        raise ValueError(f"taus must be non-empty, finite and > 0, got {taus}")
-    N = _check_int(N, "N", N_MIN)
-    tmax = float(np.max(taus))
-    x = _cheb_nodes(N)
-    D = _cheb_diff(x) * (2.0 / tmax)          # d/dtheta, theta = tmax (x - 1) / 2
-    M = np.kron(D, np.eye(n))
-    top = np.zeros((n, n * (N + 1)))
-    top[:, :n] = A0
-    for Ak, tk in zip(A, taus):
-        xk = 2.0 * (-tk) / tmax + 1.0
-        ell = _bary_row(x, -1.0 if tk == tmax else xk)
-        top += np.kron(ell[None, :], Ak)
-    M[:n, :] = top
-    return M
 
 
 # -- characteristic matrix and Newton ---------------------------------------------------------------
@@ -420,12 +321,6 @@ def _agree(a: np.ndarray, b: np.ndarray, tol: float, scale: float) -> bool:
     return bool(np.all(np.abs(a - b) <= tol * np.maximum(np.abs(a), scale)))
 
 
-def _check_int(v, name: str, lo: int) -> int:
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-        raise ValueError(f"{name} must be an integer >= {lo}, got {v!r}")
-    return int(v)
-
-
 def _n_sequence(n_start: int) -> list[int]:
     seq = [n_start]
     while seq[-1] < N_MAX:
@@ -524,18 +419,18 @@ def rightmost_roots(model: str | DDEModel, params: Mapping[str, float] | None = 
     ----------
     D. Breda, S. Maset, R. Vermiglio, SIAM J. Sci. Comput. 27 (2005) 482-495.
     """
-    k = _check_int(k, "k", 1)
+    k = check_int(k, "k", 1)
     if N is not None:
-        N = _check_int(N, "N", N_MIN)
+        N = check_int(N, "N", N_MIN)
     if not isinstance(polish, bool):
         raise ValueError(f"polish must be a bool, got {polish!r}")
-    m = _as_model(model)
+    m = as_model(model)
     u, A0, A, taus = linearization(m, params)
     n = m.n
     # only delays with a nonzero Jacobian enter the linearisation (and set the interval)
     live = [i for i in range(len(taus)) if np.any(A[i] != 0.0)]
     Ad, td = A[live], taus[live]
-    B0, Bd = _balance(A0, Ad)
+    B0, Bd = balance(A0, Ad)
     scale = 1.0 / float(np.max(td)) if len(td) else (1.0 / float(np.max(taus)) if len(taus) else 1.0)
     notes: list[str] = []
     tried: list[int] = []
@@ -640,8 +535,8 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         raise ValueError(f"tol must be finite and >= 0, got {tol!r}")
     if "return_info" in kw:
         raise ValueError("return_info is not an argument of count_unstable")
-    k = _check_int(kw.pop("k", 6), "k", 1)
-    m = _as_model(model)
+    k = check_int(kw.pop("k", 6), "k", 1)
+    m = as_model(model)
     while True:
         roots, info = rightmost_roots(m, params, k, return_info=True, **kw)
         live = [t for Ak, t in zip(info.A, info.taus) if np.any(Ak != 0.0)]
@@ -657,7 +552,7 @@ def _root_near(m: DDEModel, params: Mapping[str, float], lam0: complex) -> compl
     """The characteristic root Newton finds from ``lam0`` (within ``_NEAR`` of it)."""
     _, A0, A, taus = linearization(m, params)
     live = [i for i in range(len(taus)) if np.any(A[i] != 0.0)]
-    B0, Bd = _balance(A0, A[live])
+    B0, Bd = balance(A0, A[live])
     td = taus[live]
     scale = 1.0 / float(np.max(td)) if len(td) else 1.0
     rad = _NEAR * max(abs(lam0), scale)
@@ -703,7 +598,7 @@ def crossing_direction(model: str | DDEModel, params: Mapping[str, float] | None
         not finite, ``rel_step`` not in ``(0, 0.1]``, invalid parameters (also
         at ``p +- h``), or no root near ``i omega``.
     """
-    m = _as_model(model)
+    m = as_model(model)
     vals = m.resolve(params, scope="equilibrium")
     if not isinstance(vary, str) or vary not in m.param_names:
         raise ValueError(f"vary must be a parameter of {m.name} ({', '.join(m.param_names)}), "

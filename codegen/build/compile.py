@@ -18,7 +18,7 @@ from pathlib import Path
 
 __all__ = ["BuildError", "LIB_DIR", "compile_extension", "input_hash", "lib_dirs"]
 
-PKG = Path(__file__).resolve().parent
+PKG = Path(__file__).resolve().parents[1]
 REPO_ROOT = PKG.parent
 LIB_DIR = PKG / "_lib"
 

@@ -1,10 +1,12 @@
-"""The ``python -m codegen`` command line.
+"""The command-line room: ``python -m codegen <command>``, one module per command.
 
-Commands: ``build`` (derive -> emit -> compile; ``--check`` for staleness).
+``common`` holds what the commands share (``--model``, ``--set``, ``--perturb``,
+output checks).  May import every room; nothing imports it.
 """
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 __all__ = ["main"]
@@ -31,21 +33,12 @@ def main(argv: list[str] | None = None) -> int:
         print(_usage())
         return 0 if argv else 2
     cmd, rest = argv[0], argv[1:]
-    try:
-        if cmd == "build":
-            from .build import main as build_main
-            return build_main(rest)
-        if cmd == "simulate":
-            from .drive.simulate_cli import main as simulate_main
-            return simulate_main(rest)
-        if cmd == "reproduce":
-            from .drive.reproduce import main as reproduce_main
-            return reproduce_main(rest)
-        if cmd in ("hopf", "chart", "surface"):
-            from .drive import stability_cli
-            return getattr(stability_cli, f"{cmd}_main")(rest)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    if cmd in _COMMANDS:
+        try:
+            module = importlib.import_module(f".{cmd}", __name__)
+            return module.main(rest)
+        except ValueError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
     print(f"unknown command {cmd!r}\n\n{_usage()}", file=sys.stderr)
     return 2

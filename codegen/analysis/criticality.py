@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..extension import extension_for_model
+from ..build.extension import extension_for_model
 from ..model import DDEModel
-from .integrate import _as_model
-from .stability import HopfCurve, _crossing_omegas, _phase, _pq
+from ..models import as_model
+from .charfun import HopfCurve, crossing_omegas, phase, pq_coefficients
 
 __all__ = ["Criticality", "GeneralisedHopf", "criticality_along", "lyapunov_coefficient",
            "mms_coefficients"]
@@ -67,10 +67,10 @@ def _check_hopf(m: DDEModel, ext, p: np.ndarray, omega: float) -> None:
         raise ValueError("degenerate Hopf point: i omega is a multiple root")
     if len(m.delays) == 1:
         iT = m.param_names.index(m.delays[0])
-        P, Q = _pq(ext, m.name, p)
+        P, Q = pq_coefficients(ext, m.name, p)
         if np.any(Q):
-            for w in _crossing_omegas(P, Q):
-                if abs(w - omega) > 1e-6 * omega and abs(_phase(P, Q, w, p[iT])) < 1e-7:
+            for w in crossing_omegas(P, Q):
+                if abs(w - omega) > 1e-6 * omega and abs(phase(P, Q, w, p[iT])) < 1e-7:
                     raise ValueError(f"double Hopf point: a second pair of roots sits on the "
                                      f"imaginary axis at omega = {w:.6g}")
 
@@ -85,7 +85,7 @@ def mms_coefficients(model: str | DDEModel, params: Mapping[str, float], vary: s
         Away from a Hopf point, at ``omega <= 0``, at a double Hopf point, or
         for an unknown ``vary``.
     """
-    m = _as_model(model)
+    m = as_model(model)
     if vary not in m.param_names:
         raise ValueError(f"vary: model {m.name} has no parameter {vary!r}")
     vals = m.resolve(params, scope="equilibrium")
@@ -112,7 +112,7 @@ def lyapunov_coefficient(model: str | DDEModel, params: Mapping[str, float], ome
     """First Lyapunov coefficient ``c1`` of the normal form at the Hopf point (numerical)."""
     from .spectrum import linearization
 
-    m = _as_model(model)
+    m = as_model(model)
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m.name)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
@@ -181,7 +181,7 @@ def criticality_along(model: str | DDEModel, params: Mapping[str, float] | None,
     the curve by Newton in ``y`` at fixed ``x`` (or the reverse where the curve
     is steep), until the bracket in the box-scaled coordinate is below ``tol``.
     """
-    m = _as_model(model)
+    m = as_model(model)
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m.name)
     ix, iy = m.param_names.index(curve.x_name), m.param_names.index(curve.y_name)

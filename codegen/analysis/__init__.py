@@ -1,0 +1,28 @@
+"""The analysis room: spectrum, Hopf points and curves, charts and surface, criticality (MMS, normal form).
+
+Files: ``pseudospectral`` (generator discretisation), ``spectrum`` (rightmost
+roots, unstable counts, crossing direction), ``charfun`` (the characteristic
+function on the imaginary axis, Hopf types), ``hopf`` (points along one
+parameter), ``curves`` (continuation and closed forms), ``charts`` (labelled
+charts, the stability surface), ``criticality`` (MMS alpha/beta, Lyapunov
+coefficient, generalised Hopf points).
+May import: ``simulate``, ``build.extension``, ``models``, ``model``; never ``sweep``, ``paper`` or ``cli``.
+"""
+
+from .charfun import HopfCurve, HopfPoint
+from .charts import StabilityChart, stability_chart, stability_surface
+from .criticality import (
+           Criticality,
+           GeneralisedHopf,
+           criticality_along,
+           lyapunov_coefficient,
+           mms_coefficients,
+)
+from .curves import delay_switches, gain_delay_curves, hopf_curves
+from .hopf import hopf_points
+from .spectrum import count_unstable, crossing_direction, linearization, rightmost_roots
+
+__all__ = ["Criticality", "GeneralisedHopf", "HopfCurve", "HopfPoint", "StabilityChart", "count_unstable",
+           "criticality_along", "crossing_direction", "delay_switches", "gain_delay_curves", "hopf_curves",
+           "hopf_points", "linearization", "lyapunov_coefficient", "mms_coefficients", "rightmost_roots",
+           "stability_chart", "stability_surface"]

@@ -1,0 +1,142 @@
+"""The characteristic function on the imaginary axis: P, Q, crossing polynomial, phase; Hopf types.
+
+Shared by Hopf points, curves, charts and criticality: coefficients from the
+emitted ``char_coef`` kernel, the crossing polynomial ``|P(iw)|^2 - |Q(iw)|^2``
+and the phase whose zeros are Hopf points; argument checks naming the argument.
+
+References
+----------
+K. L. Cooke, P. van den Driessche, Funkcialaj Ekvacioj 29 (1986) 77-90
+(crossing polynomial, stability switches).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model import DDEModel
+
+__all__ = ["HopfCurve", "HopfPoint", "at_i_omega", "check_name", "check_range", "crossing_omegas",
+           "crossing_rate", "phase", "pq_coefficients", "resolve_ranges"]
+
+
+@dataclass(frozen=True)
+class HopfPoint:
+    """A pair of characteristic roots ``±i omega`` at ``param = value``.
+
+    ``crossing`` is ``"+"`` when the pair moves into the right half-plane as
+    the parameter increases (``Re dlam/dparam > 0``), ``"-"`` otherwise.
+    """
+
+    param: str
+    value: float
+    omega: float
+    crossing: str
+    re_dlam: float
+    params: dict = field(repr=False, compare=False, default_factory=dict)
+
+
+@dataclass
+class HopfCurve:
+    """A Hopf curve in a parameter plane: points ``(x, y)`` with frequency ``omega``."""
+
+    x_name: str
+    y_name: str
+    x: np.ndarray
+    y: np.ndarray
+    omega: np.ndarray
+    message: str
+
+
+def check_name(model: DDEModel, name: str, argname: str) -> int:
+    if not isinstance(name, str) or name not in model.param_names:
+        raise ValueError(f"{argname}: model {model.name} has no parameter {name!r}; "
+                         f"it has {', '.join(model.param_names)}")
+    return model.param_names.index(name)
+
+
+def check_range(lo: float, hi: float, argname: str) -> tuple[float, float]:
+    try:
+        lo, hi = float(lo), float(hi)
+    except (TypeError, ValueError):
+        raise ValueError(f"{argname} must be two numbers (lo, hi)") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"{argname} must be finite, got ({lo}, {hi})")
+    if not hi > lo:
+        raise ValueError(f"{argname} must have hi > lo (an empty or inverted range), got ({lo}, {hi})")
+    return lo, hi
+
+
+def resolve_ranges(model: DDEModel, params: Mapping[str, float] | None,
+                   varied: dict[str, tuple[float, float]]):
+    """Resolve parameters; check both ends of every varied range are valid."""
+    vals = model.resolve(params, scope="equilibrium")
+    for name, (lo, hi) in varied.items():
+        for v in (lo, hi):
+            try:
+                model.resolve(dict(vals, **{name: v}), scope="equilibrium")
+            except ValueError as exc:
+                raise ValueError(f"range of {name} leaves the valid parameters: {exc}") from None
+    return vals
+
+
+def pq_coefficients(ext, name: str, p: np.ndarray):
+    """Coefficients (ascending in lam) of P and Q for D = P + Q e^{-lam T} (one delay)."""
+    nt, deg, powers, coef = ext.char_coef(name, p)
+    c = np.frombuffer(coef, dtype=float).reshape(nt, deg + 1)
+    if nt == 1:
+        return c[0], np.zeros(deg + 1)
+    if nt != 2 or tuple(powers) != (0, 1):
+        raise ValueError(f"model {name}: D is not of the form P + Q exp(-lam T); "
+                         "single-delay formulas do not apply")
+    return c[0], c[1]
+
+
+def at_i_omega(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Real and imaginary parts of sum c_j (i w)^j as polynomials in w (ascending)."""
+    re = np.zeros_like(c)
+    im = np.zeros_like(c)
+    for j, cj in enumerate(c):
+        r = j % 4
+        if r == 0:
+            re[j] = cj
+        elif r == 1:
+            im[j] = cj
+        elif r == 2:
+            re[j] = -cj
+        else:
+            im[j] = -cj
+    return re, im
+
+
+def crossing_omegas(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Positive roots of |P(i w)|^2 - |Q(i w)|^2, sorted."""
+    Pr, Pi = at_i_omega(P)
+    Qr, Qi = at_i_omega(Q)
+    mul = np.polynomial.polynomial.polymul
+    F = np.polynomial.polynomial.polysub(np.polynomial.polynomial.polyadd(mul(Pr, Pr), mul(Pi, Pi)),
+                                         np.polynomial.polynomial.polyadd(mul(Qr, Qr), mul(Qi, Qi)))
+    F = np.trim_zeros(F, "b")
+    if len(F) < 2:
+        return np.zeros(0)
+    roots = np.polynomial.polynomial.polyroots(F)
+    scale = np.abs(roots).max(initial=1.0)
+    w = roots.real[(np.abs(roots.imag) <= 1e-7 * max(1.0, scale)) & (roots.real > 1e-10)]
+    return np.unique(np.round(w, 12))
+
+
+def phase(P: np.ndarray, Q: np.ndarray, w: float, T: float) -> float:
+    """angle(-P/Q e^{i w T}): zero exactly at a Hopf point on this crossing frequency."""
+    lam = 1j * w
+    pv = np.polynomial.polynomial.polyval(lam, P)
+    qv = np.polynomial.polynomial.polyval(lam, Q)
+    return float(np.angle(-pv / qv * np.exp(1j * w * T)))
+
+
+def crossing_rate(ext, name: str, p: np.ndarray, omega: float, ivary: int) -> float:
+    _, Dl, Dp = ext.char_eval(name, p, 1j * omega, True)
+    return float((-Dp[ivary] / Dl).real)

@@ -1,0 +1,160 @@
+"""Stability charts with exact region counts, and the stability surface in (v_b, Kc, T)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..build.extension import extension_for_model
+from ..model import DDEModel
+from ..models import as_model
+from .charfun import HopfCurve, check_range, crossing_rate, pq_coefficients
+from .curves import gain_delay_curves, hopf_curves
+from .spectrum import count_unstable
+
+__all__ = ["StabilityChart", "stability_chart", "stability_surface"]
+
+
+@dataclass
+class StabilityChart:
+    """Hopf curves of a plane plus the number of unstable roots on a grid (region labels)."""
+
+    x_name: str
+    y_name: str
+    curves: list[HopfCurve]
+    gx: np.ndarray
+    gy: np.ndarray
+    unstable: np.ndarray   # shape (len(gy), len(gx))
+
+    def to_json(self) -> dict:
+        return {"x": self.x_name, "y": self.y_name,
+                "curves": [{"x": _clean(c.x), "y": _clean(c.y), "omega": _clean(c.omega),
+                            "message": c.message} for c in self.curves],
+                "grid_x": self.gx.tolist(), "grid_y": self.gy.tolist(),
+                "unstable_roots": self.unstable.tolist()}
+
+    def plot(self, ax=None, title: str | None = None):
+        import matplotlib.pyplot as plt
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6, 4.5))
+        from matplotlib.colors import BoundaryNorm, ListedColormap
+        top = int(max(2, np.nanmax(self.unstable)))
+        levels = np.arange(-1, top + 2, 2)
+        shades = ListedColormap([str(1 - 0.55 * i / max(1, len(levels) - 2)) for i in range(len(levels) - 1)])
+        cs = ax.contourf(self.gx, self.gy, self.unstable, levels=levels, cmap=shades,
+                         norm=BoundaryNorm(levels, shades.N))
+        for c in self.curves:
+            ax.plot(c.x, c.y, "k-", lw=1.2)
+        for j in range(0, len(self.gy), max(1, len(self.gy) // 6)):
+            for i in range(0, len(self.gx), max(1, len(self.gx) // 6)):
+                n = int(self.unstable[j, i])
+                ax.text(self.gx[i], self.gy[j], "S" if n == 0 else str(n), fontsize=7,
+                        ha="center", va="center", color="tab:blue" if n == 0 else "tab:red")
+        ax.set_xlabel(f"{self.x_name} (non-dimensional)")
+        ax.set_ylabel(f"{self.y_name} (non-dimensional)")
+        ax.set_xlim(self.gx[0], self.gx[-1])
+        ax.set_ylim(self.gy[0], self.gy[-1])
+        if title:
+            ax.set_title(title)
+        return ax, cs
+
+
+def _clean(a: np.ndarray) -> list:
+    return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
+
+
+def _row_crossings(curves: list[HopfCurve], yv: float) -> list[tuple[float, float]]:
+    """Points ``(x, omega)`` where the polylines cross the horizontal line ``y = yv``."""
+    out = []
+    for c in curves:
+        d = c.y - yv
+        k = np.nonzero((d[:-1] * d[1:] <= 0) & (d[:-1] != d[1:]))[0]
+        for i in k:
+            s = d[i] / (d[i] - d[i + 1])
+            out.append((float(c.x[i] + s * (c.x[i + 1] - c.x[i])),
+                        float(c.omega[i] + s * (c.omega[i + 1] - c.omega[i]))))
+    return out
+
+
+def _reference_count(ext, m: DDEModel, vals: dict) -> int:
+    """Unstable roots at one point: exact polynomial roots when there is no delayed term."""
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    P, Q = pq_coefficients(ext, m.name, p)
+    if not np.any(Q):
+        r = np.polynomial.polynomial.polyroots(np.trim_zeros(P, "b"))
+        return int(np.sum(r.real > 0))
+    return int(count_unstable(m, vals))
+
+
+def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = None,
+                    x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
+                    labels: int = 20, **kw) -> StabilityChart:
+    """Hopf curves (continuation) and region labels: the number of unstable roots on a grid.
+
+    Labels are exact counts, not samples of a brute-force spectrum: along each
+    grid row (fixed ``y``) the count at ``x = lo`` is computed once (from the
+    roots of ``P`` when the delayed term vanishes there, as at ``Kc = 0``; else
+    from the pseudospectral rightmost roots), then updated by ``±2`` where the
+    row crosses a Hopf curve (the crossing polished by Newton, its direction
+    the sign of ``Re dlam/dx``).
+    Real roots crossing at ``lam = 0`` are not tracked (they do not occur at a
+    sliding equilibrium of the friction oscillator, where ``D(0) != 0``).
+    """
+    m = as_model(model)
+    curves = hopf_curves(m, params, x, y, **kw)
+    if not isinstance(labels, int) or labels < 2:
+        raise ValueError(f"labels must be an integer >= 2, got {labels!r}")
+    vals = m.resolve(params, scope="equilibrium")
+    ext = extension_for_model(m.name)
+    ix = m.param_names.index(x[0])
+    iy = m.param_names.index(y[0])
+    gx = np.linspace(float(x[1]), float(x[2]), labels)
+    gy = np.linspace(float(y[1]), float(y[2]), labels)
+    cnt = np.zeros((labels, labels))
+    base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    for j, yv in enumerate(gy):
+        row = dict(vals, **{y[0]: yv})
+        ref = _reference_count(ext, m, dict(row, **{x[0]: gx[0]}))
+        steps = np.zeros(labels)
+        for xc, wc in _row_crossings(curves, yv):
+            p = base.copy()
+            p[ix], p[iy] = xc, yv
+            r = ext.hopf_newton(m.name, p, ix, wc, 1e-13, 20)  # polish onto the row
+            if r["status"] == 0:
+                xc, wc = r["value"], r["omega"]
+                p[ix] = xc
+            d = crossing_rate(ext, m.name, p, wc, ix)
+            steps[gx >= xc] += 2 if d > 0 else -2
+        cnt[j] = ref + steps
+    return StabilityChart(x[0], y[0], curves, gx, gy, cnt)
+
+
+def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[str, float] | None = None,
+                      v_b: tuple = (0.05, 1.5), Kc: tuple = (0.0, 3.0), T: tuple = (0.0, 10.0), *,
+                      n_vb: int = 60, n_omega: int = 400, branches: int = 10,
+                      omega: np.ndarray | None = None) -> dict:
+    """The stability surface in ``(v_b, Kc, T)``: the closed-form ``(Kc, T)`` curves at each ``v_b``.
+
+    Returns a dict with ``v_b`` (n_vb), ``omega`` (``omega``, default ``n_omega``
+    points on (0, 6]) and, per branch ``k``, arrays ``Kc[k]``, ``T[k]`` of shape
+    ``(n_vb, len(omega))`` (NaN outside the box and where ``T <= 0``).
+    """
+    m = as_model(model)
+    vlo, vhi = check_range(*v_b, argname="v_b range")
+    klo, khi = check_range(*Kc, argname="Kc range")
+    tlo, thi = check_range(*T, argname="T range")
+    if vlo <= 0:
+        raise ValueError(f"v_b range must be > 0 (pure sliding), got ({vlo}, {vhi})")
+    vbs = np.linspace(vlo, vhi, n_vb)
+    w = np.linspace(6.0 / n_omega, 6.0, n_omega) if omega is None else np.asarray(omega, dtype=float)
+    Ks = np.full((branches, n_vb, len(w)), np.nan)
+    Ts = np.full((branches, n_vb, len(w)), np.nan)
+    base = m.resolve(params, scope="equilibrium")
+    for i, vb in enumerate(vbs):
+        for k, c in enumerate(gain_delay_curves(m, dict(base, v_b=vb), w, branches)):
+            ok = (c.x >= klo) & (c.x <= khi) & (c.y >= tlo) & (c.y > 0) & (c.y <= thi)
+            Ks[k, i] = np.where(ok, c.x, np.nan)
+            Ts[k, i] = np.where(ok, c.y, np.nan)
+    return {"v_b": vbs, "omega": w, "Kc": Ks, "T": Ts}

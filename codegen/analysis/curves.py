@@ -1,0 +1,190 @@
+"""Hopf curves in a parameter plane: pseudo-arclength continuation in C, and the closed forms.
+
+``hopf_curves`` seeds from Hopf points on lines across the box and continues
+each curve in C (``csrc/dde_hopf.c``); ``gain_delay_curves`` is the closed form
+in the ``(Kc, T)`` plane and ``delay_switches`` the crossing delays for fixed
+other parameters.
+
+References
+----------
+E. L. Allgower, K. Georg, Introduction to Numerical Continuation Methods, SIAM 2003
+(pseudo-arclength); K. L. Cooke, P. van den Driessche, Funkcialaj Ekvacioj 29 (1986) 77-90.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..build.extension import extension_for_model
+from ..model import DDEModel
+from ..models import as_model
+from .charfun import (
+    HopfCurve,
+    HopfPoint,
+    check_name,
+    check_range,
+    crossing_omegas,
+    crossing_rate,
+    pq_coefficients,
+    resolve_ranges,
+)
+from .hopf import hopf_points
+
+__all__ = ["delay_switches", "gain_delay_curves", "hopf_curves"]
+
+
+def delay_switches(model: str | DDEModel, params: Mapping[str, float] | None = None,
+                   T_max: float = 10.0) -> list[HopfPoint]:
+    """Exact stability switches in the delay for fixed other parameters (one delay).
+
+    The crossing frequencies are the positive roots ``w`` of the crossing
+    polynomial (independent of the delay when ``P, Q`` are); the delays are
+    ``T_k = (arg(-Q(iw)/P(iw)) + 2 pi k)/w`` with ``arg`` in ``[0, 2 pi)``; the
+    direction is the sign of ``Re dlam/dT`` at each.
+    """
+    m = as_model(model)
+    if len(m.delays) != 1:
+        raise ValueError("delay_switches needs a model with one delay")
+    T_name = m.delays[0]
+    T_max = float(T_max)
+    if not (math.isfinite(T_max) and T_max > 0):
+        raise ValueError(f"T_max must be > 0, got {T_max}")
+    vals = m.resolve(params, scope="equilibrium")
+    ext = extension_for_model(m.name)
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    iT = m.param_names.index(T_name)
+    P, Q = pq_coefficients(ext, m.name, p)
+    out = []
+    for w in crossing_omegas(P, Q):
+        pv = np.polynomial.polynomial.polyval(1j * w, P)
+        qv = np.polynomial.polynomial.polyval(1j * w, Q)
+        base = float(np.mod(np.angle(-qv / pv), 2 * math.pi)) / w
+        k = 0
+        while base + 2 * math.pi * k / w <= T_max:
+            T = base + 2 * math.pi * k / w
+            k += 1
+            if T <= 0:
+                continue
+            pk = p.copy()
+            pk[iT] = T
+            d = crossing_rate(ext, m.name, pk, w, iT)
+            out.append(HopfPoint(T_name, T, float(w), "+" if d > 0 else "-", d, dict(vals, **{T_name: T})))
+    return sorted(out, key=lambda h: h.value)
+
+
+def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None = None,
+                      omega: np.ndarray | None = None, branches: int = 10) -> list[HopfCurve]:
+    """Closed-form Hopf curves in the ``(gain, delay)`` plane of a model with ``control_gain``.
+
+    With ``D = P_0 + g R (1 - e^{-lam T})`` and ``W = -P_0(iw)/R(iw)``:
+    ``g(w) = |W|^2 / (2 Re W)``, ``T_k(w) = ((2 atan2(Re W, Im W) mod 2 pi) + 2 pi k)/w``.
+    One curve per ``k < branches``, sampled at ``omega`` (default 4000 points on
+    (0, 6]); the parts with ``Re W <= 0`` (``g`` of the wrong sign) are kept as NaN gaps.
+    """
+    m = as_model(model)
+    g = m.control_gain
+    if g is None or len(m.delays) != 1:
+        raise ValueError(f"model {m.name} has no control gain with closed-form (gain, delay) curves")
+    if not isinstance(branches, int) or branches < 1:
+        raise ValueError(f"branches must be a positive integer, got {branches!r}")
+    vals = m.resolve(params, scope="equilibrium")
+    ext = extension_for_model(m.name)
+    ig = m.param_names.index(g)
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    p[ig] = 0.0
+    P0, _ = pq_coefficients(ext, m.name, p)
+    p[ig] = 1.0
+    _, Q1 = pq_coefficients(ext, m.name, p)
+    R = -Q1
+    w = np.linspace(6.0 / 4000, 6.0, 4000) if omega is None else np.asarray(omega, dtype=float)
+    if w.ndim != 1 or np.any(~np.isfinite(w)) or np.any(w <= 0):
+        raise ValueError("omega must be a 1-D array of positive frequencies")
+    W = -np.polynomial.polynomial.polyval(1j * w, P0) / np.polynomial.polynomial.polyval(1j * w, R)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gain = np.abs(W) ** 2 / (2 * W.real)
+    theta = np.mod(2 * np.arctan2(W.real, W.imag), 2 * math.pi)
+    curves = []
+    for k in range(branches):
+        T = (theta + 2 * math.pi * k) / w
+        gk = np.where(W.real > 0, gain, np.nan)
+        curves.append(HopfCurve(g, m.delays[0], gk, T, w, f"closed form, branch k={k}"))
+    return curves
+
+
+def _near(curves: list[HopfCurve], x: float, y: float, Lx: float, Ly: float, tol: float) -> bool:
+    for c in curves:
+        dx = (c.x - x) / Lx
+        dy = (c.y - y) / Ly
+        if len(dx) and np.nanmin(dx * dx + dy * dy) < tol * tol:
+            return True
+    return False
+
+
+def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None,
+                x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
+                lines: int = 5, h: float = 0.01, hmax: float = 0.03, tol: float = 1e-12,
+                maxpts: int = 20000) -> list[HopfCurve]:
+    """Hopf curves in the plane of two parameters, by pseudo-arclength continuation in C.
+
+    Seeds are the Hopf points (:func:`hopf_points`) on ``lines`` lines of each
+    direction across the box, its edges included; each seed not already on a
+    traced curve is continued both ways until the curve leaves the box, closes,
+    or its frequency reaches 0.  A branch that leaves and re-enters the box is
+    found again from the seeds where it re-enters.  Curves lying wholly between
+    two seed lines (small closed loops) can be missed; raise ``lines``.
+
+    Returns
+    -------
+    list of HopfCurve
+        Points are Newton-accurate (``tol`` in box-scaled units); the end
+        points on the box edge are interpolated.
+    """
+    m = as_model(model)
+    if not (isinstance(x, tuple) and isinstance(y, tuple) and len(x) == 3 and len(y) == 3):
+        raise ValueError("x and y must be (name, lo, hi) tuples")
+    ix = check_name(m, x[0], "x")
+    iy = check_name(m, y[0], "y")
+    if ix == iy:
+        raise ValueError(f"x and y must be different parameters, got {x[0]!r} twice")
+    xlo, xhi = check_range(x[1], x[2], "x range")
+    ylo, yhi = check_range(y[1], y[2], "y range")
+    if not isinstance(lines, int) or lines < 2:
+        raise ValueError(f"lines must be an integer >= 2, got {lines!r}")
+    vals = resolve_ranges(m, params, {x[0]: (xlo, xhi), y[0]: (ylo, yhi)})
+    ext = extension_for_model(m.name)
+    Lx, Ly = xhi - xlo, yhi - ylo
+    seeds: list[tuple[float, float, float]] = []
+    for xv in np.linspace(xlo, xhi, lines):
+        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=60):
+            seeds.append((xv, hp.value, hp.omega))
+    for yv in np.linspace(ylo, yhi, lines):
+        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=60):
+            seeds.append((hp.value, yv, hp.omega))
+    curves: list[HopfCurve] = []
+    base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    for xs, ys, ws in seeds:
+        if _near(curves, xs, ys, Lx, Ly, 3 * hmax):
+            continue
+        p = base.copy()
+        p[ix], p[iy] = xs, ys
+        halves = []
+        for direction in (1, -1):
+            r = ext.hopf_continue(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), ws, direction,
+                                  (h, 1e-7, hmax), tol, 8, maxpts)
+            halves.append((np.frombuffer(r["omega"]), np.frombuffer(r["x"]), np.frombuffer(r["y"]),
+                           r["message"]))
+            if r["status"] == 1:  # closed: one direction is the whole curve
+                break
+        if len(halves) == 2:
+            (w1, x1, y1, m1), (w2, x2, y2, m2) = halves
+            wv = np.concatenate([w2[::-1], w1[1:]])
+            xv = np.concatenate([x2[::-1], x1[1:]])
+            yv = np.concatenate([y2[::-1], y1[1:]])
+            msg = f"backward: {m2}; forward: {m1}"
+        else:
+            wv, xv, yv, msg = halves[0]
+        curves.append(HopfCurve(x[0], y[0], xv.copy(), yv.copy(), wv.copy(), msg))
+    return curves

@@ -1,0 +1,156 @@
+"""Hopf points of the equilibrium along one parameter: bracketing on the crossing frequencies, Newton in C.
+
+The exact characteristic function is evaluated through the emitted coefficient
+kernels (``char_coef``, ``char_eval``) and the C root finder
+(``csrc/dde_hopf.c``); no SymPy on these paths.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from ..build.extension import extension_for_model
+from ..model import DDEModel
+from ..models import as_model
+from .charfun import (
+    HopfPoint,
+    check_name,
+    check_range,
+    crossing_omegas,
+    crossing_rate,
+    phase,
+    pq_coefficients,
+    resolve_ranges,
+)
+
+__all__ = ["hopf_points"]
+
+
+
+# -- Hopf points along one parameter -----------------------------------------
+
+def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None,
+                vary: str = "v_b", bounds: Sequence[float] = (0.05, 3.0), *,
+                grid: int = 400, tol: float = 1e-13) -> list[HopfPoint]:
+    """All Hopf points of the equilibrium as ``vary`` runs over ``bounds``.
+
+    Method (single delay, ``D = P + Q e^{-lam T}``): on a grid of the
+    parameter, the crossing frequencies ``w_i`` are the positive roots of the
+    crossing polynomial ``|P(iw)|^2 - |Q(iw)|^2``; along each branch ``w_i(q)``
+    the phase ``psi_i(q) = angle(-P/Q e^{i w T})`` vanishes exactly at the Hopf
+    points.  Where ``Q = 0`` (no delayed feedback, e.g. ``Kc = 0``) the branches
+    are the roots of ``P`` in the upper half-plane and ``psi_i`` their real
+    parts.  Sign changes of ``psi_i`` that are not ``±pi`` wraps bracket them,
+    and Newton on ``D(i w; q) = 0`` (in C) locates each to ``tol``.
+
+    Guarantee: a grid interval is bisected (up to 12 times) until along every
+    branch ``|psi|`` changes by less than ``pi/4`` and the number of branches is
+    the same at both ends; every transversal zero of ``psi_i`` is then
+    bracketed.  Points missed are those where two branches are born at a
+    tangency of the crossing polynomial exactly at a Hopf point (a
+    codimension-two degeneracy).
+
+    Parameters
+    ----------
+    model : str or DDEModel
+    params : mapping, optional
+        The other parameters (defaults otherwise).
+    vary : str
+        The parameter to vary.
+    bounds : (lo, hi)
+    grid : int
+        Initial number of grid points (>= 8).
+
+    Returns
+    -------
+    list of HopfPoint
+        Sorted by ``value``.
+    """
+    m = as_model(model)
+    iv = check_name(m, vary, "vary")
+    lo, hi = check_range(*bounds, argname="bounds")
+    if not isinstance(grid, int) or grid < 8:
+        raise ValueError(f"grid must be an integer >= 8, got {grid!r}")
+    if len(m.delays) != 1:
+        raise ValueError("hopf_points needs a model with one delay")
+    vals = resolve_ranges(m, params, {vary: (lo, hi)})
+    ext = extension_for_model(m.name)
+    p0 = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    iT = m.param_names.index(m.delays[0])
+
+    def sample(q: float):
+        p = p0.copy()
+        p[iv] = q
+        P, Q = pq_coefficients(ext, m.name, p)
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
+            return "nonfinite", np.zeros(0), np.zeros(0)
+        if not np.any(Q):
+            # no delayed term (e.g. Kc = 0): an ODE; branches are the roots of P in
+            # the upper half-plane and their real parts vanish at the Hopf points
+            r = np.polynomial.polynomial.polyroots(np.trim_zeros(P, "b"))
+            r = r[r.imag > 1e-12]
+            r = r[np.argsort(r.imag)]
+            return "ode", r.imag, r.real
+        ws = crossing_omegas(P, Q)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ph = np.array([phase(P, Q, w, p[iT]) for w in ws])
+        return "dde", ws, ph
+
+    found: list[tuple[float, float]] = []
+
+    def scan(qa, sa, qb, sb, depth):
+        (ma, wa, pa), (mb, wb, pb) = sa, sb
+        ok = ma == mb and len(wa) == len(wb) and np.all(np.isfinite(pa)) and np.all(
+            np.isfinite(pb)) and (len(wa) == 0 or np.all(
+            (np.abs(pa - pb) < math.pi / 4) | (np.abs(np.abs(pa - pb) - 2 * math.pi) < math.pi / 4)))
+        if not ok and depth < 12:
+            qm = 0.5 * (qa + qb)
+            sm = sample(qm)
+            scan(qa, sa, qm, sm, depth + 1)
+            scan(qm, sm, qb, sb, depth + 1)
+            return
+        for i in range(min(len(wa), len(wb))):
+            if pa[i] == 0.0:
+                found.append((qa, wa[i]))
+            elif pa[i] * pb[i] < 0 and abs(pa[i] - pb[i]) < math.pi:
+                s = pa[i] / (pa[i] - pb[i])
+                found.append((qa + s * (qb - qa), wa[i] + s * (wb[i] - wa[i])))
+
+    qs = np.linspace(lo, hi, grid)
+    samples = [sample(q) for q in qs]
+    for k in range(grid - 1):
+        scan(qs[k], samples[k], qs[k + 1], samples[k + 1], 0)
+    _, wb, pb = samples[-1]
+    for i in range(len(wb)):
+        if pb[i] == 0.0:
+            found.append((hi, wb[i]))
+
+    out: list[HopfPoint] = []
+    for q, w in found:
+        p = p0.copy()
+        p[iv] = q
+        r = ext.hopf_newton(m.name, p, iv, w, tol, 60)
+        if r["status"] != 0 or not (lo - 1e-9 * max(1, abs(lo)) <= r["value"] <= hi + 1e-9 * max(1, abs(hi))):
+            continue
+        q, w = r["value"], r["omega"]
+        if any(abs(h.value - q) <= 1e-9 * max(1, abs(q)) and abs(h.omega - w) <= 1e-9 * max(1, w)
+               for h in out):
+            continue
+        p[iv] = q
+        d = crossing_rate(ext, m.name, p, w, iv)
+        out.append(HopfPoint(vary, q, w, "+" if d > 0 else "-", d, dict(vals, **{vary: q})))
+    return sorted(out, key=lambda h: (h.value, h.omega))
+
+
+# -- closed forms ---------------------------------------------------------------
+
+
+# -- continuation -----------------------------------------------------------------
+
+
+# -- charts -----------------------------------------------------------------------------
+
+

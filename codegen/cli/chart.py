@@ -1,0 +1,66 @@
+"""``python -m codegen chart``: a stability chart with exact region counts, coloured by criticality."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from ..analysis.charts import stability_chart
+from ..paper.figures import colour_criticality
+from .common import add_model_options, check_output_file, has_mms, model_from_args
+
+__all__ = ["main", "parse_axis"]
+
+
+def _axis(ap, flag):
+    ap.add_argument(flag, nargs=3, required=True, metavar=("NAME", "LO", "HI"))
+
+
+def parse_axis(vals, flag) -> tuple:
+    try:
+        return (vals[0], float(vals[1]), float(vals[2]))
+    except ValueError:
+        raise ValueError(f"{flag} expects NAME LO HI with numbers, got {' '.join(vals)}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+
+    ap = argparse.ArgumentParser(prog="python -m codegen chart",
+                                 description="stability chart: Hopf curves and labelled regions")
+    add_model_options(ap)
+    _axis(ap, "--x")
+    _axis(ap, "--y")
+    ap.add_argument("--labels", type=int, default=20, help="grid of region labels per axis")
+    ap.add_argument("--out", default="chart.png", help="figure (PNG/PDF); the JSON goes beside it")
+    args = ap.parse_args(argv)
+    model, params = model_from_args(args)
+    x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
+    t0 = time.perf_counter()
+    ch = stability_chart(model, params, x, y, labels=args.labels)
+    wall = time.perf_counter() - t0
+    check_output_file(args.out, "--out")
+    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
+    ch.plot(ax, title=f"{model.name}" + (f" ({fixed})" if fixed else "")
+            + "\nred: subcritical, blue: supercritical, *: generalised Hopf")
+    ghs = []
+    if has_mms(model):
+        ghs = colour_criticality(ax, model, params, ch.curves)
+        for g in ghs:
+            ax.plot(g.x, g.y, "k*", ms=10)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=130)
+    plt.close(fig)
+    js = ch.to_json()
+    js.update(model=model.name, params=model.resolve(params), wall_time_s=wall,
+              generalised_hopf=[{"x": g.x, "y": g.y, "omega": g.omega} for g in ghs])
+    jpath = str(args.out).rsplit(".", 1)[0] + ".json"
+    with open(jpath, "w") as f:
+        json.dump(js, f)
+    print(f"{len(ch.curves)} Hopf curves; wrote {args.out} and {jpath} ({wall:.2f} s)")
+    return 0

@@ -1,0 +1,52 @@
+"""What the commands share: ``--model``, ``--set``, ``--perturb`` and the output-path checks."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..model import DDEModel
+from ..models import get_model
+from ..outputs import check_output_dir, check_output_file
+from ..simulate.equilibrium import state_offsets
+
+__all__ = ["add_model_options", "check_output_dir", "check_output_file", "has_mms", "model_from_args",
+           "parse_assignments", "perturbation"]
+
+
+def add_model_options(ap: argparse.ArgumentParser) -> None:
+    """``--model NAME`` and repeatable ``--set NAME=VALUE``."""
+    ap.add_argument("--model", default="friction_lugre", help="model name (default friction_lugre)")
+    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
+
+
+def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
+    """``["a=1", "b=2.5"]`` -> ``{"a": 1.0, "b": 2.5}``, ValueError naming the bad item."""
+    out: dict[str, float] = {}
+    for it in items or []:
+        if "=" not in it:
+            raise ValueError(f"{what} expects NAME=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        try:
+            out[k.strip()] = float(v)
+        except ValueError:
+            raise ValueError(f"{what} {k.strip()} must be a number, got {v!r}") from None
+    return out
+
+
+def model_from_args(args: argparse.Namespace) -> tuple[DDEModel, dict[str, float]]:
+    """The model named by ``--model`` and the ``--set`` overrides."""
+    model = get_model(args.model)
+    return model, parse_assignments(args.set, "--set")
+
+
+def perturbation(model: DDEModel, items: list[str] | None) -> np.ndarray:
+    """``--perturb STATE=DELTA ...`` as offsets from the equilibrium, shape (n,)."""
+    return state_offsets(model, parse_assignments(items, "--perturb"), "--perturb")
+
+
+def has_mms(model: DDEModel) -> bool:
+    """Whether the compiled model carries the MMS kernel (needs a closed-form equilibrium)."""
+    from ..build.extension import extension_for_model
+    return bool(extension_for_model(model.name).info(model.name)["has_mms"])

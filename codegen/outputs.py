@@ -1,0 +1,52 @@
+"""Output paths checked before any work is done: one rule for files and one for folders.
+
+Used by every room that writes (sweeps, the reproduction, the commands), so a
+bad path is refused up front with the argument named, never after the work.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+__all__ = ["check_output_dir", "check_output_file"]
+
+
+def _probe(folder: str, what: str) -> None:
+    try:
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".codegen-probe-")
+        os.close(fd)
+        os.remove(probe)
+    except OSError as e:
+        raise ValueError(f"{what}: the folder {folder!r} is not writable ({e.strerror})") from None
+
+
+def check_output_file(path, argname: str) -> str:
+    """Absolute path of a file to write; ValueError naming ``argname`` unless its folder is writable."""
+    try:
+        name = os.fspath(path)
+    except TypeError:
+        raise ValueError(f"{argname} must be a path, got {path!r}") from None
+    full = os.path.abspath(name)
+    folder = os.path.dirname(full)
+    if os.path.isdir(full):
+        raise ValueError(f"{argname} {name!r} is a directory; give a file path")
+    if not os.path.isdir(folder):
+        raise ValueError(f"{argname} {name!r}: the folder {folder!r} does not exist or is not a directory")
+    _probe(folder, f"{argname} {name!r}")
+    return full
+
+
+def check_output_dir(path, argname: str) -> str:
+    """Absolute path of a folder to write into (created if missing); ValueError naming ``argname``."""
+    try:
+        name = os.fspath(path)
+    except TypeError:
+        raise ValueError(f"{argname} must be a path, got {path!r}") from None
+    full = os.path.abspath(name)
+    try:
+        os.makedirs(full, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"{argname}: cannot create the folder {name!r} ({e.strerror})") from None
+    _probe(full, argname)
+    return full

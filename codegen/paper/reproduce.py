@@ -1,0 +1,136 @@
+"""``reproduce``: the paper's analyses for P0 as named steps, figures and a report.
+
+Every number in ``report.md`` is computed in the run that writes it; each of
+the four findings of SPEC section 2.5 is stated as *holds* or *does not hold*
+from those numbers.  Each step has a module of its own in this room (compute,
+draw, report); this function runs them in order.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from ..model import Param
+from ..models import get_model
+from ..outputs import check_output_dir
+from .charts import compute_charts, draw_charts, report_charts
+from .diagrams import compute_diagram, draw_diagram, hysteresis, report_diagram
+from .findings import report_findings
+from .friction_loops import compute_friction_loops, draw_friction_loops, loop_widths, report_friction_loops
+from .histories import compute_histories, draw_histories, late_ptp, report_histories
+from .hopf_tables import compute_hopf_case, report_hopf_cases
+from .reentrant import find_reentrant, report_reentrant
+from .report import Report
+from .surface import compute_surface, report_surface, subcritical_fraction, write_surface
+
+__all__ = ["MODEL", "check_out_dir", "reproduce"]
+
+MODEL = "friction_lugre"
+
+
+def check_out_dir(out) -> Path:
+    """Create ``out`` if needed and check it is writable (ValueError naming ``--out`` otherwise)."""
+    return Path(check_output_dir(out, "--out"))
+
+
+def _model(params: dict | None):
+    m = get_model(MODEL)
+    if params:
+        # a user's variant of P0: the model's defaults become the given values
+        vals = m.resolve(params, scope="equilibrium")
+        m.params = tuple(Param(p.name, vals[p.name], p.positive, p.doc) for p in m.params)
+    return m
+
+
+class _Timer:
+    def __init__(self, rep: Report, name: str):
+        self.rep, self.name = rep, name
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+
+    def __exit__(self, *exc):
+        self.rep.timings[self.name] = time.perf_counter() - self.t0
+
+
+def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Path:
+    """Run every analysis for P0 (overridden by ``params``) and write figures and ``report.md``.
+
+    Returns the path of ``report.md`` (``report.json`` beside it holds the numbers).
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+
+    out = check_out_dir(out)
+    m = _model(params)
+    rep = Report()
+    files: list[str] = []
+    t_all = time.perf_counter()
+    rep.p("# Reproduction report: delayed normal control of friction-induced vibrations (P0)")
+    rep.p("")
+    rep.p(f"Model `{m.name}`; parameters P0: " + ", ".join(f"{k}={v:g}" for k, v in m.defaults.items())
+          + ". Every number below was computed by this run (`python -m codegen reproduce"
+          + (" --quick" if quick else "") + "`).")
+
+    with _Timer(rep, "friction loops"):
+        loops = compute_friction_loops(m.defaults)
+        draw_friction_loops(m.defaults, loops, out, files)
+    report_friction_loops(rep, loop_widths(loops))
+
+    with _Timer(rep, "Hopf points and MMS"):
+        unc = compute_hopf_case(m, "Uncontrolled (Kc = 0)", {"Kc": 0.0})
+        ctl = compute_hopf_case(m, "Controlled (Kc = 0.5, T = 1.0)", {"Kc": 0.5, "T": 1.0})
+    report_hopf_cases(rep, unc, ctl)
+
+    with _Timer(rep, "stability charts"):
+        charts = compute_charts(m, quick)
+        ghs = draw_charts(m, charts, out, files)
+    report_charts(rep, charts, ghs)
+
+    with _Timer(rep, "stability surface"):
+        surf = compute_surface(m, *((25, 150) if quick else (60, 400)))
+        write_surface(surf, out, files)
+    sub_frac = subcritical_fraction(surf)
+    report_surface(rep, sub_frac)
+
+    with _Timer(rep, "re-entrant search"):
+        reentrant = find_reentrant(m, quick)
+    report_reentrant(rep, reentrant)
+
+    with _Timer(rep, "time histories"):
+        runs = compute_histories(m, unc, ctl)
+        draw_histories(runs, out, files)
+    report_histories(rep, late_ptp(runs))
+
+    rep.h("Bifurcation diagrams in v_b (simulation, up and down sweeps, against MMS)")
+    diagrams = [("bifurcation_uncontrolled", "uncontrolled (Kc = 0)", unc, (0.55, 0.95)),
+                ("bifurcation_controlled", f"controlled (Kc = {ctl.params['Kc']}, T = {ctl.params['T']})",
+                 ctl, (0.2, 0.6))]
+    if reentrant is not None:
+        pts = reentrant.points
+        diagrams.append(("bifurcation_reentrant", reentrant.title, reentrant,
+                         (max(0.05, pts[0].value - 0.1), pts[1].value + 0.1)))
+    hyst = {}
+    with _Timer(rep, "bifurcation diagrams"):
+        for name, title, case, rng in diagrams:
+            ds = compute_diagram(m, case, rng, quick)
+            draw_diagram(ds, case, title, name, rng, out, files)
+            h = hysteresis(ds)
+            report_diagram(rep, title, rng, h)
+            h.pop("where")
+            hyst[name] = h
+    rep.numbers["hysteresis"] = hyst
+
+    report_findings(rep, unc, ctl, sub_frac, reentrant, hyst)
+
+    rep.h("Run times")
+    for k, v in rep.timings.items():
+        rep.p(f"- {k}: {v:.2f} s")
+    rep.p(f"- total: {time.perf_counter() - t_all:.2f} s")
+    rep.h("Figures")
+    rep.p(", ".join(sorted(files)))
+    (out / "report.md").write_text("\n".join(rep.lines) + "\n")
+    (out / "report.json").write_text(json.dumps(rep.numbers, indent=1, default=str) + "\n")
+    return out / "report.md"

@@ -1,0 +1,162 @@
+"""``integrate``: compiled DDE integration with a ``solve_ivp``-like interface.
+
+The step loop, history, delayed lookups and both methods run in C
+(``csrc/``); this module validates arguments, converts the history and wraps
+the result.  The GIL is released during the integration, so calls from
+several threads run in parallel and give results identical to serial calls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+import numpy as np
+
+from ..build.extension import extension_for_model
+from ..model import DDEModel
+from ..models import as_model
+from .history import convert_history
+from .result import STATUS, DDEResult, DenseSolution
+from .validate import finite_array, positive
+
+__all__ = ["DDEResult", "DenseSolution", "STATUS", "integrate", "METHODS"]
+
+
+#: Methods: explicit Dormand–Prince 5(4) and the L-stable Rosenbrock RODAS4.
+METHODS = ("auto", "dopri5", "rodas4")
+
+
+def _auto_method(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int) -> str:
+    """rodas4 when the Jacobian at the start is stiff (fast decaying modes), else dopri5."""
+    J = np.frombuffer(ext.kernel(name, "jac_u", 0.0, u0, np.ascontiguousarray(np.tile(u0, nd)), p),
+                      dtype=float).reshape(n, n)
+    if not np.all(np.isfinite(J)):
+        return "rodas4"
+    ev = np.linalg.eigvals(J)
+    fast = -ev.real.min() if len(ev) else 0.0
+    slow = max(1.0, float(np.abs(ev[np.abs(ev.real) < 0.5 * fast]).max(initial=0.0)))
+    return "rodas4" if fast > 50.0 * slow else "dopri5"
+
+
+def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
+              t_span: Sequence[float] = (0.0, 100.0),
+              history: np.ndarray | Sequence[float] | tuple | Callable | None = None, *,
+              method: str = "auto", rtol: float = 1e-6, atol: float | Sequence[float] = 1e-9,
+              t_eval: Sequence[float] | None = None, max_step: float = math.inf,
+              first_step: float | None = None, max_steps: int = 10_000_000,
+              dense_output: bool = False, disc_order: int | None = None) -> DDEResult:
+    """Integrate a compiled DDE model.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+        A built-in model name (``friction_lugre``, ...) or a model compiled with
+        ``python -m codegen build --model FILE``.
+    params : mapping, optional
+        Overrides of the model's default parameters, by name.
+    t_span : (t0, t1)
+        Integration interval, ``t1 > t0``.
+    history : array (n,), tuple or callable
+        The past ``u(t), t <= t0``: a state vector (constant past), samples
+        ``(ts, ys)`` or ``(ts, ys, dys)`` with ``ts`` increasing, ending at
+        ``t0`` and covering the largest delay (cubic Hermite between samples;
+        slopes estimated when ``dys`` is omitted), or a callable ``phi(t)``.
+    method : {"auto", "dopri5", "rodas4"}
+        ``dopri5``: explicit Dormand–Prince 5(4) (Hairer, Nørsett & Wanner I).
+        ``rodas4``: L-stable Rosenbrock method of order 4 (Hairer & Wanner II),
+        for stiff problems such as LuGre friction.  ``auto`` picks ``rodas4``
+        when the Jacobian at the start has modes 50x faster than the others.
+    rtol, atol : float or array (n,)
+        Tolerances, as in SciPy (error norm RMS of err/(atol + rtol |y|)).
+        Keep ``atol`` well below the scale of the smallest state: the LuGre
+        bristle deflection is ``z ~ g(v_b)/sigma0`` (3e-6 at sigma0 = 1e5), and
+        an ``atol`` above it leaves ``z`` without error control.
+    t_eval : array, optional
+        Output times in ``[t0, t1]``, increasing; default: every accepted step.
+    max_step : float
+        Largest step. Steps are also capped at the smallest delay, so that
+        delayed arguments always lie in accepted history.
+    first_step : float, optional
+        Initial step; default automatic.
+    max_steps : int
+        Work limit; exceeding it returns ``status=-1`` with the partial result.
+    dense_output : bool
+        Keep every step's polynomial and return ``sol``.
+    disc_order : int, optional
+        Track the initial discontinuity at ``t0 + sum m_k T_k`` for
+        ``sum m_k <= disc_order`` (default: the method's order).
+
+    Returns
+    -------
+    DDEResult
+
+    Raises
+    ------
+    ValueError
+        Naming the argument, for unknown parameters or methods, non-finite or
+        wrongly shaped inputs, ``t1 <= t0``, non-positive tolerances or steps.
+
+    References
+    ----------
+    A. Bellen, M. Zennaro, Numerical Methods for Delay Differential Equations,
+    Oxford 2003 (continuous extensions, breakpoints, constrained steps).
+    """
+    m = as_model(model)
+    vals = m.resolve(params)
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    ts = finite_array(t_span, "t_span")
+    if ts.shape != (2,):
+        raise ValueError(f"t_span must be (t0, t1), got shape {ts.shape}")
+    t0, t1 = float(ts[0]), float(ts[1])
+    if not t1 > t0:
+        raise ValueError(f"t_span must have t1 > t0, got t0={t0}, t1={t1}")
+    rtol = positive(rtol, "rtol")
+    n = m.n
+    atol_arr = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (n,))
+                             if np.ndim(atol) == 0 else atol, "atol", (n,))
+    if np.any(atol_arr <= 0):
+        raise ValueError(f"atol must be > 0, got {atol}")
+    max_step = positive(max_step, "max_step", allow_inf=True)
+    fs = 0.0 if first_step is None else positive(first_step, "first_step")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if disc_order is None:
+        disc = -1
+    elif isinstance(disc_order, (int, np.integer)) and 0 <= disc_order <= 64:
+        disc = int(disc_order)
+    else:
+        raise ValueError(f"disc_order must be an integer in [0, 64], got {disc_order!r}")
+    te = None
+    if t_eval is not None:
+        te = finite_array(t_eval, "t_eval")
+        if te.ndim != 1 or len(te) == 0:
+            raise ValueError("t_eval must be a non-empty 1-D array")
+        if np.any(np.diff(te) <= 0):
+            raise ValueError("t_eval must be strictly increasing")
+        if te[0] < t0 or te[-1] > t1:
+            raise ValueError(f"t_eval must lie in t_span [{t0}, {t1}]")
+    max_delay = max((vals[d] for d in m.delays), default=0.0)
+    hist = convert_history(history, n, t0, max_delay)
+    ext = extension_for_model(m.name)
+    if method == "auto":
+        u0 = hist[1] if hist[0] == "constant" else (
+            hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
+        method = _auto_method(ext, m.name, p, np.ascontiguousarray(u0, dtype=float), len(m.delays), n)
+    r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
+                  int(bool(dense_output)), disc, te)
+    tout = np.frombuffer(r["t"], dtype=float).copy()
+    yout = np.frombuffer(r["y"], dtype=float).reshape(len(tout), n).T.copy()
+    sol = None
+    if dense_output:
+        pt = np.frombuffer(r["piece_t"], dtype=float).copy()
+        ph = np.frombuffer(r["piece_h"], dtype=float).copy()
+        pc = np.frombuffer(r["piece_c"], dtype=float).reshape(len(pt), r["ncoef"], n).copy()
+        sol = DenseSolution(pt, ph, pc)
+    yf = np.frombuffer(r["y_final"], dtype=float).copy()
+    return DDEResult(t=tout, y=yout, status=r["status"], message=r["message"], nfev=r["nfev"],
+                     njev=r["njev"], nlu=r["nlu"], nsteps=r["nsteps"], nreject=r["nreject"],
+                     t_final=r["t_final"], y_final=yf, method=method, hist_peak=r["hist_peak"],
+                     states=tuple(m.states), sol=sol)

@@ -1,0 +1,209 @@
+"""Bifurcation diagrams by simulation: continuation of the attractor up and down one parameter."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..model import DDEModel
+from ..models import as_model
+from ..simulate.equilibrium import equilibrium, state_offsets
+from ..simulate.integrate import integrate
+from ..simulate.measures import dense_eval, window_measures, window_times
+from ..simulate.validate import positive
+from .describe import canonical, import_xarray, package_version
+
+if TYPE_CHECKING:  # pragma: no cover
+    import xarray
+
+__all__ = ["bifurcation_sweep"]
+
+
+def _tail_history(sol, t_end: float, tau: float, dt: float):
+    """Samples ``(ts, ys, dys)`` of the last ``tau`` time units, shifted to end at t = 0."""
+    ts = window_times(-tau, 0.0, dt)
+    y, dy = dense_eval(sol, ts + t_end)
+    return ts, y, dy
+
+
+def _continue_point(m: DDEModel, vals: dict, history, *, t_settle: float, t_max: float,
+                    window: float, tol: float, amp_tol: float, rtol: float, atol: float,
+                    method: str, dt_eval: float, dt_hist: float) -> tuple[dict, Any]:
+    """One point of a continuation: settle, then windows until the amplitude converges."""
+    tau = max((vals[d] for d in m.delays), default=0.0)
+    t_used = 0.0
+    hist = history
+
+    def run(length: float):
+        nonlocal hist, t_used
+        r = integrate(m, vals, (0.0, length), hist, method=method, rtol=rtol, atol=atol,
+                      dense_output=True)
+        t_used += length
+        if r.status != 0 or r.sol is None or not len(r.sol.t):
+            return r, None
+        hist = _tail_history(r.sol, length, tau, dt_hist) if tau > 0 else r.y_final.copy()
+        return r, r.sol
+
+    def fail(r):
+        res = window_measures(np.zeros(0), np.zeros(0), None, None)
+        res.update(capped=False, t_used=t_used, status=int(r.status))
+        return res, None
+
+    if t_settle > 0:
+        r, _ = run(t_settle)
+        if r.status != 0:
+            return fail(r)
+    prev = None
+    v_b = vals.get("v_b")
+    while True:
+        r, sol = run(window)
+        if r.status != 0:
+            return fail(r)
+        ts = window_times(0.0, window, dt_eval)
+        y, dy = dense_eval(sol, ts)
+        meas = window_measures(ts, y[0], dy[0], v_b)
+        a = meas["ptp_x"]
+        converged = prev is not None and (max(a, prev) <= amp_tol or abs(a - prev) <= tol * max(a, prev))
+        capped = not converged and t_used + window > t_max * (1 + 1e-12)
+        if converged or capped:
+            meas.update(capped=bool(capped), t_used=t_used, status=0)
+            return meas, hist
+        prev = a
+
+
+def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None, vary: str,
+                      values: Sequence[float], *, direction: str = "both", t_settle: float = 50.0,
+                      t_max: float = 1000.0, window: float = 20.0, tol: float = 1e-2,
+                      amp_tol: float = 1e-6, perturb: Mapping[str, float] | None = None,
+                      rtol: float = 1e-6, atol: float = 1e-9, method: str = "auto",
+                      dt_eval: float = 0.01, parallel: bool = True) -> xarray.Dataset:
+    """Continuation of the attractor in one parameter, sweeping up and down (hysteresis).
+
+    Each direction starts at its first value (the lowest for ``up``, the
+    highest for ``down``) from the equilibrium plus ``perturb`` as constant
+    past.  Each later point continues from the previous point's final
+    trajectory: the last ``max delay`` time units of its dense output, as
+    history samples with exact derivatives, shifted to end at ``t = 0`` (a
+    constant past would only approximate the continuation of a DDE).
+
+    At every point the model is integrated for ``t_settle``, then in windows of
+    ``window`` time units; it stops when the peak-to-peak of the first state
+    over two successive windows differs by at most ``tol`` relative, or both
+    are at most ``amp_tol`` (an equilibrium), or when the next window would
+    exceed ``t_max`` (then ``capped`` is True).  The measures are those of the
+    last window.  A failed integration records its status (measures NaN) and
+    the next point restarts from the equilibrium plus ``perturb``.  The
+    directions are independent and run concurrently on two threads when
+    ``parallel``; results do not depend on it.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+    params : mapping or None
+        Fixed parameter overrides.
+    vary : str
+        The continuation parameter.
+    values : 1-D array
+        Its values (distinct; sorted ascending in the result).
+    direction : {"both", "up", "down"}
+    t_settle, t_max, window : float
+        Transient before the first window, cap on the time per point
+        (``t_settle + 2 window <= t_max``), window length (>= the largest delay).
+    tol, amp_tol : float
+        Relative convergence tolerance on the peak-to-peak amplitude, and the
+        amplitude below which the motion counts as an equilibrium.
+    perturb : mapping, optional
+        Offsets from the equilibrium at the start of each direction, by state
+        (default ``{first state: 0.05}``).
+    rtol, atol, method
+        Integrator settings (see :func:`codegen.integrate`).
+    dt_eval : float
+        Sample spacing over the measured window and of the history samples.
+    parallel : bool
+        Run the two directions on two threads.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims ``("direction", vary)``, coordinates ``direction`` (``"up"``,
+        ``"down"``, as requested) and ``vary`` (ascending).  Variables:
+        ``ptp_x`` (peak-to-peak of the first state), ``max_abs_v`` (max ``|x'|``
+        of the first state, from the dense output), ``stick_fraction``
+        (fraction of samples with ``v_b - x' <= 0``; NaN without a parameter
+        ``v_b``), ``period`` (upward crossings of the mean; NaN for an
+        equilibrium), ``capped`` (bool), ``t_used`` (time integrated at the
+        point), ``status`` (int32, 0 on success).  Attributes: ``model``,
+        ``vary``, ``param_<name>`` of the fixed parameters, ``settings``
+        (JSON), ``codegen_version``.
+    """
+    xr = import_xarray()
+    m = as_model(model)
+    base = dict(params or {})
+    if vary not in m.param_names:
+        raise ValueError(f"unknown parameter {vary!r} for vary; known: {', '.join(m.param_names)}")
+    try:
+        vs = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("values must be an array of real numbers") from None
+    if vs.ndim != 1 or vs.size == 0:
+        raise ValueError(f"values must be a non-empty 1-D array, got shape {vs.shape}")
+    if not np.all(np.isfinite(vs)) or len(np.unique(vs)) != vs.size:
+        raise ValueError("values must be finite and distinct")
+    vs = np.sort(vs)
+    if direction not in ("both", "up", "down"):
+        raise ValueError(f"direction must be 'both', 'up' or 'down', got {direction!r}")
+    dirs = ["up", "down"] if direction == "both" else [direction]
+    t_settle = float(t_settle)
+    if not (math.isfinite(t_settle) and t_settle >= 0):
+        raise ValueError(f"t_settle must be >= 0, got {t_settle!r}")
+    window = positive(window, "window")
+    t_max = positive(t_max, "t_max")
+    if t_settle + 2 * window > t_max * (1 + 1e-12):
+        raise ValueError(f"t_max must be >= t_settle + 2 window = {t_settle + 2 * window:g}, got {t_max:g}")
+    tol = positive(tol, "tol")
+    amp_tol = positive(amp_tol, "amp_tol")
+    dt_eval = positive(dt_eval, "dt_eval")
+    pert = state_offsets(m, perturb if perturb is not None else {m.states[0]: 0.05}, "perturb")
+    all_vals = [m.resolve({**base, vary: float(q)}, scope="equilibrium") for q in vs]
+    for vals in all_vals:
+        tau = max((vals[d] for d in m.delays), default=0.0)
+        if window < tau:
+            raise ValueError(f"window must be >= the largest delay ({tau:g}), got {window:g}")
+    opts = dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol, amp_tol=amp_tol,
+                rtol=float(rtol), atol=float(atol), method=method, dt_eval=dt_eval, dt_hist=dt_eval)
+
+    def sweep_one(d: str) -> list[dict]:
+        order = range(len(vs)) if d == "up" else range(len(vs) - 1, -1, -1)
+        rows: dict[int, dict] = {}
+        hist = None
+        for j in order:
+            vals = all_vals[j]
+            if hist is None:
+                hist = equilibrium(m, vals) + pert
+            res, hist = _continue_point(m, vals, hist, **opts)
+            rows[j] = res
+        return [rows[j] for j in range(len(vs))]
+
+    if parallel and len(dirs) > 1:
+        with ThreadPoolExecutor(max_workers=len(dirs), thread_name_prefix="bifurcation") as pool:
+            rows = list(pool.map(sweep_one, dirs))
+    else:
+        rows = [sweep_one(d) for d in dirs]
+    names = ["ptp_x", "max_abs_v", "stick_fraction", "period", "capped", "t_used", "status"]
+    data = {}
+    for k in names:
+        a = np.array([[r[k] for r in row] for row in rows])
+        a = a.astype(bool) if k == "capped" else a.astype(np.int32) if k == "status" else a.astype(float)
+        data[k] = (("direction", vary), a)
+    fixed = {k: float(v) for k, v in m.resolve(base).items() if k != vary}
+    attrs: dict[str, Any] = {"model": m.name, "vary": vary}
+    attrs.update({f"param_{k}": fixed[k] for k in sorted(fixed)})
+    attrs["settings"] = canonical({**opts, "perturb": dict(zip(m.states, pert.tolist())),
+                                    "direction": direction})
+    attrs["codegen_version"] = package_version()
+    return xr.Dataset(data, coords={"direction": ("direction", np.array(dirs)), vary: (vary, vs)},
+                      attrs=attrs)

@@ -1,0 +1,57 @@
+"""The result of a sweep as a self-describing xarray Dataset."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+
+from .describe import import_xarray, scalar
+from .plan import Plan
+
+__all__ = ["build_dataset", "check_result", "column"]
+
+
+def column(values: list):
+    if all(isinstance(v, bool) for v in values):
+        return np.array(values, dtype=bool)
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values) and \
+            all(-2 ** 31 <= v < 2 ** 31 for v in values):
+        return np.array(values, dtype=np.int32)          # NetCDF 3 has no 64-bit integers
+    return np.array([float(v) for v in values], dtype=np.float64)
+
+
+def build_dataset(plan: Plan, results: dict[int, dict], names: list[str], attrs: dict,
+                   fixed_base: dict[str, float]):
+    xr = import_xarray()
+    n = len(plan.points)
+    cols = {k: column([results[i][k] for i in range(n)]) for k in names}
+    if plan.layout == "grid":
+        dims = tuple(plan.varied)
+        shape = tuple(len(plan.grid[k]) for k in dims)
+        coords = {k: (k, plan.grid[k].astype(np.float64)) for k in dims}
+        data = {k: (dims, c.reshape(shape)) for k, c in cols.items()}
+    else:
+        coords = {k: ("point", np.array([p.get(k, fixed_base.get(k, math.nan)) for p in plan.points],
+                                        dtype=np.float64)) for k in plan.varied}
+        data = {k: (("point",), c) for k, c in cols.items()}
+    clash = set(coords) & set(data)
+    if clash:
+        raise ValueError(f"task result names clash with swept parameters: {', '.join(sorted(clash))}")
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def check_result(res, names: list[str] | None, point: dict) -> dict:
+    if not isinstance(res, Mapping) or not res:
+        raise ValueError(f"the task must return a non-empty dict of named scalars, got {res!r} "
+                         f"at point {point}")
+    out = {}
+    for k, v in res.items():
+        if not isinstance(k, str):
+            raise ValueError(f"task result names must be strings, got {k!r}")
+        out[k] = scalar(v, k)
+    if names is not None and sorted(out) != sorted(names):
+        raise ValueError(f"the task returned results {sorted(out)} at point {point}, "
+                         f"but {sorted(names)} elsewhere")
+    return out

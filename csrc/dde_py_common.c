@@ -1,0 +1,183 @@
+/*
+ * dde_py_common.c -- model lookup, buffer conversion and the registry queries
+ * (models, info) of the CPython glue.
+ */
+#include "dde_py_common.h"
+
+#include <string.h>
+
+extern const dde_model *const dde_registry[];
+
+const dde_model *dde_py_find_model(const char *name)
+{
+    for (int i = 0; dde_registry[i] != NULL; ++i)
+        if (strcmp(dde_registry[i]->name, name) == 0)
+            return dde_registry[i];
+    return NULL;
+}
+
+const dde_model *dde_py_model_or_raise(const char *name)
+{
+    const dde_model *m = dde_py_find_model(name);
+    if (m == NULL)
+        PyErr_Format(PyExc_ValueError, "model %s is not compiled into this extension", name);
+    return m;
+}
+
+const dde_model *dde_py_char_model_or_raise(const char *name)
+{
+    const dde_model *m = dde_py_model_or_raise(name);
+    if (m != NULL && m->char_nterms <= 0) {
+        PyErr_Format(PyExc_ValueError, "model %s has no characteristic-function kernels "
+                     "(no closed-form equilibrium)", name);
+        return NULL;
+    }
+    return m;
+}
+
+/* A C-contiguous buffer of doubles of the expected length (or any length if
+ * want < 0).  Raises ValueError naming the argument. */
+int dde_py_get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t want, const char *what)
+{
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_ValueError, "%s must be a contiguous float64 buffer", what);
+        return -1;
+    }
+    if (view->format == NULL || strcmp(view->format, "d") != 0 || view->itemsize != sizeof(double)) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_ValueError, "%s must hold float64 values", what);
+        return -1;
+    }
+    Py_ssize_t len = view->len / (Py_ssize_t)sizeof(double);
+    if (want >= 0 && len != want) {
+        PyBuffer_Release(view);
+        PyErr_Format(PyExc_ValueError, "%s must have %zd values, got %zd", what, want, len);
+        return -1;
+    }
+    return 0;
+}
+
+PyObject *dde_py_bytes_of(const double *x, Py_ssize_t count)
+{
+    if (count <= 0 || x == NULL)
+        return PyBytes_FromStringAndSize("", 0);
+    return PyBytes_FromStringAndSize((const char *)x, count * (Py_ssize_t)sizeof(double));
+}
+
+PyObject *dde_py_names_tuple(const char *const *names, int count)
+{
+    PyObject *t = PyTuple_New(count);
+    if (t == NULL)
+        return NULL;
+    for (int i = 0; i < count; ++i) {
+        PyObject *s = PyUnicode_FromString(names[i]);
+        if (s == NULL) { Py_DECREF(t); return NULL; }
+        PyTuple_SET_ITEM(t, i, s);
+    }
+    return t;
+}
+
+int dde_py_get_state_args(const dde_model *m, PyObject *ou, PyObject *oud, PyObject *op,
+                          dde_py_state_args *a)
+{
+    a->held = 0;
+    if (dde_py_get_doubles(ou, &a->u, m->n, "u") != 0)
+        return -1;
+    if (dde_py_get_doubles(oud, &a->ud, (Py_ssize_t)m->nd * m->n, "ud") != 0) {
+        PyBuffer_Release(&a->u);
+        return -1;
+    }
+    if (dde_py_get_doubles(op, &a->p, m->np, "p") != 0) {
+        PyBuffer_Release(&a->u);
+        PyBuffer_Release(&a->ud);
+        return -1;
+    }
+    a->held = 1;
+    return 0;
+}
+
+void dde_py_release_state_args(dde_py_state_args *a)
+{
+    if (!a->held)
+        return;
+    PyBuffer_Release(&a->u);
+    PyBuffer_Release(&a->ud);
+    PyBuffer_Release(&a->p);
+    a->held = 0;
+}
+
+int dde_py_char_call_begin(const char *name, PyObject *op, dde_py_work_size work_size,
+                           dde_py_char_call *c)
+{
+    c->work = NULL;
+    c->m = dde_py_char_model_or_raise(name);
+    if (c->m == NULL)
+        return -1;
+    if (dde_py_get_doubles(op, &c->p, c->m->np, "params") != 0)
+        return -1;
+    size_t nwork = work_size != NULL ? work_size(c->m) : 0;
+    c->work = PyMem_Malloc((nwork > 0 ? nwork : 1) * sizeof(double));
+    if (c->work == NULL) {
+        PyBuffer_Release(&c->p);
+        PyErr_NoMemory();
+        return -1;
+    }
+    return 0;
+}
+
+void dde_py_char_call_end(dde_py_char_call *c)
+{
+    PyMem_Free(c->work);
+    c->work = NULL;
+    PyBuffer_Release(&c->p);
+}
+
+/* models() -> tuple of names */
+PyObject *dde_py_models(PyObject *self, PyObject *noargs)
+{
+    (void)self; (void)noargs;
+    Py_ssize_t count = 0;
+    while (dde_registry[count] != NULL)
+        ++count;
+    PyObject *out = PyTuple_New(count);
+    if (out == NULL)
+        return NULL;
+    for (Py_ssize_t i = 0; i < count; ++i) {
+        PyObject *s = PyUnicode_FromString(dde_registry[i]->name);
+        if (s == NULL) { Py_DECREF(out); return NULL; }
+        PyTuple_SET_ITEM(out, i, s);
+    }
+    return out;
+}
+
+/* info(name) -> dict */
+PyObject *dde_py_info(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    if (!PyArg_ParseTuple(args, "s", &name))
+        return NULL;
+    const dde_model *m = dde_py_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    PyObject *states = dde_py_names_tuple(m->state_names, m->n);
+    PyObject *params = dde_py_names_tuple(m->param_names, m->np);
+    PyObject *delays = PyTuple_New(m->nd);
+    PyObject *defaults = PyTuple_New(m->np);
+    PyObject *out = NULL;
+    if (states && params && delays && defaults) {
+        for (int k = 0; k < m->nd; ++k)
+            PyTuple_SET_ITEM(delays, k, PyLong_FromLong(m->delay_index[k]));
+        for (int j = 0; j < m->np; ++j)
+            PyTuple_SET_ITEM(defaults, j, PyFloat_FromDouble(m->param_defaults[j]));
+        out = Py_BuildValue("{s:s,s:i,s:i,s:i,s:O,s:O,s:O,s:O,s:i,s:O,s:O}", "name", m->name,
+                            "n", m->n, "np", m->np, "nd", m->nd, "states", states, "params", params,
+                            "delay_index", delays, "defaults", defaults,
+                            "autonomous", m->autonomous,
+                            "has_char", m->char_nterms > 0 ? Py_True : Py_False,
+                            "has_mms", m->mms != NULL ? Py_True : Py_False);
+    }
+    Py_XDECREF(states); Py_XDECREF(params); Py_XDECREF(delays); Py_XDECREF(defaults);
+    return out;
+}

@@ -1,0 +1,67 @@
+/*
+ * dde_py_common.h -- what the CPython glue files share: model lookup, buffer
+ * conversion, and the declarations of every method of the extension.
+ *
+ * Only glue files (dde_py*.c) include this header (and Python.h); the C core
+ * never does.  One glue file per area: dde_py_common.c (models, buffers),
+ * dde_py_integrate.c (kernels, integration), dde_py_stability.c
+ * (characteristic function, Hopf points and curves), dde_py_mms.c (MMS and
+ * normal-form derivatives); dde_pymodule.c holds the method table.
+ */
+#ifndef DDE_PY_COMMON_H
+#define DDE_PY_COMMON_H
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include "dde_kernel.h"
+
+/* Model lookup in this extension's registry; ValueError when absent. */
+const dde_model *dde_py_find_model(const char *name);
+const dde_model *dde_py_model_or_raise(const char *name);
+/* ... and with characteristic-function kernels (ValueError otherwise). */
+const dde_model *dde_py_char_model_or_raise(const char *name);
+
+/* A C-contiguous buffer of float64 of length `want` (any length if want < 0);
+ * ValueError naming `what` otherwise. Returns 0 or -1. */
+int dde_py_get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t want, const char *what);
+PyObject *dde_py_bytes_of(const double *x, Py_ssize_t count);
+PyObject *dde_py_names_tuple(const char *const *names, int count);
+
+/* The (u, ud, p) buffers of a kernel call, acquired together and released
+ * together: u has n values, ud nd*n, p np. */
+typedef struct {
+    Py_buffer u, ud, p;
+    int held;
+} dde_py_state_args;
+int dde_py_get_state_args(const dde_model *m, PyObject *ou, PyObject *oud, PyObject *op,
+                          dde_py_state_args *a);
+void dde_py_release_state_args(dde_py_state_args *a);
+
+/* A model with characteristic kernels, its parameter buffer and a work array
+ * of work_size(m) doubles (none if work_size is NULL), for the stability
+ * entry points: acquired together, released together. */
+typedef size_t (*dde_py_work_size)(const dde_model *m);
+typedef struct {
+    const dde_model *m;
+    Py_buffer p;
+    double *work;
+} dde_py_char_call;
+int dde_py_char_call_begin(const char *name, PyObject *op, dde_py_work_size work_size,
+                           dde_py_char_call *c);
+void dde_py_char_call_end(dde_py_char_call *c);
+
+/* methods, one per entry of the table in dde_pymodule.c */
+PyObject *dde_py_models(PyObject *self, PyObject *noargs);
+PyObject *dde_py_info(PyObject *self, PyObject *args);
+PyObject *dde_py_kernel(PyObject *self, PyObject *args);
+PyObject *dde_py_solve(PyObject *self, PyObject *args);
+PyObject *dde_py_methods(PyObject *self, PyObject *noargs);
+PyObject *dde_py_char_eval(PyObject *self, PyObject *args);
+PyObject *dde_py_char_coef(PyObject *self, PyObject *args);
+PyObject *dde_py_hopf_newton(PyObject *self, PyObject *args);
+PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args);
+PyObject *dde_py_mms(PyObject *self, PyObject *args);
+PyObject *dde_py_dkernel(PyObject *self, PyObject *args);
+
+#endif /* DDE_PY_COMMON_H */
