@@ -1,42 +1,150 @@
-"""The flagship written for JiTCDDE, the peer tool of the tests and benchmarks.
+"""The friction oscillator written by hand: peers of the tests and benchmarks.
 
-Hand-written from SPEC section 1 in JiTCDDE's own ``y(i)``, ``y(i, t - T)``
-notation (not generated from this package's SymPy model), so a comparison with
-JiTCDDE checks our whole chain against an independent implementation.
-Needs the optional ``jitcdde`` (extra ``bench``/``test``).
+Every friction law of the library (``lugre``, ``lugre_vdamp``, ``stribeck``) is
+written here from SPEC section 1, not generated from this package's SymPy model:
+
+* for JiTCDDE, in its own ``y(i)``, ``y(i, t - T)`` notation
+  (:func:`jitcdde_friction_rhs`; needs the optional ``jitcdde``, extra
+  ``bench``/``test``), so a comparison with JiTCDDE checks our whole chain
+  against an independent implementation;
+* in plain NumPy: the right-hand side (:func:`numpy_friction_rhs`), the sliding
+  equilibrium (:func:`friction_equilibrium`) and the characteristic function
+  linearised by hand (:func:`friction_char`), so an error in the model
+  equations or in their linearisation cannot pass unseen.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 
-__all__ = ["jitcdde_friction_rhs"]
+import math
+
+import numpy as np
+
+__all__ = ["LAWS", "jitcdde_friction_rhs", "numpy_friction_rhs", "friction_equilibrium", "friction_char"]
+
+LAWS = ("lugre", "lugre_vdamp", "stribeck")
 
 
-def jitcdde_friction_rhs(params: Mapping[str, float], control: Sequence[str] = ()) -> tuple[list, list]:
-    """Right-hand side of the LuGre friction oscillator (constant sigma1) for JiTCDDE.
+def _check_law(law: str) -> None:
+    if law not in LAWS:
+        raise ValueError(f"law must be one of {', '.join(LAWS)}, got {law!r}")
+
+
+def jitcdde_friction_rhs(params: Mapping[str, float], control: Sequence[str] = (),
+                         law: str = "lugre") -> tuple[list, list]:
+    """Right-hand side of the friction oscillator for JiTCDDE.
 
     Parameters
     ----------
     params : mapping
-        All parameter values of ``friction_lugre`` (e.g. ``model.resolve(...)``).
+        All parameter values of ``friction_<law>`` (e.g. ``model.resolve(...)``).
     control : sequence of str
         Parameters kept symbolic, to pass as JiTCDDE ``control_pars`` and set
         with ``set_parameters`` without recompiling.
+    law : {"lugre", "lugre_vdamp", "stribeck"}
+        The friction law (SPEC section 1).
 
     Returns
     -------
-    rhs : list of 3 symengine expressions (x, v, z)
+    rhs : list of symengine expressions (x, v[, z])
     control_symbols : list of symengine symbols, in the order of ``control``
     """
     import symengine as se
     from jitcdde import t, y
 
+    _check_law(law)
     syms = {name: se.Symbol(name) for name in control}
     p = {k: syms.get(k, v) for k, v in params.items()}
     vr = p["v_b"] - y(1)
     g = p["mu_k"] + (p["mu_s"] - p["mu_k"]) * se.exp(-(vr / p["v_s"]) ** 2)
-    dz = vr - p["sigma0"] * abs(vr) * y(2) / g
-    f = p["sigma0"] * y(2) + p["sigma1"] * dz + p["sigma2"] * vr
-    rhs = [y(1), -2 * p["xi"] * y(1) - y(0) + (p["N0"] + p["Kc"] * (y(0, t - p["T"]) - y(0))) * f, dz]
+    if law == "stribeck":
+        f = se.sign(vr) * g + p["sigma2"] * vr
+        extra = []
+    else:
+        dz = vr - p["sigma0"] * abs(vr) * y(2) / g
+        s1 = p["sigma1"] * (se.exp(-(vr / p["v_d"]) ** 2) if law == "lugre_vdamp" else 1)
+        f = p["sigma0"] * y(2) + s1 * dz + p["sigma2"] * vr
+        extra = [dz]
+    rhs = [y(1), -2 * p["xi"] * y(1) - y(0) + (p["N0"] + p["Kc"] * (y(0, t - p["T"]) - y(0))) * f, *extra]
     return rhs, [syms[c] for c in control]
+
+
+def _g(p: Mapping[str, float], v):
+    """The Stribeck curve g(v) = mu_k + (mu_s - mu_k) exp(-(v/v_s)^2) and its derivative."""
+    e = np.exp(-(v / p["v_s"]) ** 2)
+    return p["mu_k"] + (p["mu_s"] - p["mu_k"]) * e, -2 * v / p["v_s"] ** 2 * (p["mu_s"] - p["mu_k"]) * e
+
+
+def numpy_friction_rhs(law: str, params: Mapping[str, float], u, u_delayed) -> np.ndarray:
+    """The friction oscillator's right-hand side in plain NumPy (SPEC section 1).
+
+    Parameters
+    ----------
+    law : {"lugre", "lugre_vdamp", "stribeck"}
+    params : mapping
+        All parameter values of ``friction_<law>``.
+    u : array_like, shape (n,)
+        The state ``(x, v[, z])`` at ``t``.
+    u_delayed : array_like, shape (n,)
+        The state at ``t - T`` (only its ``x`` enters).
+
+    Returns
+    -------
+    numpy.ndarray, shape (n,)
+    """
+    _check_law(law)
+    p = params
+    x, v = u[0], u[1]
+    vr = p["v_b"] - v
+    g, _ = _g(p, vr)
+    if law == "stribeck":
+        f = np.sign(vr) * g + p["sigma2"] * vr
+        extra = []
+    else:
+        z = u[2]
+        dz = vr - p["sigma0"] * abs(vr) * z / g
+        s1 = p["sigma1"] * (math.exp(-(vr / p["v_d"]) ** 2) if law == "lugre_vdamp" else 1.0)
+        f = p["sigma0"] * z + s1 * dz + p["sigma2"] * vr
+        extra = [dz]
+    normal = p["N0"] + p["Kc"] * (u_delayed[0] - x)
+    return np.array([v, -2 * p["xi"] * v - x + normal * f, *extra], dtype=float)
+
+
+def friction_equilibrium(law: str, params: Mapping[str, float]) -> np.ndarray:
+    """The sliding equilibrium: ``x* = N0 (g(v_b) + sigma2 v_b)``, ``v* = 0``, ``z* = g(v_b)/sigma0``."""
+    _check_law(law)
+    p = params
+    g, _ = _g(p, p["v_b"])
+    eq = [p["N0"] * (g + p["sigma2"] * p["v_b"]), 0.0]
+    return np.array(eq + ([] if law == "stribeck" else [g / p["sigma0"]]))
+
+
+def friction_char(law: str, params: Mapping[str, float], lam: complex) -> complex:
+    """The characteristic function ``det(lam I - J0 - J1 e^{-lam T})``, linearised by hand.
+
+    About the sliding equilibrium (``v_r = v_b > 0``), with ``f* = g + sigma2 v_b``,
+    ``g' = dg/dv`` at ``v_b`` and the friction's response ``F(lam)`` to ``delta v``
+    (``delta f = -F(lam) delta v``)::
+
+        D(lam) = q(lam) (lam^2 + 2 xi lam + 1 + Kc f* (1 - e^{-lam T}) + N0 F(lam) lam)
+
+    Static law: ``q = 1``, ``F = g' + sigma2``.  LuGre: the bristle law linearises to
+    ``delta z' = -(v_b g'/g) delta v - a delta z`` with ``a = sigma0 v_b / g``, and
+    ``delta f = (sigma0 + s1 lam) delta z - sigma2 delta v`` (the derivative of the
+    micro-damping ``s1(v_r)`` multiplies ``z' = 0``), so ``q = lam + a`` and
+    ``q F = (sigma0 + s1 lam) v_b g'/g + sigma2 (lam + a)`` with ``s1 = sigma1`` or
+    ``sigma1 exp(-(v_b/v_d)^2)``.
+    """
+    _check_law(law)
+    p = params
+    vb = p["v_b"]
+    g, dg = _g(p, vb)
+    fstar = g + p["sigma2"] * vb
+    base = lam**2 + 2 * p["xi"] * lam + 1 + p["Kc"] * fstar * (1 - np.exp(-lam * p["T"]))
+    if law == "stribeck":
+        return complex(base + p["N0"] * (dg + p["sigma2"]) * lam)
+    a = p["sigma0"] * vb / g
+    s1 = p["sigma1"] * (math.exp(-(vb / p["v_d"]) ** 2) if law == "lugre_vdamp" else 1.0)
+    qF = (p["sigma0"] + s1 * lam) * vb * dg / g + p["sigma2"] * (lam + a)
+    return complex((lam + a) * base + p["N0"] * qF * lam)
