@@ -15,9 +15,8 @@ written here from SPEC section 1, not generated from this package's SymPy model:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-
 import math
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 

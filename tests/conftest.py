@@ -17,6 +17,9 @@ from codegen.build.pipeline import GENERATED
 from codegen.emit.formulas import load_formula
 from codegen.models import BUILTIN_MODELS, get_model
 
+# with CODEGEN_NO_SKIP set (CI) every skip is a failure: the hooks live in a light module
+from .no_skip import NO_SKIP, pytest_make_collect_report, pytest_runtest_makereport  # noqa: F401
+
 # tests write only to temporary folders: no example database or cache in the source tree
 hypothesis_configuration.set_hypothesis_home_dir(tempfile.mkdtemp(prefix="codegen-hypothesis-"))
 settings.register_profile("codegen", database=None)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -10,7 +11,7 @@ import pytest
 import codegen
 from codegen.analysis import hopf_curves, hopf_points
 from codegen.analysis.criticality import criticality_along, lyapunov_coefficient, mms_coefficients
-from codegen.build.extension import load_extension
+from codegen.build.extension import extension_for_model, load_extension
 from codegen.models import get_model
 from codegen.simulate.equilibrium import equilibrium
 
@@ -20,27 +21,77 @@ CASES = [("friction_lugre", "v_b", (0.05, 2.0)), ("friction_lugre_vdamp", "v_b",
          ("delayed_duffing", "k", (0.02, 2.0))]
 
 
-@pytest.mark.parametrize("model, vary, bounds", CASES)
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_mms_beta_equals_normal_form_c1(model, vary, bounds, seed):
-    """Random parameters, every Hopf point in the range: Re beta / Re c1 = 1 (both scale
-    phi_1 = 1), to 1e-8 relative; the imaginary parts agree too."""
+KC_BY_SEED = (0.0, 0.2, 0.3)   # uncontrolled (a subcritical point), then weak control
+
+
+@functools.lru_cache(maxsize=None)
+def _case(model: str, vary: str, bounds: tuple, seed: int):
+    """Random parameters near the defaults where Hopf points exist in ``bounds``.
+
+    Every parameter but ``vary`` is perturbed by up to 10 %; the friction models get an
+    active ``sigma2`` (small: a large viscous term damps the Stribeck instability away)
+    and a control gain by seed, ``Kc = 0.7`` when the delay varies (with ``Kc = 0`` the
+    delay is not in the equations).
+    """
     m = get_model(model)
     rng = np.random.default_rng(seed)
     vals = m.defaults
     for k in vals:
         if k != vary:
-            vals[k] = (vals[k] if vals[k] != 0 else 0.3) * rng.uniform(0.8, 1.2)
+            vals[k] *= rng.uniform(0.9, 1.1)
     if "mu_s" in vals:
-        vals["mu_s"] = vals["mu_k"] * rng.uniform(1.3, 1.9)
+        vals["mu_s"] = vals["mu_k"] * rng.uniform(1.5, 1.75)
+    if "sigma2" in vals:
+        vals["sigma2"] = 0.004 * rng.uniform(0.5, 1.5)
     if "Kc" in vals and vary != "Kc":
-        vals["Kc"] = rng.choice([0.0, 0.5, 1.0]) * rng.uniform(0.8, 1.2)
+        vals["Kc"] = (0.7 if vary == "T" else KC_BY_SEED[seed]) * rng.uniform(0.9, 1.1)
     pts = hopf_points(m, vals, vary, bounds)
+    assert pts, f"no Hopf point of {model} in {vary} in {bounds}: the case would test nothing"
+    return m, pts
+
+
+@pytest.mark.parametrize("model, vary, bounds", CASES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_mms_beta_equals_normal_form_c1(model, vary, bounds, seed):
+    """Random parameters, every Hopf point in the range (at least one): Re beta / Re c1 = 1
+    (both scale phi_1 = 1), to 1e-8 relative (4e-11 is the worst measured); the imaginary
+    parts agree too."""
+    m, pts = _case(model, vary, bounds, seed)
     for h in pts:
         c = mms_coefficients(m, h.params, vary, h.omega)
         c1 = lyapunov_coefficient(m, h.params, h.omega)
         assert c.beta.real / c1.real == pytest.approx(1.0, rel=1e-8)
         assert abs(c.beta - c1) <= 1e-8 * abs(c1)
+
+
+def _root_near(m, ext, params, lam):
+    p = np.array(m.param_vector(m.resolve(params, scope="equilibrium")))
+    for _ in range(30):
+        D, Dl, _ = ext.char_eval(m.name, p, lam, False)
+        step = D / Dl
+        lam -= step
+        if abs(step) < 1e-15 * abs(lam):
+            break
+    return lam
+
+
+@pytest.mark.parametrize("model, vary, bounds", CASES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_alpha_is_the_crossing_direction(model, vary, bounds, seed):
+    """alpha = dlam/dmu of the critical root: Re alpha against the Hopf point's
+    Re(-D_mu/D_lam) to 1e-10 (round-off: 6e-13 is the worst measured), and the complex
+    alpha against the root followed by Newton at mu +- h, h = 1e-6 max(1, |mu|)
+    (central difference: O(h^2) truncation, Newton to 1e-15 / h ~ 1e-9): 1e-7."""
+    m, pts = _case(model, vary, bounds, seed)
+    ext = extension_for_model(m.name)
+    for h in pts:
+        c = mms_coefficients(m, h.params, vary, h.omega)
+        assert abs(c.alpha.real - h.re_dlam) <= 1e-10 * abs(h.re_dlam)
+        assert (c.alpha.real > 0) == (h.crossing == "+")
+        step = 1e-6 * max(1.0, abs(h.value))
+        up = _root_near(m, ext, dict(h.params, **{vary: h.value + step}), 1j * h.omega)
+        down = _root_near(m, ext, dict(h.params, **{vary: h.value - step}), 1j * h.omega)
+        assert abs((up - down) / (2 * step) - c.alpha) <= 1e-7 * abs(c.alpha)
 
 
 def test_wright_published_amplitude():
@@ -69,10 +120,7 @@ def _late_half_ptp(vals, u0, t_end, window=60.0):
     return 0.5 * (r.y[0].max() - r.y[0].min())
 
 
-def test_simulated_amplitude_approaches_mms_prediction():
-    """Supercritical point (Kc = 0.5, T = 1, lower boundary): amplitude at three small
-    distances against 2 sqrt(-Re alpha delta / Re beta); the relative error falls with delta
-    (the MMS amplitude is the leading term of an expansion in sqrt(delta))."""
+def _amplitude_errors() -> list[float]:
     (h, _) = hopf_points("friction_lugre", {"Kc": 0.5, "T": 1.0}, "v_b", (0.05, 3.0))
     c = mms_coefficients("friction_lugre", h.params, "v_b", h.omega)
     errs = []
@@ -83,8 +131,20 @@ def test_simulated_amplitude_approaches_mms_prediction():
         rate = 2 * abs(c.alpha.real) * d     # radial relaxation rate of the cycle
         amp = _late_half_ptp(vals, u0, 6.0 / rate + 100)
         errs.append(abs(amp - pred) / pred)
-    assert errs[0] > errs[1] > errs[2]
-    assert errs[2] < 0.05
+    return errs
+
+
+def test_simulated_amplitude_approaches_mms_prediction():
+    """Supercritical point (Kc = 0.5, T = 1, lower boundary): amplitude at three distances
+    delta against 2 sqrt(-Re alpha delta / Re beta).  The MMS amplitude is the leading term
+    of an expansion in delta, r = r0 sqrt(delta) (1 + O(delta)): the relative error is first
+    order, so it halves with delta (measured 1.99, 0.99, 0.50 %: ratios 2.001, 1.998; the
+    next term moves a ratio by O(delta) ~ 1 %).  A coefficient 3 % off leaves a 3 % floor
+    (ratios 1.25, 1.14 or 0.5, 0.8)."""
+    errs = _amplitude_errors()
+    ratios = [a / b for a, b in zip(errs, errs[1:])]
+    assert all(1.9 < q < 2.1 for q in ratios), (errs, ratios)
+    assert errs[2] < 0.01
 
 
 def test_subcritical_point_is_bistable():

@@ -12,6 +12,7 @@ neither 0 nor ``sigma1``), with ``v_r`` of both signs in the kernel checks.
 from __future__ import annotations
 
 import numpy as np
+import peers  # noqa: E402  (benchmarks/ is on sys.path: tests/conftest.py)
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -23,7 +24,6 @@ from codegen.models import get_model
 
 from .conftest import numeric
 
-peers = pytest.importorskip("peers")   # benchmarks/ is on sys.path (conftest)
 LAWS = peers.LAWS
 EXT = load_extension()
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
