@@ -42,8 +42,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 
 # the tests that must kill a mutant of each kind of file, fastest and sharpest first
-MODEL_TESTS = ["tests/test_peers.py", "tests/test_linear.py",
-               "tests/test_criticality.py::test_mms_beta_equals_normal_form_c1"]
+MODEL_TESTS = ["tests/test_peers.py", "tests/test_criticality.py::test_mms_beta_equals_normal_form_c1"]
+LINEAR_TESTS = ["tests/test_peers.py", "tests/test_linear.py", "tests/test_stability.py"]
 MMS_TESTS = ["tests/test_criticality.py::test_mms_beta_equals_normal_form_c1",
              "tests/test_criticality.py::test_alpha_is_the_crossing_direction",
              "tests/test_criticality.py::test_wright_published_amplitude",
@@ -58,7 +58,7 @@ TARGETS: dict[str, tuple[tuple[str, ...] | None, list[str], bool]] = {
     "codegen/models/oscillator.py": (("friction_oscillator",), MODEL_TESTS, True),
     "codegen/derive/linear.py": (("derive_equilibrium", "derive_linear", "_gain_delay", "_at_i_omega",
                                   "_mul", "_add", "_neg", "_equilibrium_subs", "char_function_exp"),
-                                 MODEL_TESTS + ["tests/test_stability.py"], True),
+                                 LINEAR_TESTS, True),
     "codegen/derive/mms.py": (("derive_mms",), MMS_TESTS, True),
     "codegen/emit/mms_emit.py": (None, MMS_TESTS, True),
 }

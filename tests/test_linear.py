@@ -15,7 +15,7 @@ import functools
 import numpy as np
 import pytest
 import sympy as sp
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from codegen.derive.linear import KIDX, LAM, OMEGA
@@ -120,14 +120,32 @@ def _crossing_roots(model: str, vals) -> list[float]:
     return sorted(r.real for r in roots if abs(r.imag) < 1e-9 * max(1, abs(r)) and r.real > 1e-9)
 
 
+@functools.lru_cache(maxsize=None)
+def _lambdified(model: str, name: str):
+    m = get_model(model)
+    return sp.lambdify([list(m.param_symbols), OMEGA, KIDX], formula(model, name), "numpy")
+
+
+def crossing_params(model: str, rng: np.random.Generator) -> dict[str, float]:
+    """``random_params`` where crossing frequencies exist: for the friction models a control
+    gain 2 <= Kc <= 5 that beats the damping (with the generic +-40 % draw of ``Kc`` and
+    ``sigma2`` only ~20 % of the draws cross) and an active but small ``sigma2``."""
+    vals = random_params(model, rng)
+    if model in FRICTION_MODELS:
+        vals = dict(vals, sigma2=0.01 * rng.uniform(0.5, 1.5), Kc=rng.uniform(2.0, 5.0))
+    return vals
+
+
 @pytest.mark.parametrize("model", BUILTIN_MODELS)
 @settings(max_examples=20, deadline=None)
 @given(seed=SEEDS, k=st.integers(0, 3))
 def test_delay_formula_gives_roots_on_the_imaginary_axis(model, seed, k):
-    vals = random_params(model, np.random.default_rng(seed))
+    vals = crossing_params(model, np.random.default_rng(seed))
     m = get_model(model)
-    Tf = sp.lambdify([list(m.param_symbols), OMEGA, KIDX], formula(model, "delay_formula"), "numpy")
-    for w in _crossing_roots(model, vals):
+    Tf = _lambdified(model, "delay_formula")
+    omegas = _crossing_roots(model, vals)
+    assert omegas, "no crossing frequency: the case would test nothing"
+    for w in omegas:
         T = float(np.mod(Tf(m.param_vector(vals), w, 0), 2 * np.pi / w)) + 2 * np.pi * k / w
         at = dict(vals, T=T)
         D = numeric(model, "char_function", (LAM,))(at, 1j * w)
@@ -141,11 +159,10 @@ def test_delay_formula_gives_roots_on_the_imaginary_axis(model, seed, k):
 def test_closed_form_Kc_T_curves_are_hopf_points(model, seed, w, k):
     vals = random_params(model, np.random.default_rng(seed))
     m = get_model(model)
-    curve = sp.lambdify([list(m.param_symbols), OMEGA, KIDX], formula(model, "hopf_Kc_T"), "numpy")
+    curve = _lambdified(model, "hopf_Kc_T")
     Kc, T = np.asarray(curve(m.param_vector(vals), w, 0), float).ravel()
     T = float(np.mod(T, 2 * np.pi / w)) + 2 * np.pi * k / w
-    if not (np.isfinite(Kc) and T > 0):
-        return
+    assume(np.isfinite(Kc) and T > 0)   # ~10 % of the frequencies have no curve point
     at = m.resolve(dict(vals, Kc=Kc, T=T), scope="equilibrium")
     D = numeric(model, "char_function", (LAM,))(at, 1j * w)
     P0 = numeric(model, "char_P", (LAM,))(dict(at, Kc=0.0), 1j * w)
