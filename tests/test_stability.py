@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
@@ -74,10 +75,53 @@ def kc_t_curves():
     return hopf_curves("friction_lugre", {"v_b": 0.4}, ("Kc", 0.0, 3.0), ("T", 0.05, 10.0))
 
 
+KC_T_BOX = (0.0, 3.0, 0.05, 10.0)
+
+
+def _closed_form_in_box(branches: int = 8) -> list[np.ndarray]:
+    """Points (scaled to the unit square) of every closed-form (Kc, T) branch inside the box
+    (1 % margin: a curve leaving through an edge ends there), one array per branch met."""
+    x0, x1, y0, y1 = KC_T_BOX
+    w = np.linspace(1e-3, 6.0, 6000)
+    out = []
+    for cf in gain_delay_curves("friction_lugre", {"v_b": 0.4}, w, branches=branches):
+        u, v = (cf.x - x0) / (x1 - x0), (cf.y - y0) / (y1 - y0)
+        inside = (u > 0.01) & (u < 0.99) & (v > 0.01) & (v < 0.99)
+        if inside.any():
+            out.append(np.c_[u[inside], v[inside]])
+    return out
+
+
+def _distance_to_polylines(pts: np.ndarray, curves) -> np.ndarray:
+    x0, x1, y0, y1 = KC_T_BOX
+    best = np.full(len(pts), np.inf)
+    for c in curves:
+        xy = np.c_[(c.x - x0) / (x1 - x0), (c.y - y0) / (y1 - y0)]
+        a, ab = xy[:-1], np.diff(xy, axis=0)
+        L2 = np.maximum((ab**2).sum(1), 1e-300)
+        for i, q in enumerate(pts):
+            t = np.clip(((q - a) * ab).sum(1) / L2, 0.0, 1.0)
+            best[i] = min(best[i], np.hypot(*(a + t[:, None] * ab - q).T).min())
+    return best
+
+
+def test_continuation_finds_every_closed_form_branch(kc_t_curves):
+    """Every closed-form branch k that crosses the box lies on a continuation curve: its
+    points within half the longest continuation step of the polylines (the sagitta of a
+    chord is at most half its length).  A dropped branch leaves points ~0.6 away."""
+    x0, x1, y0, y1 = KC_T_BOX
+    branches = _closed_form_in_box()
+    assert len(branches) == 3 and len(kc_t_curves) == 3
+    steps = [np.hypot(np.diff(c.x) / (x1 - x0), np.diff(c.y) / (y1 - y0)).max() for c in kc_t_curves]
+    tol = 0.5 * max(steps)
+    assert tol < 0.05
+    for pts in branches:
+        assert _distance_to_polylines(pts, kc_t_curves).max() < tol
+
+
 def test_continuation_points_are_hopf_points(kc_t_curves):
     m = get_model("friction_lugre")
     base = m.resolve({"v_b": 0.4})
-    assert len(kc_t_curves) >= 2
     for c in kc_t_curves:
         for k in range(1, len(c.x) - 1, 5):   # interior points are corrector-accurate
             p = np.array(m.param_vector(dict(base, Kc=c.x[k], T=c.y[k])))
@@ -97,13 +141,14 @@ def test_closed_form_matches_continuation(kc_t_curves):
 
 
 def test_chart_labels_agree_with_pseudospectral_counts():
-    ch = stability_chart("friction_lugre", {"v_b": 0.4}, ("Kc", 0.0, 3.0), ("T", 0.3, 8.0), labels=6)
-    rng = np.random.default_rng(7)
-    for _ in range(6):
-        i, j = rng.integers(0, 6, size=2)
-        n = count_unstable("friction_lugre", {"v_b": 0.4, "Kc": ch.gx[i], "T": ch.gy[j]})
-        assert ch.unstable[j, i] == n
-    assert 0 in ch.unstable and 2 in ch.unstable
+    """Every cell of an 8 x 8 chart with regions of 0, 2 and 4 unstable roots: the counts
+    propagated across the curves equal the pseudospectral counts."""
+    ch = stability_chart("friction_lugre", {"v_b": 0.4}, ("Kc", 0.0, 3.0), ("T", 0.05, 10.0), labels=8)
+    assert {0, 2, 4} <= set(np.unique(ch.unstable).astype(int))
+    for i, kc in enumerate(ch.gx):
+        for j, t in enumerate(ch.gy):
+            n = count_unstable("friction_lugre", {"v_b": 0.4, "Kc": kc, "T": t})
+            assert ch.unstable[j, i] == n, (kc, t)
 
 
 @pytest.mark.parametrize("call, match", [
@@ -149,15 +194,46 @@ def test_hopf_cli_json(tmp_path):
     assert [p["value"] for p in pts] == pytest.approx([h.value for h in api], rel=1e-12)
 
 
+def _shade_fractions(png, js) -> tuple[np.ndarray, np.ndarray]:
+    """Fractions of the chart's axes drawn in each region shade (0, 2, 4, ... unstable roots),
+    and the area fractions of the same levels of the bilinear interpolant of the labels."""
+    from scipy.interpolate import RegularGridInterpolator
+
+    img = mpimg.imread(png)[..., :3]
+    u = np.array(js["unstable_roots"], float)
+    gx, gy = np.array(js["grid_x"]), np.array(js["grid_y"])
+    levels = np.arange(-1, int(max(2, u.max())) + 2, 2)
+    shades = [1 - 0.55 * i / max(1, len(levels) - 2) for i in range(len(levels) - 1)]   # ChartResult.plot
+    grey = np.ptp(img, axis=2) < 1e-3
+    masks = [grey & (np.abs(img[..., 0] - s) < 1.5 / 255) for s in shades]
+    # the axes: rows and columns well filled with the middle shade (text and lines are thin)
+    rows, cols = masks[1].sum(1), masks[1].sum(0)
+    r = np.nonzero(rows > 0.1 * rows.max())[0]
+    c = np.nonzero(cols > 0.1 * cols.max())[0]
+    counts = np.array([m[r[0]:r[-1] + 1, c[0]:c[-1] + 1].sum() for m in masks], float)
+    assert counts.sum() > 0.8 * (r[-1] - r[0] + 1) * (c[-1] - c[0] + 1)
+    f = RegularGridInterpolator((gy, gx), u)
+    yy, xx = np.meshgrid(np.linspace(gy[0], gy[-1], 400), np.linspace(gx[0], gx[-1], 400), indexing="ij")
+    v = f(np.c_[yy.ravel(), xx.ravel()])
+    expected = np.array([((v > lo) & (v <= hi)).mean() for lo, hi in zip(levels, levels[1:])])
+    return counts / counts.sum(), expected
+
+
 def test_chart_and_surface_cli_write_files(tmp_path):
     import json
     r = _cli(["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--set", "v_b=0.4",
               "--labels", "8", "--out", "chart.png"], tmp_path)
     assert r.returncode == 0, r.stderr
     js = json.loads((tmp_path / "chart.json").read_text())
-    assert js["x"] == "Kc" and len(js["curves"]) >= 2 and (tmp_path / "chart.png").stat().st_size > 1000
+    assert js["x"] == "Kc" and len(js["curves"]) == len(_closed_form_in_box())
+    fractions, expected = _shade_fractions(tmp_path / "chart.png", js)
+    # contourf's marching squares against the bilinear interpolant: they differ in the cells
+    # a boundary crosses (measured 0.013 at most)
+    np.testing.assert_allclose(fractions, expected, atol=0.025)
     r = _cli(["surface", "--out", "surface.png"], tmp_path)
     assert r.returncode == 0, r.stderr
-    assert (tmp_path / "surface.png").stat().st_size > 1000
+    img = mpimg.imread(tmp_path / "surface.png")[..., :3]
+    drawn = np.ptp(img, axis=2) > 0.1          # coloured (not grey or white) pixels: the surface
+    assert drawn.mean() > 0.05
     bad = _cli(["chart", "--x", "Kc", "0", "3", "--y", "Kc", "0", "1"], tmp_path)
     assert bad.returncode == 2 and "different parameters" in bad.stderr
