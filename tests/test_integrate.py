@@ -92,49 +92,41 @@ def test_equilibrium_newton_matches_closed_form():
 
 @pytest.mark.parametrize("method", METHODS)
 def test_flagship_uncontrolled_matches_scipy_radau(method):
-    """Kc = 0 is an ODE: compare with solve_ivp(Radau) at tight tolerance over 5 periods of stick-slip.
+    """Kc = 0 is an ODE: against solve_ivp(Radau) on the hand-written NumPy model
+    (``benchmarks/peers.py``, not our SymPy rhs) over 5 periods of stick-slip.
 
-    Both at rtol 1e-10; stick-slip transitions amplify phase errors, so we
-    compare at 1e-5 absolute (the gap between rtol 1e-8 and 1e-10 runs of ours
-    is ~1e-7, see the convergence assertion below).
+    Convergence study (measured, t in [0, 30]): at rtol 1e-10 the gap is 1.8e-9 (dopri5)
+    and 2.8e-10 (rodas4), the global errors of the solvers at that tolerance (each against
+    its own rtol 1e-12 run: Radau 2.8e-10, dopri5 1.8e-9, rodas4 1.1e-10); at rtol 1e-12
+    the gap falls to 2.4e-11 and 1e-12.  Asserted: < 5e-9 at rtol 1e-10, and our own
+    rtol 1e-8 run within 1e-6 of it (measured 1.6e-7 and 2.9e-8).
     """
+    from peers import numpy_friction_rhs
     from scipy.integrate import solve_ivp
     m, vals, u0 = _stick_slip()
-    ref = reference_kernels(m)
-    p = m.param_vector(vals)
+
+    def rhs(t, u):
+        return numpy_friction_rhs("lugre", vals, u, u)
+
+    def jac(t, u):   # forward differences: the Jacobian only steers Radau's Newton iteration
+        f0, J = rhs(t, u), np.empty((3, 3))
+        for j in range(3):
+            e = np.zeros(3)
+            e[j] = 1e-7 * max(1.0, abs(u[j]))
+            J[:, j] = (rhs(t, u + e) - f0) / e[j]
+        return J
+
     te = np.linspace(0, 30, 301)
-    sp_sol = solve_ivp(lambda t, u: ref["rhs"](t, u, u, p), (0, 30), u0, method="Radau",
-                       rtol=1e-10, atol=1e-12, t_eval=te,
-                       jac=lambda t, u: ref["jac_u"](t, u, u, p).reshape(3, 3))
+    sp_sol = solve_ivp(rhs, (0, 30), u0, method="Radau", rtol=1e-10, atol=1e-12, t_eval=te, jac=jac)
     ours = codegen.integrate(m, vals, (0, 30), u0, method=method, rtol=1e-10, atol=1e-12, t_eval=te)
     loose = codegen.integrate(m, vals, (0, 30), u0, method=method, rtol=1e-8, atol=1e-10, t_eval=te)
     assert ours.success and sp_sol.success
-    assert np.abs(ours.y[:2] - loose.y[:2]).max() < 1e-5
-    np.testing.assert_allclose(ours.y[:2], sp_sol.y[:2], atol=1e-5)
+    assert ours.y[1].max() > vals["v_b"], "stick-slip: v_r changes sign"
+    assert np.abs(ours.y[:2] - loose.y[:2]).max() < 1e-6
+    assert np.abs(ours.y[:2] - sp_sol.y[:2]).max() < 5e-9
 
 
-@pytest.mark.parametrize("method", METHODS)
-def test_flagship_controlled_matches_jitcdde(method, tmp_path, monkeypatch):
-    """Kc = 0.5, T = 1, v_b = 0.47 (delayed normal control) against JiTCDDE over ~6 periods."""
-    jitcdde = pytest.importorskip("jitcdde")
-    monkeypatch.chdir(tmp_path)  # JiTCDDE compiles with setuptools in the working directory
-    from peers import jitcdde_friction_rhs
-    m = get_model("friction_lugre")
-    vals = m.resolve({"Kc": 0.5, "T": 1.0, "v_b": 0.47})
-    u0 = equilibrium(m, vals) + np.array([0.5, 0.0, 0.0])
-    P = vals
-    rhs, _ = jitcdde_friction_rhs(P)
-    dde = jitcdde.jitcdde(rhs, max_delay=P["T"], verbose=False)
-    dde.constant_past(u0, time=0.0)
-    dde.set_integration_parameters(rtol=1e-10, atol=1e-12, first_step=1e-4, max_step=0.01)
-    dde.compile_C(simplify=False, do_cse=False, verbose=False)
-    dde.adjust_diff()
-    te = np.linspace(1.0, 40.0, 391)
-    jy = np.array([dde.integrate(ti) for ti in te]).T
-    ours = codegen.integrate(m, vals, (0, 40), u0, method=method, rtol=1e-10, atol=1e-12, t_eval=te)
-    assert ours.success
-    # adjust_diff smooths the initial kink over a short interval: compare after it has decayed
-    np.testing.assert_allclose(ours.y[:2], jy[:2], atol=2e-4)
+# JiTCDDE (delayed control, every friction law): tests/test_peers.py
 
 
 @pytest.mark.parametrize("model", BUILTIN_MODELS)

@@ -153,3 +153,21 @@ def test_model_rejects_foreign_symbols_and_bad_shapes():
         DDEModel("m", ("y",), (Param("T", 1.0),), ("S",), [y])
     with pytest.raises(ValueError, match="reserved"):
         DDEModel("m", ("lam",), (Param("T", 1.0),), ("T",), [state_symbol("lam")])
+
+
+# each validity check at its boundary: (law, parameter, scope, last rejected, first accepted)
+BOUNDARIES = [(law, "v_s", "always", 0.0, 1e-9) for law in ("lugre", "lugre_vdamp", "stribeck")] + [
+    ("lugre", "sigma0", "always", -1e-9, 0.0), ("lugre", "sigma0", "equilibrium", 0.0, 1e-9),
+    ("lugre", "mu_k", "always", 0.0, 1e-9), ("lugre", "mu_s", "always", 0.0, 1e-9),
+    ("lugre_vdamp", "v_d", "always", 0.0, 1e-9),
+    ("lugre", "v_b", "equilibrium", 0.0, 1e-9), ("stribeck", "v_b", "equilibrium", 0.0, 1e-9),
+]
+
+
+@pytest.mark.parametrize("law, name, scope, rejected, accepted", BOUNDARIES)
+def test_constraints_hold_exactly_at_their_boundary(law, name, scope, rejected, accepted):
+    m = friction_oscillator(law)
+    extra = {"mu_s": 1e-9} if name == "mu_k" else {"mu_k": 1e-9} if name == "mu_s" else {}
+    with pytest.raises(ValueError, match=name):
+        m.resolve({name: rejected, **extra}, scope=scope)
+    assert m.resolve({name: accepted, **extra}, scope=scope)[name] == accepted
