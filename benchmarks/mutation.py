@@ -42,7 +42,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 
 # the tests that must kill a mutant of each kind of file, fastest and sharpest first
-MODEL_TESTS = ["tests/test_models.py", "tests/test_peers.py", "tests/test_criticality.py::test_mms_beta_equals_normal_form_c1"]
+MODEL_TESTS = ["tests/test_models.py", "tests/test_peers.py",
+               "tests/test_criticality.py::test_mms_beta_equals_normal_form_c1"]
 LINEAR_TESTS = ["tests/test_peers.py", "tests/test_linear.py", "tests/test_stability.py"]
 MMS_TESTS = ["tests/test_criticality.py::test_mms_beta_equals_normal_form_c1",
              "tests/test_criticality.py::test_alpha_is_the_crossing_direction",
