@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import matplotlib.image as mpimg
+import numpy as np
 import pytest
 
 FIGURES = ["friction_hysteresis", "chart_Kc_T", "chart_vb_Kc", "stability_surface", "time_histories",
@@ -28,8 +30,11 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     r, out = p0_run
     assert r.returncode == 0, r.stderr[-3000:]
     for name in FIGURES:
-        for ext in ("png", "pdf"):
-            assert (out / f"{name}.{ext}").stat().st_size > 1000, name
+        # content, not size: a figure whose plotting failed silently is (nearly) blank
+        img = mpimg.imread(out / f"{name}.png")[..., :3]
+        assert (img < 0.9).any(axis=2).mean() > 0.03, name
+        assert len(np.unique((img * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 20, name
+        assert (out / f"{name}.pdf").read_bytes().startswith(b"%PDF"), name
     text = (out / "report.md").read_text()
     assert text.count("**holds**") == 4
     nums = json.loads((out / "report.json").read_text())
