@@ -13,6 +13,7 @@
  *   rhs   out[n]
  *   jac_u out[n*n]       out[i*n + j]         = d f_i / d u_j
  *   jac_ud out[nd*n*n]   out[k*n*n + i*n + j] = d f_i / d u_j(t - tau_k)
+ *   jac_p out[n*np]      out[i*np + l]        = d f_i / d p_l (delayed states fixed)
  */
 #ifndef DDE_KERNEL_H
 #define DDE_KERNEL_H
@@ -68,6 +69,8 @@ typedef struct dde_model {
     /* second and third directional derivatives of f: out[n] */
     dde_dkernel d2;
     dde_dkernel d3;
+    /* parameter Jacobian of f (periodic-orbit continuation); may be NULL */
+    dde_kernel jac_p;
 } dde_model;
 
 #ifdef __cplusplus

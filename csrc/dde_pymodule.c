@@ -705,7 +705,15 @@ static struct PyModuleDef module_def = {
     NULL, NULL, NULL, NULL
 };
 
+/* periodic-orbit entry points, in dde_py_orbit.c */
+extern PyMethodDef dde_orbit_methods[];
+
 PyMODINIT_FUNC DDE_CAT(PyInit_, DDE_MODULE_NAME)(void)
 {
-    return PyModule_Create(&module_def);
+    PyObject *mod = PyModule_Create(&module_def);
+    if (mod != NULL && PyModule_AddFunctions(mod, dde_orbit_methods) != 0) {
+        Py_DECREF(mod);
+        return NULL;
+    }
+    return mod;
 }

@@ -164,7 +164,8 @@ def model_kernels(model: DDEModel, prefix: str, la=None, mms=None
     """C source of the CasADi kernels of ``model`` and their descriptions.
 
     Kernel signature (CasADi): inputs ``(t, u[n], ud[nd*n], p[np])``; outputs
-    ``rhs[n]``, ``jac_u[n*n]`` and ``jac_ud[nd*n*n]``, row-major, dense.  With a
+    ``rhs[n]``, ``jac_u[n*n]``, ``jac_ud[nd*n*n]`` and ``jac_p[n*np]`` (with the
+    delayed states held fixed), row-major, dense.  With a
     linear analysis ``la`` whose equilibrium is in closed form, also the
     characteristic-function coefficients ``char_coef(p)`` and their parameter
     Jacobian ``char_coef_dp(p)`` (see ``csrc/dde_kernel.h``).
@@ -187,7 +188,8 @@ def model_kernels(model: DDEModel, prefix: str, la=None, mms=None
     J0 = _row_major(ca.jacobian(f, u))
     Jd = ca.vertcat(*[_row_major(ca.jacobian(f, ud[k * n:(k + 1) * n])) for k in range(nd)]) \
         if nd else ca.SX(0, 1)
-    outs = {"rhs": f, "jac_u": J0, "jac_ud": Jd}
+    Jp = _row_major(ca.jacobian(f, p)) if len(model.params) else ca.SX(0, 1)
+    outs = {"rhs": f, "jac_u": J0, "jac_ud": Jd, "jac_p": Jp}
     cg = ca.CodeGenerator(f"{prefix}casadi.c", {
         "with_header": False, "with_mem": False, "casadi_real": "double", "casadi_int": "int",
         "main": False, "mex": False, "verbose": False, "prefix": prefix})

@@ -13,6 +13,7 @@
 int friction_lugre_vdamp_k_rhs(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_jac_u(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_vdamp_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_vdamp_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
@@ -57,6 +58,19 @@ static int friction_lugre_vdamp_jac_ud(double t, const double *u, const double *
     arg[0] = &t; arg[1] = u; arg[2] = ud; arg[3] = p;
     res[0] = out;
     return friction_lugre_vdamp_k_jac_ud(arg, res, iw, w, 0);
+}
+
+static int friction_lugre_vdamp_jac_p(double t, const double *u, const double *ud,
+        const double *p, double *out)
+{
+    /* CasADi work arrays live on the stack: kernels never allocate */
+    const double *arg[4];
+    double *res[1];
+    int iw[1];
+    double w[28];
+    arg[0] = &t; arg[1] = u; arg[2] = ud; arg[3] = p;
+    res[0] = out;
+    return friction_lugre_vdamp_k_jac_p(arg, res, iw, w, 0);
 }
 
 
@@ -145,5 +159,6 @@ const dde_model dde_model_friction_lugre_vdamp = {
     friction_lugre_vdamp_char_coef_dp,
     friction_lugre_vdamp_mms,
     friction_lugre_vdamp_d2,
-    friction_lugre_vdamp_d3
+    friction_lugre_vdamp_d3,
+    friction_lugre_vdamp_jac_p
 };

@@ -13,6 +13,7 @@
 int linear_dde_k_rhs(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_jac_u(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
+int linear_dde_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
@@ -57,6 +58,19 @@ static int linear_dde_jac_ud(double t, const double *u, const double *ud,
     arg[0] = &t; arg[1] = u; arg[2] = ud; arg[3] = p;
     res[0] = out;
     return linear_dde_k_jac_ud(arg, res, iw, w, 0);
+}
+
+static int linear_dde_jac_p(double t, const double *u, const double *ud,
+        const double *p, double *out)
+{
+    /* CasADi work arrays live on the stack: kernels never allocate */
+    const double *arg[4];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = &t; arg[1] = u; arg[2] = ud; arg[3] = p;
+    res[0] = out;
+    return linear_dde_k_jac_p(arg, res, iw, w, 0);
 }
 
 
@@ -145,5 +159,6 @@ const dde_model dde_model_linear_dde = {
     linear_dde_char_coef_dp,
     linear_dde_mms,
     linear_dde_d2,
-    linear_dde_d3
+    linear_dde_d3,
+    linear_dde_jac_p
 };
