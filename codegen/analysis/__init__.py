@@ -1,0 +1,1 @@
+"""Analysis of the compiled models: periodic orbits (``orbits``) beside the stability analysis."""

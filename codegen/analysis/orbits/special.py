@@ -1,0 +1,101 @@
+"""Test functions of special points on a branch of periodic orbits, and their location.
+
+* fold of cycles: the parameter component of the branch tangent changes sign
+  (a turning point; a multiplier passes through +1 there);
+* period doubling: a real multiplier crosses the unit circle at -1;
+* torus (Neimark-Sacker): a complex pair crosses the unit circle;
+* grazing: a switching function of the right-hand side (the argument of an
+  ``Abs``, ``sign``, ``Heaviside``, ``Max``/``Min`` or a ``Piecewise``
+  condition -- for LuGre friction ``v_r = v_b - v``) starts or stops changing
+  sign along the orbit; the right-hand side has a kink there.
+
+Location is by the Illinois variant of regula falsi on the pseudo-arclength
+from the last point before the sign change: each evaluation is a corrector
+step onto the branch, so the located point is an orbit (not an interpolation).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["illinois", "switching_functions", "classify_crossing"]
+
+
+def illinois(fun: Callable[[float], float], a: float, fa: float, b: float, fb: float,
+             xtol: float, ftol: float = 0.0, maxiter: int = 30) -> float:
+    """A root of ``fun`` in ``[a, b]`` with ``fa fb < 0`` (Illinois regula falsi)."""
+    side = 0
+    x = b
+    for _ in range(maxiter):
+        x = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not (min(a, b) < x < max(a, b)):
+            x = 0.5 * (a + b)
+        fx = fun(x)
+        if abs(fx) <= ftol or abs(b - a) < xtol:
+            return x
+        if fx * fb < 0:
+            a, fa = b, fb
+            b, fb = x, fx
+            side = 0
+        else:
+            b, fb = x, fx
+            if side == -1:
+                fa *= 0.5
+            side = -1
+    return x
+
+
+def switching_functions(model) -> list[tuple[str, Callable]]:
+    """Switching functions of the model's right-hand side: ``(text, fn(u, ud, p) -> array)``.
+
+    ``u``: shape (M, n); ``ud``: shape (M, nd, n); ``p``: the parameter vector.
+    """
+    found: list[sp.Expr] = []
+    for e in model.rhs:
+        for a in sp.preorder_traversal(e):
+            if isinstance(a, (sp.Abs, sp.sign, sp.Heaviside)):
+                found.append(a.args[0])
+            elif isinstance(a, (sp.Max, sp.Min)) and len(a.args) == 2:
+                found.append(a.args[0] - a.args[1])
+            elif isinstance(a, sp.Piecewise):
+                for _, c in a.args:
+                    if isinstance(c, sp.core.relational.Relational):
+                        found.append(c.lhs - c.rhs)
+    uniq: list[sp.Expr] = []
+    for g in found:
+        if g.free_symbols and not any(sp.simplify(g - h) == 0 or sp.simplify(g + h) == 0 for h in uniq):
+            uniq.append(g)
+    syms = list(model.state_symbols)
+    for d in model.delays:
+        syms += list(model.delayed_symbols(d))
+    syms += list(model.param_symbols)
+    n, nd = model.n, len(model.delays)
+    out = []
+    for g in uniq:
+        f = sp.lambdify(syms, g, "numpy")
+
+        def fn(u, ud, p, f=f):
+            args = [u[:, i] for i in range(n)]
+            args += [ud[:, k, i] for k in range(nd) for i in range(n)]
+            args += list(p)
+            return np.broadcast_to(np.asarray(f(*args), float), (u.shape[0],))
+        out.append((str(g), fn))
+    return out
+
+
+def classify_crossing(mu_a: np.ndarray, mu_b: np.ndarray) -> tuple[str, complex]:
+    """Kind of the multiplier that crossed the unit circle between two points (nontrivial sets)."""
+    if len(mu_b) == 0:
+        return "unknown", complex(np.nan)
+    k = int(np.argmin(np.abs(np.abs(mu_b) - 1.0)))
+    z = complex(mu_b[k])
+    ang = abs(math.atan2(z.imag, z.real))
+    if abs(z.imag) < 1e-6 * max(1.0, abs(z)):
+        return ("period_doubling" if z.real < 0 else "branch_point"), z
+    if ang > math.pi - 1e-3:
+        return "period_doubling", z
+    return "torus", z
