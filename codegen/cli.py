@@ -15,6 +15,8 @@ _COMMANDS = {
     "hopf": "all Hopf points along one parameter (--vary NAME --range LO HI [--json])",
     "chart": "stability chart in a parameter plane (--x NAME LO HI --y NAME LO HI --out FILE)",
     "surface": "stability surface in (v_b, Kc, T) (--out FILE)",
+    "orbits": "branches of periodic orbits from the Hopf points in a range (--vary NAME --range LO HI)",
+    "danger": "danger-zone chart: Hopf and fold-of-cycles curves (--x NAME LO HI --y NAME LO HI)",
     "reproduce": "the paper's analyses for P0: figures and report.md ([--quick] [--out DIR])",
 }
 
@@ -38,6 +40,12 @@ def main(argv: list[str] | None = None) -> int:
         if cmd == "simulate":
             from .drive.simulate_cli import main as simulate_main
             return simulate_main(rest)
+        if cmd == "orbits":
+            from .drive.orbits_cli import main as orbits_main
+            return orbits_main(rest)
+        if cmd == "danger":
+            from .drive.danger_cli import main as danger_main
+            return danger_main(rest)
         if cmd == "reproduce":
             from .drive.reproduce import main as reproduce_main
             return reproduce_main(rest)

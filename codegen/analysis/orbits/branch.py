@@ -669,7 +669,7 @@ def _locate_natural(ctx: _Ctx, a: Orbit, b: Orbit, k: int) -> SpecialPoint | Non
     if fa * fb > 0:
         return None
     try:
-        v = illinois(fun, va, fa, vb, fb, xtol=1e-11 * max(1.0, abs(va)), ftol=1e-12)
+        v = illinois(fun, va, fa, vb, fb, xtol=1e-10 * abs(vb - va), ftol=1e-10, maxiter=15)
         o = a if v == va else (b if v == vb else orbit(v))
     except OrbitSolveError:
         return None
@@ -735,7 +735,7 @@ def _locate(ctx: _Ctx, orb: Orbit, t: np.ndarray, h: float, kind: str, extra) ->
             fa, fb = fun(0.0), fun(h)
         if fa * fb > 0:
             return None
-        s = illinois(fun, 0.0, fa, h, fb, xtol=1e-12 * max(h, 1e-12), ftol=1e-11)
+        s = illinois(fun, 0.0, fa, h, fb, xtol=1e-10 * h, ftol=1e-9, maxiter=15)
         o = on_branch(s)[0] if s != 0.0 else orb
     except OrbitSolveError:
         return None

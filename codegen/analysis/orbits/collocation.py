@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sps
@@ -95,23 +96,31 @@ def check_mesh_size(intervals, degree) -> tuple[int, int]:
     return int(intervals), int(degree)
 
 
+@lru_cache(maxsize=None)
 def gauss(d: int) -> tuple[np.ndarray, np.ndarray]:
     """Gauss-Legendre nodes and weights on ``[0, 1]``."""
     x, w = np.polynomial.legendre.leggauss(d)
     return (1 - x[::-1]) / 2, w[::-1] / 2
 
 
-def lagrange(d: int, theta: np.ndarray, deriv: int = 0) -> np.ndarray:
-    """Lagrange basis on the nodes ``k/d`` (or its ``deriv``-th derivative) at ``theta``: ``(M, d+1)``."""
+@lru_cache(maxsize=None)
+def _lagrange_coef(d: int, deriv: int) -> np.ndarray:
+    # (d+1, d+1): column k holds the monomial coefficients (ascending) of basis function k's derivative
     nodes = np.arange(d + 1) / d
-    out = np.empty((len(theta), d + 1))
+    C = np.zeros((d + 1, d + 1))
     for k in range(d + 1):
         others = np.delete(nodes, k)
-        c = np.poly(others) / np.prod(nodes[k] - others)      # coefficients, highest first
+        c = np.poly(others) / np.prod(nodes[k] - others)      # highest first
         for _ in range(deriv):
             c = np.polyder(c)
-        out[:, k] = np.polyval(c, theta)
-    return out
+        C[:len(c), k] = c[::-1]
+    return C
+
+
+def lagrange(d: int, theta: np.ndarray, deriv: int = 0) -> np.ndarray:
+    """Lagrange basis on the nodes ``k/d`` (or its ``deriv``-th derivative) at ``theta``: ``(M, d+1)``."""
+    V = np.vander(np.asarray(theta, float), d + 1, increasing=True)
+    return V @ _lagrange_coef(d, deriv)
 
 
 def _locate(mesh: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,138 @@
+"""``python -m codegen orbits``: branches of periodic orbits from every Hopf point in a range."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .simulate_cli import parse_assignments
+
+__all__ = ["main", "load_model", "orbits_at"]
+
+
+def load_model(arg: str):
+    """A model by registry name, or the DDEModel defined in a Python file (``MODEL`` or ``model()``)."""
+    from ..models import get_model
+    if arg.endswith(".py"):
+        from ..build import load_user_model
+        return load_user_model(Path(arg))
+    return get_model(arg)
+
+
+def check_out(path: str | None, flag: str = "--out") -> None:
+    if path is None:
+        return
+    import os
+    d = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(d) or not os.access(d, os.W_OK):
+        raise ValueError(f"{flag}: cannot write into {d}")
+
+
+def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
+    """Every orbit of ``branches`` at exactly ``vary = value`` (Newton at the fixed value from each bracket)."""
+    from ..analysis.orbits.branch import _point, _Ctx, orbit_at
+    from ..analysis.orbits.collocation import Orbit, OrbitSolveError, interpolate_orbit
+    found = []
+    for br in branches:
+        ctx = _Ctx(model, br.vary)
+        pts = br.points
+        for a, b in zip(pts[:-1], pts[1:]):
+            if (a.value - value) * (b.value - value) > 0 or a.value == b.value:
+                continue
+            f = (value - a.value) / (b.value - a.value)
+            yb = interpolate_orbit(b.orbit, a.orbit.mesh)
+            guess = Orbit(dict(a.orbit.params), a.orbit.mesh, a.orbit.degree,
+                          (1 - f) * a.orbit.profile + f * yb, (1 - f) * a.period + f * b.period)
+            try:
+                o = orbit_at(model, guess, br.vary, value)
+            except OrbitSolveError:
+                continue
+            bp = _point(ctx, o)[0]
+            if any(abs(bp.period - q.period) < tol * q.period and
+                   all(abs(bp.peak_to_peak[s] - q.peak_to_peak[s]) < 1e-6 * max(1.0, q.peak_to_peak[s])
+                       for s in bp.peak_to_peak) for q in found):
+                continue
+            found.append(bp)
+    return found
+
+
+def main(argv: list[str] | None = None) -> int:
+    from ..analysis.orbits import orbit_branch
+    from .stability import hopf_points
+
+    ap = argparse.ArgumentParser(prog="python -m codegen orbits",
+                                 description="branches of periodic orbits from every Hopf point in a range")
+    ap.add_argument("--model", default="friction_lugre", help="model name or FILE.py (default friction_lugre)")
+    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
+    ap.add_argument("--vary", required=True, help="continuation parameter")
+    ap.add_argument("--range", nargs=2, type=float, required=True, metavar=("LO", "HI"))
+    ap.add_argument("--at", nargs="+", type=float, default=None, metavar="V",
+                    help="also every orbit at these parameter values")
+    ap.add_argument("--intervals", type=int, default=60, help="collocation intervals (default 60)")
+    ap.add_argument("--degree", type=int, default=4, help="polynomial degree (default 4)")
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--out", default=None, help="figure of the branches (PNG/PDF)")
+    args = ap.parse_args(argv)
+    model = load_model(args.model)
+    params = parse_assignments(args.set, "--set")
+    check_out(args.out)
+    vals = model.resolve(params)
+    if args.vary not in model.param_names:
+        raise ValueError(f"--vary: model {model.name} has no parameter {args.vary!r}")
+    lo, hi = args.range
+    t0 = time.perf_counter()
+    hps = hopf_points(model, vals, args.vary, (lo, hi))
+    branches = []
+    for hp in hps:
+        if any(s.kind == "hopf" and abs(s.value - hp.value) < 1e-6 * max(1.0, abs(hp.value))
+               for b in branches for s in b.special_points):
+            continue        # already reached as the other end of a branch
+        branches.append(orbit_branch(model, vals, args.vary, (lo, hi), start=hp,
+                                     intervals=args.intervals, degree=args.degree))
+    out = {"model": model.name, "vary": args.vary, "range": [lo, hi],
+           "params": {k: v for k, v in vals.items() if k != args.vary},
+           "branches": [b.to_json() for b in branches]}
+    if not hps:
+        out["note"] = f"no Hopf point of the equilibrium for {args.vary} in [{lo:g}, {hi:g}]"
+    if args.at:
+        out["at"] = []
+        for v in args.at:
+            orbs = orbits_at(model, branches, v)
+            out["at"].append({"value": v, "orbits": [
+                {"period": o.period, "peak_to_peak": o.peak_to_peak, "stable": o.stable,
+                 "multipliers": [[float(z.real), float(z.imag)] for z in o.multipliers]} for o in orbs]})
+    out["wall_time_s"] = time.perf_counter() - t0
+    if args.out:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(6.5, 4.2))
+        for k, b in enumerate(branches):
+            b.plot(ax, state=model.states[0], color=f"C{k}", label=f"branch from Hopf {b.start['value']:.6g}")
+        if branches:
+            ax.legend(fontsize=7)
+        ax.set_title(f"{model.name}: periodic orbits (solid stable, dashed unstable)", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(args.out, dpi=130)
+        plt.close(fig)
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        for b in branches:
+            print(f"branch from {b.start['kind']} {args.vary} = {b.start['value']:.10g}: {len(b.points)} points, "
+                  f"{b.status} ({b.reason})")
+            for s in b.special_points:
+                print(f"  {s.kind:16s} {args.vary} = {s.value:.10g}  period = {s.period:.8g}  "
+                      f"peak-to-peak {model.states[0]} = {s.peak_to_peak[model.states[0]]:.6g}")
+        for a in out.get("at", []):
+            print(f"at {args.vary} = {a['value']:g}: {len(a['orbits'])} orbit(s)")
+            for o in a["orbits"]:
+                print(f"  period {o['period']:.8g}  peak-to-peak {model.states[0]} = "
+                      f"{o['peak_to_peak'][model.states[0]]:.6g}  {'stable' if o['stable'] else 'unstable'}")
+        if not hps:
+            print(out["note"])
+    return 0 if np.all([b.status == "ok" for b in branches]) or not branches else 1
