@@ -18,6 +18,7 @@ import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
 import sympy as sp
 
 __all__ = [
@@ -283,6 +284,47 @@ class DDEModel:
     # -- convenience ---------------------------------------------------------
     def substitutions(self, values: Mapping[str, float]) -> dict[sp.Symbol, float]:
         return {p.symbol: float(values[p.name]) for p in self.params}
+
+    def switching_functions(self) -> list[tuple[str, Callable]]:
+        """Where the right-hand side is not smooth: ``(text, fn(u, ud, p) -> (M,) array)`` per function.
+
+        The arguments of ``Abs``, ``sign`` and ``Heaviside``, the differences of
+        two-argument ``Max``/``Min`` and the relations of ``Piecewise``
+        conditions (for LuGre friction: ``v - v_b``).  ``u``: shape (M, n),
+        ``ud``: shape (M, nd, n), ``p``: the parameter vector.  Numeric
+        (``lambdify`` to NumPy), so run-time code needs no SymPy.
+        """
+        found: list[sp.Expr] = []
+        for e in self.rhs:
+            for a in sp.preorder_traversal(e):
+                if isinstance(a, (sp.Abs, sp.sign, sp.Heaviside)):
+                    found.append(a.args[0])
+                elif isinstance(a, (sp.Max, sp.Min)) and len(a.args) == 2:
+                    found.append(a.args[0] - a.args[1])
+                elif isinstance(a, sp.Piecewise):
+                    for _, c in a.args:
+                        if isinstance(c, sp.core.relational.Relational):
+                            found.append(c.lhs - c.rhs)
+        uniq: list[sp.Expr] = []
+        for g in found:
+            if g.free_symbols and not any(sp.expand(g - h) == 0 or sp.expand(g + h) == 0 for h in uniq):
+                uniq.append(g)
+        syms = list(self.state_symbols)
+        for d in self.delays:
+            syms += list(self.delayed_symbols(d))
+        syms += list(self.param_symbols)
+        n, nd = self.n, len(self.delays)
+        out = []
+        for g in uniq:
+            f = sp.lambdify(syms, g, "numpy")
+
+            def fn(u, ud, p, f=f):
+                args = [u[:, i] for i in range(n)]
+                args += [ud[:, k, i] for k in range(nd) for i in range(n)]
+                args += list(p)
+                return np.broadcast_to(np.asarray(f(*args), float), (u.shape[0],))
+            out.append((str(g), fn))
+        return out
 
     def __repr__(self) -> str:
         return (f"DDEModel({self.name!r}, states={list(self.states)}, "

@@ -1,52 +1,18 @@
 /*
  * dde_py_orbit.c -- CPython glue of the periodic-orbit collocation core
- * (dde_orbit.c): one entry point, orbit_assemble, registered into the
- * module's method table through dde_orbit_methods.
+ * (dde_orbit.c): one entry point, orbit_assemble, listed in the module's
+ * method table (dde_pymodule.c).
  *
  * Bad input and memory failure become Python exceptions here (ValueError
  * naming the argument); a kernel failure during assembly is returned as a
  * status so the caller can end a branch with a reason.  The GIL is released
  * around the assembly.
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "dde_py_common.h"
 
 #include <string.h>
 
-#include "dde_kernel.h"
 #include "dde_orbit.h"
-
-extern const dde_model *const dde_registry[];
-
-static const dde_model *orbit_model(const char *name)
-{
-    for (int i = 0; dde_registry[i] != NULL; ++i)
-        if (strcmp(dde_registry[i]->name, name) == 0)
-            return dde_registry[i];
-    PyErr_Format(PyExc_ValueError, "model %s is not compiled into this extension", name);
-    return NULL;
-}
-
-static int orbit_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t want, const char *what)
-{
-    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) {
-        PyErr_Clear();
-        PyErr_Format(PyExc_ValueError, "%s must be a contiguous float64 buffer", what);
-        return -1;
-    }
-    if (view->format == NULL || strcmp(view->format, "d") != 0 || view->itemsize != sizeof(double)) {
-        PyBuffer_Release(view);
-        PyErr_Format(PyExc_ValueError, "%s must hold float64 values", what);
-        return -1;
-    }
-    Py_ssize_t len = view->len / (Py_ssize_t)sizeof(double);
-    if (want >= 0 && len != want) {
-        PyBuffer_Release(view);
-        PyErr_Format(PyExc_ValueError, "%s must have %zd values, got %zd", what, want, len);
-        return -1;
-    }
-    return 0;
-}
 
 static PyObject *orbit_bytes(const void *x, Py_ssize_t nbytes)
 {
@@ -57,7 +23,7 @@ static PyObject *orbit_bytes(const void *x, Py_ssize_t nbytes)
 
 /* orbit_assemble(name, p, mesh, degree, y, period, ivary, jacobian)
  *   -> (status, res, dres_dP, dres_dpar or None, rows int32, cols int64, vals)  (bytes) */
-static PyObject *py_orbit_assemble(PyObject *self, PyObject *args)
+PyObject *dde_py_orbit_assemble(PyObject *self, PyObject *args)
 {
     (void)self;
     const char *name;
@@ -66,7 +32,7 @@ static PyObject *py_orbit_assemble(PyObject *self, PyObject *args)
     double P;
     if (!PyArg_ParseTuple(args, "sOOiOdip", &name, &op, &omesh, &d, &oy, &P, &ivary, &want_jac))
         return NULL;
-    const dde_model *m = orbit_model(name);
+    const dde_model *m = dde_py_model_or_raise(name);
     if (m == NULL)
         return NULL;
     if (!m->autonomous) {
@@ -86,9 +52,9 @@ static PyObject *py_orbit_assemble(PyObject *self, PyObject *args)
         return NULL;
     }
     Py_buffer bp, bm, by;
-    if (orbit_doubles(op, &bp, m->np, "params") != 0)
+    if (dde_py_get_doubles(op, &bp, m->np, "params") != 0)
         return NULL;
-    if (orbit_doubles(omesh, &bm, -1, "mesh") != 0) {
+    if (dde_py_get_doubles(omesh, &bm, -1, "mesh") != 0) {
         PyBuffer_Release(&bp);
         return NULL;
     }
@@ -99,7 +65,7 @@ static PyObject *py_orbit_assemble(PyObject *self, PyObject *args)
         return NULL;
     }
     Py_ssize_t N = (Py_ssize_t)L * d * m->n;
-    if (orbit_doubles(oy, &by, N, "profile") != 0) {
+    if (dde_py_get_doubles(oy, &by, N, "profile") != 0) {
         PyBuffer_Release(&bp); PyBuffer_Release(&bm);
         return NULL;
     }
@@ -147,11 +113,3 @@ done:
     PyBuffer_Release(&bp); PyBuffer_Release(&bm); PyBuffer_Release(&by);
     return out;
 }
-
-/* Registered by the module init (dde_pymodule.c) with PyModule_AddFunctions. */
-PyMethodDef dde_orbit_methods[] = {
-    {"orbit_assemble", py_orbit_assemble, METH_VARARGS,
-     "orbit_assemble(name, p, mesh, degree, y, period, ivary, jacobian) -> (status, res, dres_dP, "
-     "dres_dpar, rows, cols, vals): collocation residual and Jacobian of a periodic orbit."},
-    {NULL, NULL, 0, NULL}
-};

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 import codegen
-from codegen.analysis.orbits import Orbit, OrbitSolveError, orbit_at, orbit_branch
+from codegen.analysis.orbits import Orbit, OrbitSolveError, orbit_branch
 from codegen.analysis.orbits.collocation import assemble, correct, uniform_mesh
 from codegen.analysis.orbits.floquet import multipliers
-from codegen.drive.orbits_cli import orbits_at
-from codegen.extension import extension_for_model
+from codegen.build.extension import extension_for_model
+from codegen.cli.orbits import orbits_at
 from codegen.models import get_model
 
 HOPF_P0 = 0.7385559482          # subcritical Hopf point of P0 at Kc = 0 (hopf_points)
@@ -174,8 +174,8 @@ def test_unstable_cycle_vs_shooting(lugre, branch0):
 
 def test_amplitude_vs_mms_first_order(lugre, branch0):
     """Near the Hopf point the amplitude approaches the MMS law, the relative error O(delta)."""
-    from codegen.drive.criticality import mms_coefficients
-    from codegen.drive.stability import hopf_points
+    from codegen.analysis.criticality import mms_coefficients
+    from codegen.analysis.hopf import hopf_points
     hp = hopf_points(lugre, {"Kc": 0.0}, "v_b", (0.7, 0.8))[0]
     c = mms_coefficients(lugre, hp.params, "v_b", hp.omega)
     assert c.kind == "subcritical" and c.side == 1
@@ -324,8 +324,8 @@ def test_newton_failure_is_an_error_not_an_orbit(lugre):
     with pytest.raises(OrbitSolveError):
         correct(extension_for_model(lugre.name), lugre, Orbit(prm, mesh, 4, y, 3.0), maxiter=6)
     with pytest.raises(ValueError, match="mesh"):
-        extension_for_model(lugre.name).orbit_assemble(lugre.name, np.zeros(11), np.array([0.0, 0.7, 0.5, 1.0]),
-                                                       4, np.zeros(36), 1.0, -1, True)
+        extension_for_model(lugre.name).orbit_assemble(
+            lugre.name, np.zeros(11), np.array([0.0, 0.7, 0.5, 1.0]), 4, np.zeros(36), 1.0, -1, True)
     with pytest.raises(ValueError, match="period"):
         extension_for_model(lugre.name).orbit_assemble(lugre.name, np.zeros(11), uniform_mesh(3), 4,
                                                        np.zeros(36), -1.0, -1, True)

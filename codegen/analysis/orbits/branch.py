@@ -22,12 +22,21 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ...drive.equilibrium import equilibrium
-from ...drive.integrate import _as_model
-from ...extension import extension_for_model
-from .collocation import (Orbit, OrbitSolveError, adapt_mesh, assemble, check_mesh_size, correct,
-                          error_estimate, eval_profile, interpolate_orbit, phase_row, profile_weights,
-                          uniform_mesh)
+from ...build.extension import extension_for_model
+from ...models import as_model as _as_model
+from ...simulate.equilibrium import equilibrium
+from .collocation import (
+    Orbit,
+    OrbitSolveError,
+    adapt_mesh,
+    assemble,
+    check_mesh_size,
+    correct,
+    interpolate_orbit,
+    phase_row,
+    profile_weights,
+    uniform_mesh,
+)
 from .floquet import multipliers, split_multipliers
 from .special import classify_crossing, illinois, switching_functions
 
@@ -277,7 +286,7 @@ def _graze_sign(vals: list[tuple[float, float]]) -> list[int]:
 
 def _hopf_start(ctx: _Ctx, params: dict, hp, intervals: int, degree: int, amplitude: float | None):
     """First orbit near the Hopf point ``hp`` and the side (+1/-1) where the cycle exists."""
-    from ...drive.criticality import _check_hopf, mms_coefficients
+    from ..criticality import _check_hopf, mms_coefficients
     m = ctx.m
     vals = dict(params)
     vals[ctx.vary] = float(hp.value)
@@ -353,7 +362,7 @@ def from_simulation(model, params: Mapping[str, float] | None = None, *, history
     ValueError
         When the simulation does not settle on a periodic attractor.
     """
-    from ...drive.integrate import integrate
+    from ...simulate.integrate import integrate
     m = _as_model(model)
     intervals, degree = check_mesh_size(intervals, degree)
     vals = m.resolve(params)
@@ -456,7 +465,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         For an unknown parameter, bad bounds or mesh, a start that is not a
         Hopf point, no Hopf point in ``bounds``, or no orbit found at the start.
     """
-    from ...drive.stability import HopfPoint, hopf_points
+    from ..charfun import HopfPoint
+    from ..hopf import hopf_points
     m = _as_model(model)
     if vary not in m.param_names:
         raise ValueError(f"vary: model {m.name} has no parameter {vary!r}; known: {', '.join(m.param_names)}")
@@ -512,7 +522,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
                                  "(locate Hopf points with hopf_points)")
             hp = min(pts, key=lambda q: abs(q.value - v0))
         else:
-            raise ValueError(f"start must be 'hopf', a parameter value, a HopfPoint or an Orbit, got {start!r}")
+            raise ValueError("start must be 'hopf', a parameter value, a HopfPoint or an Orbit, "
+                             f"got {start!r}")
         orb, side, crit = _hopf_start(ctx, vals, hp, intervals, degree, None)
         start_info = {"kind": "hopf", "value": float(hp.value), "omega": float(hp.omega)}
         if crit is not None:

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...drive.criticality import criticality_along
-from ...drive.integrate import _as_model
-from ...drive.stability import HopfPoint, stability_chart
+from ...models import as_model as _as_model
+from ..charfun import HopfPoint
+from ..charts import stability_chart
+from ..criticality import criticality_along
 from .branch import orbit_branch
 from .fold_curves import FoldCurve, fold_curve
 
@@ -74,7 +75,8 @@ class DangerChart:
         handles, labels = ax.get_legend_handles_labels()
         for code, col in zip((0, 1, 2), cmap.colors):
             handles.append(Patch(color=col))
-            labels.append({0: "equilibrium only", 1: "bistable (danger zone)", 2: "equilibrium unstable"}[code])
+            labels.append({0: "equilibrium only", 1: "bistable (danger zone)",
+                           2: "equilibrium unstable"}[code])
         ax.legend(handles, labels, fontsize=7, loc="best")
         ax.set_xlabel(self.x_name)
         ax.set_ylabel(self.y_name)

@@ -24,10 +24,17 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from ...drive.integrate import _as_model
-from ...extension import extension_for_model
-from .collocation import (Orbit, OrbitSolveError, adapt_mesh, assemble, interpolate_orbit, phase_row,
-                          profile_weights)
+from ...build.extension import extension_for_model
+from ...models import as_model as _as_model
+from .collocation import (
+    Orbit,
+    OrbitSolveError,
+    adapt_mesh,
+    assemble,
+    interpolate_orbit,
+    phase_row,
+    profile_weights,
+)
 
 __all__ = ["FoldCurve", "fold_curve"]
 
@@ -138,7 +145,8 @@ class _FoldSystem:
                 raise OrbitSolveError("fold Newton step is not finite")
             z += dz
             N = self.N
-            step = math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1]) + abs(dz[N + 2])
+            step = (math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1])
+                    + abs(dz[N + 2]))
             if step < tol:
                 return z, it
             if it > 3 and step > 2 * last:
@@ -278,8 +286,9 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
             o = orbs[-1]
             new_mesh = adapt_mesh(o)
             nfs = _FoldSystem(m, names, new_mesh, fs.d, fs.base)
-            ip = lambda v: interpolate_orbit(Orbit(o.params, fs.mesh, fs.d, v.reshape(fs.Ld, -1), 1.0),  # noqa: E731
-                                             new_mesh).ravel()
+            def ip(v, o=o, fs=fs, new_mesh=new_mesh):
+                return interpolate_orbit(Orbit(o.params, fs.mesh, fs.d, v.reshape(fs.Ld, -1), 1.0),
+                                         new_mesh).ravel()
             zz = np.concatenate([ip(z[:fs.N]), z[fs.N:fs.N + 3], ip(z[fs.N + 3:2 * fs.N + 3]), [z[-1]]])
             tt = np.concatenate([ip(t[:fs.N]), t[fs.N:fs.N + 3], ip(t[fs.N + 3:2 * fs.N + 3]), [t[-1]]])
             try:
@@ -294,4 +303,5 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
         h = min(max_step, h * (1.4 if its <= 3 else (1.0 if its <= 5 else 0.7)))
     else:
         ends.append(f"reached max_points = {max_points}")
-    return FoldCurve(names[0], names[1], np.array(xs), np.array(ys), np.array(pers), np.array(ptps), ends, orbs)
+    return FoldCurve(names[0], names[1], np.array(xs), np.array(ys), np.array(pers), np.array(ptps), ends,
+                     orbs)

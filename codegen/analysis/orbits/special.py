@@ -20,7 +20,6 @@ import math
 from collections.abc import Callable
 
 import numpy as np
-import sympy as sp
 
 __all__ = ["illinois", "switching_functions", "classify_crossing"]
 
@@ -50,41 +49,8 @@ def illinois(fun: Callable[[float], float], a: float, fa: float, b: float, fb: f
 
 
 def switching_functions(model) -> list[tuple[str, Callable]]:
-    """Switching functions of the model's right-hand side: ``(text, fn(u, ud, p) -> array)``.
-
-    ``u``: shape (M, n); ``ud``: shape (M, nd, n); ``p``: the parameter vector.
-    """
-    found: list[sp.Expr] = []
-    for e in model.rhs:
-        for a in sp.preorder_traversal(e):
-            if isinstance(a, (sp.Abs, sp.sign, sp.Heaviside)):
-                found.append(a.args[0])
-            elif isinstance(a, (sp.Max, sp.Min)) and len(a.args) == 2:
-                found.append(a.args[0] - a.args[1])
-            elif isinstance(a, sp.Piecewise):
-                for _, c in a.args:
-                    if isinstance(c, sp.core.relational.Relational):
-                        found.append(c.lhs - c.rhs)
-    uniq: list[sp.Expr] = []
-    for g in found:
-        if g.free_symbols and not any(sp.simplify(g - h) == 0 or sp.simplify(g + h) == 0 for h in uniq):
-            uniq.append(g)
-    syms = list(model.state_symbols)
-    for d in model.delays:
-        syms += list(model.delayed_symbols(d))
-    syms += list(model.param_symbols)
-    n, nd = model.n, len(model.delays)
-    out = []
-    for g in uniq:
-        f = sp.lambdify(syms, g, "numpy")
-
-        def fn(u, ud, p, f=f):
-            args = [u[:, i] for i in range(n)]
-            args += [ud[:, k, i] for k in range(nd) for i in range(n)]
-            args += list(p)
-            return np.broadcast_to(np.asarray(f(*args), float), (u.shape[0],))
-        out.append((str(g), fn))
-    return out
+    """The model's switching functions (see :meth:`DDEModel.switching_functions`)."""
+    return model.switching_functions()
 
 
 def classify_crossing(mu_a: np.ndarray, mu_b: np.ndarray) -> tuple[str, complex]:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .simulate_cli import parse_assignments
+from .common import check_output_file, parse_assignments
 
 __all__ = ["main", "load_model", "orbits_at"]
 
@@ -18,23 +18,20 @@ def load_model(arg: str):
     """A model by registry name, or the DDEModel defined in a Python file (``MODEL`` or ``model()``)."""
     from ..models import get_model
     if arg.endswith(".py"):
-        from ..build import load_user_model
+        from ..models.user import load_user_model
         return load_user_model(Path(arg))
     return get_model(arg)
 
 
 def check_out(path: str | None, flag: str = "--out") -> None:
-    if path is None:
-        return
-    import os
-    d = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(d) or not os.access(d, os.W_OK):
-        raise ValueError(f"{flag}: cannot write into {d}")
+    """ValueError naming ``flag`` unless ``path`` (when given) can be written."""
+    if path is not None:
+        check_output_file(path, flag)
 
 
 def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
-    """Every orbit of ``branches`` at exactly ``vary = value`` (Newton at the fixed value from each bracket)."""
-    from ..analysis.orbits.branch import _point, _Ctx, orbit_at
+    """Every orbit of ``branches`` at exactly ``vary = value`` (Newton at that value from each bracket)."""
+    from ..analysis.orbits.branch import _Ctx, _point, orbit_at
     from ..analysis.orbits.collocation import Orbit, OrbitSolveError, interpolate_orbit
     found = []
     for br in branches:
@@ -61,12 +58,13 @@ def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from ..analysis.hopf import hopf_points
     from ..analysis.orbits import orbit_branch
-    from .stability import hopf_points
 
     ap = argparse.ArgumentParser(prog="python -m codegen orbits",
                                  description="branches of periodic orbits from every Hopf point in a range")
-    ap.add_argument("--model", default="friction_lugre", help="model name or FILE.py (default friction_lugre)")
+    ap.add_argument("--model", default="friction_lugre",
+                    help="model name or FILE.py (default friction_lugre)")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
     ap.add_argument("--vary", required=True, help="continuation parameter")
     ap.add_argument("--range", nargs=2, type=float, required=True, metavar=("LO", "HI"))
@@ -123,7 +121,8 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(out, indent=1))
     else:
         for b in branches:
-            print(f"branch from {b.start['kind']} {args.vary} = {b.start['value']:.10g}: {len(b.points)} points, "
+            print(f"branch from {b.start['kind']} {args.vary} = {b.start['value']:.10g}: "
+                  f"{len(b.points)} points, "
                   f"{b.status} ({b.reason})")
             for s in b.special_points:
                 print(f"  {s.kind:16s} {args.vary} = {s.value:.10g}  period = {s.period:.8g}  "

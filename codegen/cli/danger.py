@@ -6,8 +6,8 @@ import argparse
 import json
 import time
 
-from .orbits_cli import check_out, load_model
-from .simulate_cli import parse_assignments
+from .common import parse_assignments
+from .orbits import check_out, load_model
 
 __all__ = ["main"]
 
@@ -29,7 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m codegen danger",
                                  description="danger-zone chart: where a stable cycle coexists with the "
                                              "stable equilibrium")
-    ap.add_argument("--model", default="friction_lugre", help="model name or FILE.py (default friction_lugre)")
+    ap.add_argument("--model", default="friction_lugre",
+                    help="model name or FILE.py (default friction_lugre)")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
     ap.add_argument("--x", nargs=3, required=True, metavar=("NAME", "LO", "HI"))
     ap.add_argument("--y", nargs=3, required=True, metavar=("NAME", "LO", "HI"))
