@@ -35,8 +35,8 @@ from .orbits import (
 from .spectrum import count_unstable, crossing_direction, linearization, rightmost_roots
 
 __all__ = ["Criticality", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "OrbitSolveError",
-           "danger_zone", "fold_curve", "from_simulation", "orbit_branch", "GeneralisedHopf", "HopfCurve", "HopfPoint",
-           "StabilityChart", "count_unstable",
+           "danger_zone", "fold_curve", "from_simulation", "orbit_branch", "GeneralisedHopf",
+           "HopfCurve", "HopfPoint", "StabilityChart", "count_unstable",
            "criticality_along", "crossing_direction", "delay_switches", "gain_delay_curves", "hopf_curves",
            "hopf_points", "linearization", "lyapunov_coefficient", "mms_coefficients", "rightmost_roots",
            "stability_chart", "stability_surface"]
