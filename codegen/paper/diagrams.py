@@ -43,13 +43,16 @@ def hysteresis(ds) -> dict:
 
 
 def draw_diagram(ds, case: HopfCase, title: str, name: str, rng: tuple, out: Path,
-                 files: list[str]) -> None:
+                 files: list[str], branches: list | None = None) -> None:
     import matplotlib.pyplot as plt
 
     values = np.asarray(ds["v_b"])
     up = np.asarray(ds["ptp_x"].sel(direction="up"))
     down = np.asarray(ds["ptp_x"].sel(direction="down"))
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for k, b in enumerate(branches or []):
+        b.plot(ax, state="x", color="tab:blue",
+               label="periodic orbits (collocation; solid stable, dashed unstable)" if k == 0 else None)
     ax.plot(values, up, "o-", ms=4, color="tab:orange", label="simulation, v_b increasing")
     ax.plot(values, down, "s--", ms=4, mfc="none", color="tab:green", label="simulation, v_b decreasing")
     for h, c in zip(case.points, case.crit):

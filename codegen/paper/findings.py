@@ -9,7 +9,7 @@ __all__ = ["report_findings"]
 
 
 def report_findings(rep: Report, unc: HopfCase, ctl: HopfCase, sub_frac: float, reentrant: HopfCase | None,
-                    hyst: dict) -> dict:
+                    hyst: dict, bistable: tuple | None = None) -> dict:
     """State each finding as holds / does not hold; returns ``{"1": bool, ...}``."""
     rep.h("Findings of the paper (SPEC 2.5), as computed")
     u, uc = unc.points, unc.crit
@@ -19,6 +19,9 @@ def report_findings(rep: Report, unc: HopfCase, ctl: HopfCase, sub_frac: float, 
           f"{u[-1].value:.6f}) through a subcritical Hopf bifurcation (Re beta > 0, and the "
           f"simulated up and down sweeps differ): "
           f"**{'holds' if f1 else 'does not hold'}**."
+          + (" The unstable cycle born there grows with v_b up to the fold of cycles at "
+             f"v_b = {bistable[1]:.7f}, where it meets the stable stick-slip cycle: the system is bistable for v_b in "
+             f"[{bistable[0]:.7f}, {bistable[1]:.7f}]." if bistable else "")
           if u else "1. No Hopf point of the uncontrolled system found: **does not hold**.")
     c, cc = ctl.points, ctl.crit
     f2 = bool(c) and all(k.kind == "supercritical" for k in cc) and (

@@ -21,6 +21,14 @@ from .findings import report_findings
 from .friction_loops import compute_friction_loops, draw_friction_loops, loop_widths, report_friction_loops
 from .histories import compute_histories, draw_histories, late_ptp, report_histories
 from .hopf_tables import compute_hopf_case, report_hopf_cases
+from .orbits import (
+    SUBCRITICAL_CONTROLLED,
+    compute_branches,
+    compute_danger,
+    draw_danger,
+    report_bistable,
+    report_danger,
+)
 from .reentrant import find_reentrant, report_reentrant
 from .report import Report
 from .surface import compute_surface, report_surface, subcritical_fraction, write_surface
@@ -113,17 +121,37 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
         diagrams.append(("bifurcation_reentrant", reentrant.title, reentrant,
                          (max(0.05, pts[0].value - 0.1), pts[1].value + 0.1)))
     hyst = {}
+    branches = {}
+    with _Timer(rep, "periodic-orbit branches (diagrams)"):
+        for name, _, case, rng in diagrams:
+            # --quick: only the uncontrolled diagram gets its continued branches
+            branches[name] = compute_branches(m, case, rng, quick) if (
+                not quick or name == "bifurcation_uncontrolled") else []
     with _Timer(rep, "bifurcation diagrams"):
         for name, title, case, rng in diagrams:
             ds = compute_diagram(m, case, rng, quick)
-            draw_diagram(ds, case, title, name, rng, out, files)
+            draw_diagram(ds, case, title, name, rng, out, files, branches=branches[name])
             h = hysteresis(ds)
             report_diagram(rep, title, rng, h)
             h.pop("where")
             hyst[name] = h
     rep.numbers["hysteresis"] = hyst
 
-    report_findings(rep, unc, ctl, sub_frac, reentrant, hyst)
+    rep.h("Periodic orbits by collocation: unstable cycles, folds, the exact bistable intervals")
+    bistable = {"uncontrolled": report_bistable(rep, "uncontrolled (Kc = 0)",
+                                                branches["bifurcation_uncontrolled"])}
+    with _Timer(rep, "periodic-orbit branches (subcritical controlled)"):
+        sub = compute_hopf_case(m, "Controlled, subcritical (Kc = 0.1, T = 1)", SUBCRITICAL_CONTROLLED)
+        sub_br = compute_branches(m, sub, (0.5, 0.95), quick)
+    bistable["controlled_subcritical"] = report_bistable(
+        rep, "controlled, subcritical (Kc = {Kc}, T = {T})".format(**SUBCRITICAL_CONTROLLED), sub_br)
+    rep.numbers["bistable_intervals"] = bistable
+    with _Timer(rep, "danger zone"):
+        ch = compute_danger(m, quick)
+        draw_danger(ch, out, files)
+    report_danger(rep, ch)
+
+    report_findings(rep, unc, ctl, sub_frac, reentrant, hyst, bistable.get("uncontrolled"))
 
     rep.h("Run times")
     for k, v in rep.timings.items():

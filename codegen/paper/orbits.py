@@ -1,0 +1,85 @@
+"""Step: continued branches of periodic orbits, the exact bistable intervals and the danger-zone chart."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..analysis.orbits import danger_zone, orbit_branch
+from .report import Report, save_figure
+
+__all__ = ["SUBCRITICAL_CONTROLLED", "compute_branches", "compute_danger", "draw_danger", "report_bistable",
+           "report_danger"]
+
+# a controlled case below the generalised Hopf point of (v_b, Kc) at T = 1: still subcritical
+SUBCRITICAL_CONTROLLED = {"Kc": 0.1, "T": 1.0}
+
+
+def compute_branches(m, case, rng: tuple, quick: bool) -> list:
+    """One branch from every Hopf point of ``case`` inside ``rng`` (not already reached by another branch)."""
+    out = []
+    for h in case.points:
+        if not rng[0] <= h.value <= rng[1]:
+            continue
+        if any(s.kind == "hopf" and abs(s.value - h.value) < 1e-6 for b in out for s in b.special_points):
+            continue
+        out.append(orbit_branch(m, case.params, "v_b", rng, start=h, intervals=20 if quick else 40,
+                                max_points=60 if quick else 150, min_step=1e-4))
+    return out
+
+
+def bistable_interval(branches) -> tuple[float, float] | None:
+    """``(v_b at the subcritical Hopf point, v_b at the fold)`` of the first branch with a fold."""
+    for b in branches:
+        folds = b.folds()
+        if folds and b.start.get("criticality") == "subcritical":
+            return (b.start["value"], folds[0].value)
+    return None
+
+
+def report_bistable(rep: Report, title: str, branches) -> tuple[float, float] | None:
+    iv = bistable_interval(branches)
+    for b in branches:
+        kinds = ", ".join(f"{s.kind} at v_b = {s.value:.8f}" for s in b.special_points)
+        unstable = sum(not p.stable for p in b.points)
+        rep.p(f"- {title}: branch from the Hopf point v_b = {b.start['value']:.8f} "
+              f"({b.start.get('criticality', '?')}): {len(b.points)} orbits ({unstable} unstable); "
+              f"special points: {kinds}; end: {b.reason}.")
+    if iv:
+        rep.p(f"- {title}: **bistable interval v_b in [{iv[0]:.7f}, {iv[1]:.7f}]** (Hopf point to fold of "
+              "cycles): the stable equilibrium coexists with the stable stick-slip cycle, separated by the "
+              "unstable cycle born at the Hopf point.")
+    return iv
+
+
+def compute_danger(m, quick: bool):
+    return danger_zone(m, {"T": 1.0}, ("v_b", 0.3, 1.2), ("Kc", 0.0, 0.5), labels=16 if quick else 40,
+                       intervals=20)
+
+
+def draw_danger(ch, out: Path, files: list[str]) -> None:
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
+    ch.plot(ax, title="danger zone in (v_b, Kc) at T = 1: Hopf curve, fold of cycles, generalised Hopf point")
+    for g in ch.generalised_hopf:
+        ax.annotate(f"GH ({g.x:.5f}, {g.y:.5f})", (g.x, g.y), textcoords="offset points", xytext=(8, 4),
+                    fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out, "danger_zone", files)
+    plt.close(fig)
+
+
+def report_danger(rep: Report, ch) -> None:
+    rep.h("Danger zone in (v_b, Kc) at T = 1 (periodic orbits)")
+    for g in ch.generalised_hopf:
+        rep.p(f"- generalised Hopf point (Re beta = 0): v_b = {g.x:.8f}, Kc = {g.y:.8f}; the fold-of-cycles "
+              "curve starts there.")
+    for f in ch.fold_curves:
+        rep.p(f"- fold-of-cycles curve: {len(f.x)} points from (v_b, Kc) = ({f.x[0]:.6f}, {f.y[0]:.6f}) to "
+              f"({f.x[-1]:.6f}, {f.y[-1]:.6f}); ends: {'; '.join(f.ends)}.")
+    fr = ch.to_json()["region_fractions"]
+    rep.p(f"- regions of the box: equilibrium only {100 * fr['equilibrium']:.1f} %, bistable (danger zone) "
+          f"{100 * fr['bistable']:.1f} %, equilibrium unstable {100 * fr['unstable']:.1f} %.")
+    rep.numbers["danger_zone"] = {"generalised_hopf": [[g.x, g.y] for g in ch.generalised_hopf],
+                                  "fold_curves": [{"x": f.x.tolist(), "y": f.y.tolist()}
+                                                  for f in ch.fold_curves],
+                                  "region_fractions": fr}
