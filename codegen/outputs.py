@@ -21,13 +21,17 @@ def _probe(folder: str, what: str) -> None:
         raise ValueError(f"{what}: the folder {folder!r} is not writable ({e.strerror})") from None
 
 
-def check_output_file(path, argname: str) -> str:
-    """Absolute path of a file to write; ValueError naming ``argname`` unless its folder is writable."""
+def _path(path, argname: str) -> tuple[str, str]:
     try:
         name = os.fspath(path)
     except TypeError:
         raise ValueError(f"{argname} must be a path, got {path!r}") from None
-    full = os.path.abspath(name)
+    return name, os.path.abspath(name)
+
+
+def check_output_file(path, argname: str) -> str:
+    """Absolute path of a file to write; ValueError naming ``argname`` unless its folder is writable."""
+    name, full = _path(path, argname)
     folder = os.path.dirname(full)
     if os.path.isdir(full):
         raise ValueError(f"{argname} {name!r} is a directory; give a file path")
@@ -39,11 +43,7 @@ def check_output_file(path, argname: str) -> str:
 
 def check_output_dir(path, argname: str) -> str:
     """Absolute path of a folder to write into (created if missing); ValueError naming ``argname``."""
-    try:
-        name = os.fspath(path)
-    except TypeError:
-        raise ValueError(f"{argname} must be a path, got {path!r}") from None
-    full = os.path.abspath(name)
+    name, full = _path(path, argname)
     try:
         os.makedirs(full, exist_ok=True)
     except OSError as e:
