@@ -20,8 +20,8 @@ def report_findings(rep: Report, unc: HopfCase, ctl: HopfCase, sub_frac: float, 
           f"simulated up and down sweeps differ): "
           f"**{'holds' if f1 else 'does not hold'}**."
           + (" The unstable cycle born there grows with v_b up to the fold of cycles at "
-             f"v_b = {bistable[1]:.7f}, where it meets the stable stick-slip cycle: the system is bistable for v_b in "
-             f"[{bistable[0]:.7f}, {bistable[1]:.7f}]." if bistable else "")
+             f"v_b = {bistable[1]:.7f}, where it meets the stable stick-slip cycle: the system is "
+             f"bistable for v_b in [{bistable[0]:.7f}, {bistable[1]:.7f}]." if bistable else "")
           if u else "1. No Hopf point of the uncontrolled system found: **does not hold**.")
     c, cc = ctl.points, ctl.crit
     f2 = bool(c) and all(k.kind == "supercritical" for k in cc) and (
