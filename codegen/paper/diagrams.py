@@ -49,12 +49,13 @@ def draw_diagram(ds, case: HopfCase, title: str, name: str, rng: tuple, out: Pat
     values = np.asarray(ds["v_b"])
     up = np.asarray(ds["ptp_x"].sel(direction="up"))
     down = np.asarray(ds["ptp_x"].sel(direction="down"))
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    fig, ax = plt.subplots(figsize=(6.5, 5.6))
+    # simulation as markers only: a line between sweep points would invent amplitudes across a jump
+    ax.plot(values, up, "o", ms=5, color="tab:orange", alpha=0.8, label="simulation, v_b increasing")
+    ax.plot(values, down, "s", ms=7, mfc="none", color="tab:green", label="simulation, v_b decreasing")
     for k, b in enumerate(branches or []):
         b.plot(ax, state="x", color="tab:blue",
                label="periodic orbits (collocation; solid stable, dashed unstable)" if k == 0 else None)
-    ax.plot(values, up, "o-", ms=4, color="tab:orange", label="simulation, v_b increasing")
-    ax.plot(values, down, "s--", ms=4, mfc="none", color="tab:green", label="simulation, v_b decreasing")
     for h, c in zip(case.points, case.crit):
         if not rng[0] <= h.value <= rng[1]:
             continue
@@ -69,7 +70,7 @@ def draw_diagram(ds, case: HopfCase, title: str, name: str, rng: tuple, out: Pat
     ax.set_xlabel("belt velocity v_b (non-dimensional)")
     ax.set_ylabel("peak-to-peak of x (non-dimensional)")
     ax.set_title(f"bifurcation diagram, {title}", fontsize=10)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, frameon=False)
     fig.tight_layout()
     save_figure(fig, out, name, files)
     plt.close(fig)

@@ -130,8 +130,9 @@ class OrbitBranch:
                 "points": [p.to_json() for p in self.points],
                 "special_points": [s.to_json() for s in self.special_points]}
 
-    def plot(self, ax=None, state: str | None = None, label: str | None = None, color: str = "C0"):
-        """Peak-to-peak of ``state`` along the branch: stable solid, unstable dashed, folds marked."""
+    def plot(self, ax=None, state: str | None = None, label: str | None = None, color: str = "C0",
+             lw: float = 1.8, zorder: float = 3):
+        """Peak-to-peak of ``state`` along the branch: stable solid, unstable dashed, specials marked."""
         import matplotlib.pyplot as plt
         if ax is None:
             _, ax = plt.subplots(figsize=(6, 4))
@@ -146,7 +147,7 @@ class OrbitBranch:
             while j + 1 < len(v) and st[j + 1] == st[k]:
                 j += 1
             seg = slice(k, min(j + 2, len(v)))
-            ax.plot(v[seg], a[seg], "-" if st[k] else "--", color=color,
+            ax.plot(v[seg], a[seg], "-" if st[k] else "--", color=color, lw=lw, zorder=zorder,
                     label=(label if first else None))
             first = False
             k = j + 1
@@ -155,7 +156,7 @@ class OrbitBranch:
         seen = set()
         for sp_ in self.special_points:
             mk, lab = marks.get(sp_.kind, ("x", sp_.kind))
-            ax.plot([sp_.value], [sp_.peak_to_peak.get(state, 0.0)], mk, color="k", ms=6,
+            ax.plot([sp_.value], [sp_.peak_to_peak.get(state, 0.0)], mk, color="k", ms=7, zorder=zorder + 1,
                     mfc="none" if sp_.kind != "fold" else "k", label=None if sp_.kind in seen else lab)
             seen.add(sp_.kind)
         ax.set_xlabel(self.vary)
