@@ -19,6 +19,7 @@
 #include "dde_char.h"
 #include "dde_hopf.h"
 #include "dde_kernel.h"
+#include "dde_py_chart.h"
 #include "dde_solver.h"
 
 #ifndef DDE_MODULE_NAME
@@ -696,6 +697,10 @@ static PyMethodDef module_methods[] = {
     {"hopf_newton", py_hopf_newton, METH_VARARGS,
      "hopf_newton(name, p, ivary, omega, tol, maxit) -> dict."},
     {"hopf_continue", py_hopf_continue, METH_VARARGS, "Pseudo-arclength continuation of a Hopf curve."},
+    {"hopf_line", dde_py_hopf_line, METH_VARARGS,
+     "hopf_line(name, p, ivary, lo, hi, grid, tol) -> dict: every Hopf point on a line."},
+    {"hopf_chart", dde_py_hopf_chart, METH_VARARGS, "Every Hopf curve of a box: seeding and continuation."},
+    {"chart_label", dde_py_chart_label, METH_VARARGS, "Unstable-root counts on a grid from the Hopf curves."},
     {NULL, NULL, 0, NULL}
 };
 
