@@ -35,6 +35,13 @@ typedef struct dde_stepper {
     double *work;              /* method->work_doubles(n, nd) doubles */
     int *iwork;                /* n ints (pivots) */
     long nfev, njev, nlu;
+    /* set by the solver before each attempt: 1 when the attempt is a retry
+     * at the same (t, y) as the previous one (the method may reuse what
+     * depends only on (t, y): the Jacobian, f_t) */
+    int retry;
+    /* 1 when df/dud vanishes identically (e.g. zero feedback gain): the
+     * delayed states are not looked up (s->ud keeps the values at t0) */
+    int no_delay;
     /* filled when a kernel fails, for the status message */
     const char *fail_kernel;   /* "rhs", "jac_u", "jac_ud" */
     int fail_code;
@@ -44,6 +51,14 @@ typedef struct dde_stepper {
 /* Delayed states u(t - tau_k) into s->ud and, when want_deriv, u'(t - tau_k)
  * into s->dud.  Returns 0 or DDE_ERR_HISTORY. */
 int dde_stepper_delayed(dde_stepper *s, double t, int want_deriv);
+
+/* 1 when jac_ud is exactly zero at the initial data and at 8 deterministic
+ * probes spread around it (u and ud scaled by factors in [-3, 3], t over
+ * [t0, t1]): the delayed block is taken to vanish identically, as it does
+ * structurally when the delayed terms carry a zero factor.  Uses s->ud
+ * (left holding the delayed states at t0) and scratch[2n + n*n*nd]. */
+int dde_stepper_probe_no_delay(dde_stepper *s, double t0, double t1, const double *y0,
+                               double *scratch);
 
 /* out = f(t, u, u(t - tau_1), ...) with the delayed states looked up at t.
  * Counts one nfev.  Returns 0, DDE_ERR_HISTORY or DDE_ERR_KERNEL. */

@@ -20,9 +20,14 @@
  * delayed arguments move with t, and leaving that out costs the method
  * its order on e.g. y' = -y(t - 1).
  *
- * J is evaluated afresh for every attempt (one njev, one LU): with a
+ * J is evaluated afresh at every new step (one njev, one LU): with a
  * non-smooth right-hand side (|v_r| friction kinks) a stale Jacobian from
- * the other side of a kink can make the step controller stall.
+ * the other side of a kink can make the step controller stall.  A retry
+ * after a rejected attempt starts from the same (t, y), so J and f_t are
+ * exactly those of the rejected attempt and are kept (ctx->retry); W is
+ * refactored only when h changed.  When df/dud vanishes identically
+ * (ctx->no_delay) the delayed lookups and jac_ud are skipped.  Both leave
+ * every result unchanged.
  */
 #include <float.h>
 #include <math.h>
@@ -64,8 +69,8 @@ static const double d31 = -0.6762803392801253e+00, d32 = 0.6087714651680015e+01,
 
 static size_t rodas_work(int n, int nd)
 {
-    /* k1..k6, stage argument, stage rhs, f_t, scratch, W, Jd */
-    return (size_t)10 * n + (size_t)n * n + (size_t)nd * n * n;
+    /* k1..k6, stage argument, stage rhs, f_t, scratch, W, Jd, J, h of the LU in W */
+    return (size_t)10 * n + (size_t)2 * n * n + (size_t)nd * n * n + 1;
 }
 
 static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
@@ -75,19 +80,22 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
     const int n = ctx->n, nd = ctx->nd;
     double *k1 = ctx->work, *k2 = k1 + n, *k3 = k2 + n, *k4 = k3 + n,
            *k5 = k4 + n, *k6 = k5 + n, *yt = k6 + n, *F = yt + n,
-           *ft = F + n, *tmp = ft + n, *W = tmp + n, *Jd = W + (size_t)n * n;
+           *ft = F + n, *tmp = ft + n, *W = tmp + n, *Jd = W + (size_t)n * n,
+           *J = Jd + (size_t)nd * n * n, *hlu = J + (size_t)n * n;
     const double fac = 1.0 / (h * gam), hinv = 1.0 / h;
     int i, j, k, rc;
     (void)fnew; /* not FSAL: the solver evaluates f(t+h, ynew) */
 
+    const int fresh = !ctx->retry, delayed = nd > 0 && !ctx->no_delay;
     /* Jacobians and the time derivative at the step start */
-    if (nd > 0 && (rc = dde_stepper_delayed(ctx, t, 1)) != 0)
+    if (fresh && delayed && (rc = dde_stepper_delayed(ctx, t, 1)) != 0)
         return rc;
-    if ((rc = dde_stepper_jac_u(ctx, t, y, W)) != 0)
+    if (fresh && (rc = dde_stepper_jac_u(ctx, t, y, J)) != 0)
         return rc;
-    for (i = 0; i < n; ++i)
-        ft[i] = 0.0;
-    if (nd > 0) {
+    if (fresh)
+        for (i = 0; i < n; ++i)
+            ft[i] = 0.0;
+    if (fresh && delayed) {
         if ((rc = dde_stepper_jac_ud(ctx, t, y, Jd)) != 0)
             return rc;
         for (k = 0; k < nd; ++k) {
@@ -101,7 +109,7 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
             }
         }
     }
-    if (!ctx->model->autonomous) {
+    if (fresh && !ctx->model->autonomous) {
         /* forward difference in the explicit t only (delayed states held
          * at their values at t); increment as in Hairer's RODAS */
         double delt = sqrt(DBL_EPSILON * fmax(1e-5, fabs(t)));
@@ -111,14 +119,19 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
             ft[i] += (tmp[i] - f0[i]) / delt;
     }
 
-    /* W = I/(h gamma) - J, factored in place */
-    for (i = 0; i < n * n; ++i)
-        W[i] = -W[i];
-    for (i = 0; i < n; ++i)
-        W[i * n + i] += fac;
-    ctx->nlu++;
-    if (dde_lu_factor(n, W, ctx->iwork) != 0)
-        return DDE_ERR_LINSOLVE;
+    /* W = I/(h gamma) - J, factored in place (kept from the last attempt at
+     * this (t, y) when h is the same) */
+    if (fresh || !(*hlu == h)) {
+        for (i = 0; i < n * n; ++i)
+            W[i] = -J[i];
+        for (i = 0; i < n; ++i)
+            W[i * n + i] += fac;
+        ctx->nlu++;
+        *hlu = NAN;
+        if (dde_lu_factor(n, W, ctx->iwork) != 0)
+            return DDE_ERR_LINSOLVE;
+        *hlu = h;
+    }
 
     /* stage 1 */
     for (i = 0; i < n; ++i)

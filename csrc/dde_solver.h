@@ -68,6 +68,9 @@ typedef struct {
                                     < 0: use the method's order */
     long n_eval;                 /* 0: output at every accepted step */
     const double *t_eval;        /* n_eval increasing values in [t0, t1] */
+    int reference;               /* 1: the reference path (every attempt re-evaluates the
+                                    Jacobian; delayed states looked up even when df/dud
+                                    vanishes identically); 0: the default, same results */
 } dde_options;
 
 typedef struct {

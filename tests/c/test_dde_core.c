@@ -2,8 +2,9 @@
  * test_dde_core.c -- standalone checks of the C integration core.
  *
  *   gcc -O2 -std=c99 -Wall -Wextra -Icsrc csrc/dde_solver.c csrc/dde_history.c \
- *       csrc/dde_linalg.c csrc/dde_dopri5.c csrc/dde_rodas.c \
- *       tests/c/test_dde_core.c -lm -o /tmp/test_dde_core && /tmp/test_dde_core
+ *       csrc/dde_linalg.c csrc/dde_dopri5.c csrc/dde_rodas.c csrc/dde_char.c \
+ *       csrc/dde_hopf.c csrc/dde_chart.c tests/c/test_dde_core.c -lm \
+ *       -o /tmp/test_dde_core && /tmp/test_dde_core
  *
  * One line per check; exit status 0 when all pass.  Optional argument: a
  * method name to restrict the per-method checks.  DDE_TEST_QUICK=1 (used for
@@ -18,6 +19,8 @@
 #include <string.h>
 #include <time.h>
 
+#include "dde_chart.h"
+#include "dde_method.h"
 #include "dde_solver.h"
 
 static int g_fail = 0, g_checks = 0, g_quick = 0;
@@ -877,10 +880,10 @@ static void test_stiff(void)
           "[rodas4] stiff 2-state (lambda=-1e5)",
           "rodas4 steps=%ld rej=%ld njev=%ld nlu=%ld err=%.1e; dopri5 "
           "steps=%ld", rr.nsteps, rr.nreject, rr.njev, rr.nlu, e, rd.nsteps);
-    check(rr.njev == rr.nsteps + rr.nreject && rr.nlu == rr.njev,
-          "[rodas4] one njev and one LU per attempt",
-          "njev=%ld nlu=%ld attempts=%ld", rr.njev, rr.nlu,
-          rr.nsteps + rr.nreject);
+    check(rr.njev == rr.nsteps && rr.nlu == rr.nsteps + rr.nreject,
+          "[rodas4] one njev per step, one LU per attempt",
+          "njev=%ld nlu=%ld steps=%ld attempts=%ld", rr.njev, rr.nlu,
+          rr.nsteps, rr.nsteps + rr.nreject);
     dde_result_free(&rr);
     dde_result_free(&rd);
     dde_result_free(&ref);
@@ -929,10 +932,230 @@ static void test_speed(int method)
     dt = now() - t0w;
     per = dt / (double)(r.nsteps > 0 ? r.nsteps : 1);
     snprintf(lbl, sizeof lbl, "[%s] cost per step (3 states)", name);
-    check(st == DDE_OK && (g_quick || per < 3e-6), lbl,
+    /* the per-step cost is reported, not asserted: speed goals live in benchmarks/ */
+    check(st == DDE_OK && r.nfev <= 7 * r.nsteps + 10, lbl,
           "%.0f ns/step incl. %.1f rhs calls/step (%ld steps)", per * 1e9,
           (double)r.nfev / r.nsteps, r.nsteps);
     dde_result_free(&r);
+}
+
+/* H: y' = -a y - b y(t - T), p = {a, b, T}; D = lam + a + b exp(-lam T).
+ * Hopf curves in (b, T): w = sqrt(b^2 - a^2), T_k = (acos(-a/b) + 2 pi k)/w,
+ * every crossing destabilising as T grows. */
+#ifndef M_PI
+#define M_PI 3.14159265358979323846
+#endif
+static const int idx2[] = {2};
+static const char *const h_states[] = {"y"};
+static const char *const h_params[] = {"a", "b", "T"};
+static const double h_defaults[] = {1.0, 2.0, 1.0};
+static const int h_powers[] = {0, 1};
+static int h_rhs(double t, const double *u, const double *ud, const double *p, double *out)
+{
+    (void)t;
+    out[0] = -p[0] * u[0] - p[1] * ud[0];
+    return 0;
+}
+static int h_jac(double t, const double *u, const double *ud, const double *p, double *J)
+{
+    (void)t; (void)u; (void)ud;
+    J[0] = -p[0];
+    return 0;
+}
+static int h_jacd(double t, const double *u, const double *ud, const double *p, double *J)
+{
+    (void)t; (void)u; (void)ud;
+    J[0] = -p[1];
+    return 0;
+}
+static int h_coef(const double *p, double *out)
+{
+    out[0] = p[0]; out[1] = 1.0; out[2] = p[1]; out[3] = 0.0;
+    return 0;
+}
+static int h_coef_dp(const double *p, double *out)
+{
+    (void)p;
+    for (int i = 0; i < 12; ++i)
+        out[i] = 0.0;
+    out[0] = 1.0;   /* d c_00 / d a */
+    out[7] = 1.0;   /* d c_10 / d b */
+    return 0;
+}
+static const dde_model model_h = {"hayes", 1, 3, 1, idx2, h_states, h_params, h_defaults, 1,
+                                  h_rhs, h_jac, h_jacd, 2, 1, h_powers, h_coef, h_coef_dp,
+                                  NULL, NULL, NULL};
+
+static double hayes_T(double a, double b, int k)
+{
+    return (acos(-a / b) + 2 * M_PI * k) / sqrt(b * b - a * a);
+}
+
+static void test_chart(void)
+{
+    char msg[512];
+    /* polynomial roots */
+    {
+        const double a[] = {6.0, -7.0, 0.0, 1.0};  /* (x + 3)(x - 1)(x - 2) */
+        double r[4];
+        int nr = dde_poly_real_roots(3, a, r);
+        check(nr == 3 && fabs(r[0] + 3) < 1e-15 && fabs(r[1] - 1) < 1e-15 && fabs(r[2] - 2) < 1e-15,
+              "real roots of a cubic", "%d roots %.10f %.10f %.10f", nr, r[0], r[1], r[2]);
+        /* (x + 1000)(x^2 + 0.2 x + 1.01): roots -1000, -0.1 +- i */
+        const double c[] = {1010.0, 201.01, 1000.2, 1.0};
+        double complex z[3];
+        int rc = dde_poly_roots(3, c, z);
+        double worst = 0;
+        const double complex want[3] = {-1000.0, -0.1 + I, -0.1 - I};
+        for (int i = 0; i < 3; ++i) {
+            double best = INFINITY;
+            for (int j = 0; j < 3; ++j)
+                best = fmin(best, cabs(z[j] - want[i]) / cabs(want[i]));
+            worst = fmax(worst, best);
+        }
+        check(rc == 0 && worst < 1e-13, "complex roots, scales 1e3 apart", "rc=%d rel err %.1e", rc, worst);
+        const double q[] = {1.0, 0.0, 1.0};
+        check(dde_poly_real_roots(2, q, r) == 0, "no real roots of x^2 + 1", "%s", "none");
+    }
+    /* Hopf points along T at b = 2 */
+    {
+        double p[3] = {1.0, 2.0, 1.0}, v[8], w[8], d[8];
+        long n = 0;
+        double work[4096];
+        int rc = dde_hopf_line(&model_h, p, 2, 0.05, 10.0, 60, 1e-13, 8, v, w, d, &n,
+                               work, msg, sizeof msg);
+        double err = 0;
+        int dirs = 1;
+        for (long k = 0; k < n; ++k) {
+            err = fmax(err, fabs(v[k] - hayes_T(1.0, 2.0, (int)k)) + fabs(w[k] - sqrt(3.0)));
+            dirs &= d[k] > 0;
+        }
+        check(rc == 0 && n == 3 && err < 1e-12 && dirs && dde_hopf_line_work_size(&model_h, 60, 8) <= 4096,
+              "Hopf points on a line (closed form)", "rc=%d n=%ld err %.1e (%s)", rc, n, err, msg);
+        rc = dde_hopf_line(&model_h, p, 2, 0.05, 10.0, 60, 1e-13, 2, v, w, d, &n, work, msg, sizeof msg);
+        check(rc == DDE_CHART_ERR_FULL, "a full seed buffer is reported", "rc=%d (%s)", rc, msg);
+        rc = dde_hopf_line(&model_h, p, 5, 0.05, 10.0, 60, 1e-13, 8, v, w, d, &n, work, msg, sizeof msg);
+        check(rc == DDE_HOPF_ERR_INPUT, "bad index refused", "rc=%d (%s)", rc, msg);
+    }
+    /* every curve of the (b, T) box and the region labels */
+    for (int box = 0; box < 2; ++box) {
+        const double p[3] = {1.0, 2.0, 1.0};
+        dde_chart_options o;
+        memset(&o, 0, sizeof o);
+        o.cont.ix = 1; o.cont.iy = 2;
+        o.cont.xlo = box == 0 ? 0.0 : 0.5; o.cont.xhi = 3.0; o.cont.ylo = 0.05; o.cont.yhi = 10.0;
+        o.cont.h0 = 0.01; o.cont.hmin = 1e-7; o.cont.hmax = 0.03; o.cont.tol = 1e-12; o.cont.maxit = 8;
+        o.lines = 5; o.grid = 60; o.seed_tol = 1e-13; o.dedup = 0.09; o.maxpts = 20000; o.seed_cap = 256;
+        const long cap = 100000;
+        double *buf = malloc(sizeof(double) * 3 * cap);
+        double *work = malloc(sizeof(double) * dde_hopf_chart_work_size(&model_h, &o));
+        double *lwork = malloc(sizeof(double) * dde_chart_label_work_size(&model_h));
+        long start[33];
+        int halves[64], nc = 0;
+        char *msgs = malloc(32 * DDE_CHART_MSGLEN);
+        int rc = dde_hopf_chart(&model_h, p, &o, cap, buf, buf + cap, buf + 2 * cap, 32, start, halves,
+                                msgs, &nc, work, msg, sizeof msg);
+        double err = 0;
+        for (int c = 0; c < nc; ++c)
+            for (long k = start[c] + 1; k + 1 < start[c + 1]; ++k) {
+                /* (end points are interpolated on the box edge) */
+                double b = buf[cap + k], T = buf[2 * cap + k], best = INFINITY;
+                for (int kk = 0; kk < 8; ++kk)
+                    best = fmin(best, fabs(T - hayes_T(1.0, b, kk)));
+                err = fmax(err, best);
+            }
+        check(rc == 0 && nc == 5 && err < 1e-9, box == 0 ? "Hopf curves of a box (closed form)"
+                                                         : "Hopf curves of a smaller box",
+              "rc=%d %d curves, err %.1e (%s)", rc, nc, err, msg);
+        enum { NX = 40, NY = 40 };
+        double gx[NX], gy[NY], *cnt = malloc(sizeof(double) * NX * NY);
+        for (int i = 0; i < NX; ++i)
+            gx[i] = o.cont.xlo + (3.0 - o.cont.xlo) * i / (NX - 1);
+        for (int j = 0; j < NY; ++j)
+            gy[j] = 0.05 + 9.95 * j / (NY - 1);
+        rc = dde_chart_label(&model_h, p, 1, 2, buf + cap, buf + 2 * cap, buf, start, nc, gx, NX, gy, NY,
+                             -1, cnt, lwork, msg, sizeof msg);
+        if (box == 1) {
+            check(rc == DDE_CHART_NEED_REF, "labels ask for a reference count", "rc=%d (%s)", rc, msg);
+            rc = dde_chart_label(&model_h, p, 1, 2, buf + cap, buf + 2 * cap, buf, start, nc, gx, NX, gy,
+                                 NY, 0, cnt, lwork, msg, sizeof msg);
+        }
+        int bad = 0;
+        for (int j = 0; j < NY; ++j)
+            for (int i = 0; i < NX; ++i) {
+                int want = 0;
+                if (gx[i] > 1.0)
+                    for (int kk = 0; kk < 10; ++kk)
+                        want += 2 * (hayes_T(1.0, gx[i], kk) < gy[j]);
+                bad += cnt[j * NX + i] != want;
+            }
+        check(rc == 0 && bad == 0, "exact region labels", "rc=%d, %d of %d cells differ (%s)", rc, bad,
+              NX * NY, msg);
+        free(buf); free(work); free(lwork); free(msgs); free(cnt);
+    }
+}
+
+/* the default path (J kept across rejected attempts; no delayed lookups
+ * when df/dud vanishes identically) against the reference path */
+static int same_result(const dde_result *a, const dde_result *b)
+{
+    if (a->status != b->status || a->nsteps != b->nsteps || a->nreject != b->nreject
+        || a->nout != b->nout)
+        return 0;
+    for (long k = 0; k < a->nout * a->n; ++k)
+        if (a->yout[k] != b->yout[k])
+            return 0;
+    return 1;
+}
+
+static void test_reuse(void)
+{
+    const int methods[2] = {dde_method_lookup("rodas4"), dde_method_lookup("dopri5")};
+    double p[L_NP];
+    const double x0[] = {0.0, 0.0, 0.0}, atol[] = {1e-9, 1e-9, 1e-9};
+    dde_history_spec hs = hist_const(x0);
+    for (int mi = 0; mi < 2; ++mi) {
+        const char *name = dde_method_name(methods[mi]);
+        for (int gain = 0; gain < 2; ++gain) {
+            dde_result a, b;
+            dde_options o = opts(methods[mi], 1e-6, atol);
+            memcpy(p, lugre_p, sizeof p);
+            p[L_KD] = gain ? 0.2 : 0.0;
+            memset(&a, 0, sizeof a);
+            memset(&b, 0, sizeof b);
+            dde_solve(&model_l, p, 0.0, 20.0, &hs, &o, &a);
+            o.reference = 1;
+            dde_solve(&model_l, p, 0.0, 20.0, &hs, &o, &b);
+            char lbl[80];
+            snprintf(lbl, sizeof lbl, "[%s] kd=%g same as the reference path", name, p[L_KD]);
+            int njev_ok = mi == 1 ? a.njev == 0 && b.njev == 0
+                                  : b.njev == b.nsteps + b.nreject && a.njev == a.nsteps;
+            check(a.status == DDE_OK && same_result(&a, &b) && a.nfev == b.nfev && njev_ok, lbl,
+                  "steps=%ld rej=%ld njev %ld vs %ld (reference), nlu %ld vs %ld", a.nsteps,
+                  a.nreject, a.njev, b.njev, a.nlu, b.nlu);
+            dde_result_free(&a);
+            dde_result_free(&b);
+        }
+    }
+    /* the probe: a delayed block zero only at the initial data is not taken as zero */
+    {
+        dde_stepper s;
+        dde_history hh;
+        double ud[3], dud[3], scratch[3 * 2 + 9], pp[L_NP];
+        long cur[1] = {0};
+        memcpy(pp, lugre_p, sizeof pp);
+        memset(&s, 0, sizeof s);
+        memset(&hh, 0, sizeof hh);
+        dde_history_init(&hh, 3, 0.0, pp[L_TAU], &hs);
+        s.model = &model_l; s.p = pp; s.n = 3; s.nd = 1; s.tau = &pp[L_TAU]; s.hist = &hh;
+        s.cursor = cur; s.ud = ud; s.dud = dud;
+        int with = dde_stepper_probe_no_delay(&s, 0.0, 1.0, x0, scratch);
+        pp[L_KD] = 0.0;
+        int without = dde_stepper_probe_no_delay(&s, 0.0, 1.0, x0, scratch);
+        dde_history_free(&hh);
+        check(with == 0 && without == 1, "probe of an identically zero df/dud",
+              "kd=0.2 -> %d, kd=0 -> %d", with, without);
+    }
 }
 
 int main(int argc, char **argv)
@@ -956,6 +1179,10 @@ int main(int argc, char **argv)
     }
     if (only == NULL || strcmp(only, "rodas4") == 0)
         test_stiff();
+    if (only == NULL) {
+        test_reuse();
+        test_chart();
+    }
     printf("%d/%d checks passed\n", g_checks - g_fail, g_checks);
     return g_fail == 0 ? 0 : 1;
 }
