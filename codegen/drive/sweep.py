@@ -968,12 +968,73 @@ def _continue_point(m: DDEModel, vals: dict, history, *, t_settle: float, t_max:
         prev = a
 
 
+def _segment_count(segments, n: int, parallel: bool) -> int:
+    if segments is None:
+        return 1 if not parallel else max(1, min(n, max(4, round(n / 25))))
+    if not isinstance(segments, int) or isinstance(segments, bool) or not 1 <= segments <= n:
+        raise ValueError(f"segments must be an integer in [1, {n}] (the number of values), got {segments!r}")
+    return segments
+
+
+def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: list[str], nseg: int,
+                  workers: int, opts: dict) -> list[list[dict]]:
+    """Both directions as coarse chains through the segment starts plus segments (see bifurcation_sweep)."""
+    from .equilibrium import equilibrium
+
+    n = len(all_vals)
+    starts = [round(k * n / nseg) for k in range(nseg)] + [n]
+    rows = {d: [None] * n for d in dirs}
+
+    def order(d: str) -> list[int]:
+        return list(range(n)) if d == "up" else list(range(n - 1, -1, -1))
+
+    def chain(d: str, positions: range, hist) -> None:
+        """Sequential continuation over order(d)[positions], from hist (None: equilibrium + perturb)."""
+        idx = order(d)
+        for pos in positions:
+            j = idx[pos]
+            if hist is None:
+                hist = equilibrium(m, all_vals[j]) + pert
+            res, hist = _continue_point(m, all_vals[j], hist, **opts)
+            rows[d][j] = res
+
+    def coarse(d: str, submit) -> None:
+        idx = order(d)
+        hist = None
+        for k in range(nseg):
+            j = idx[starts[k]]
+            if hist is None:
+                hist = equilibrium(m, all_vals[j]) + pert
+            res, hist = _continue_point(m, all_vals[j], hist, **opts)
+            rows[d][j] = res
+            submit(chain, d, range(starts[k] + 1, starts[k + 1]), hist)
+
+    if workers == 1:
+        for d in dirs:
+            coarse(d, lambda fn, *a: fn(*a))
+    else:
+        with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="bifurcation") as pool:
+            futures = []
+
+            def submit(fn, *a):
+                futures.append(pool.submit(fn, *a))
+
+            heads = [pool.submit(coarse, d, submit) for d in dirs]
+            for f in heads:
+                f.result()
+            # every segment has been submitted once the coarse chains are done
+            for f in list(futures):
+                f.result()
+    return [rows[d] for d in dirs]
+
+
 def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None, vary: str,
                       values: Sequence[float], *, direction: str = "both", t_settle: float = 50.0,
                       t_max: float = 1000.0, window: float = 20.0, tol: float = 1e-2,
                       amp_tol: float = 1e-6, perturb: Mapping[str, float] | None = None,
                       rtol: float = 1e-6, atol: float = 1e-9, method: str = "auto",
-                      dt_eval: float = 0.01, parallel: bool = True) -> xarray.Dataset:
+                      dt_eval: float = 0.01, parallel: bool = True,
+                      segments: int | None = None, workers: int = 2) -> xarray.Dataset:
     """Continuation of the attractor in one parameter, sweeping up and down (hysteresis).
 
     Each direction starts at its first value (the lowest for ``up``, the
@@ -989,9 +1050,23 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     are at most ``amp_tol`` (an equilibrium), or when the next window would
     exceed ``t_max`` (then ``capped`` is True).  The measures are those of the
     last window.  A failed integration records its status (measures NaN) and
-    the next point restarts from the equilibrium plus ``perturb``.  The
-    directions are independent and run concurrently on two threads when
-    ``parallel``; results do not depend on it.
+    the next point restarts from the equilibrium plus ``perturb``.
+
+    Parallel work: each direction is split into ``segments`` runs of
+    consecutive values.  A coarse pass continues each direction through the
+    first value of every segment (each from the previous segment's first
+    value, by the same rules); segment ``k`` then continues from the coarse
+    state at its first value through the rest of its values, exactly as the
+    sequential sweep does.  The coarse chains and the segments run on
+    ``workers`` threads (a segment starts as soon as its coarse state is
+    known; the extension releases the GIL).  With one segment per direction
+    this is the sequential sweep.  With more, a point whose continuation
+    starts a segment continues from a state further away in the parameter:
+    where the attractor is unique the measures agree with the sequential
+    sweep to the convergence tolerance ``tol``; where two attractors
+    coexist the coarse chain stays on the branch it continues (as the
+    sequential sweep does), so the hysteresis loop is the same.  Results
+    depend on ``segments`` only, never on ``parallel`` or ``workers``.
 
     Parameters
     ----------
@@ -1017,7 +1092,12 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     dt_eval : float
         Sample spacing over the measured window and of the history samples.
     parallel : bool
-        Run the two directions on two threads.
+        Run on ``workers`` threads (else one after the other).
+    segments : int, optional
+        Segments per direction (>= 1, at most the number of values).  Default:
+        one when not ``parallel``, else about one per 25 values (at least 4).
+    workers : int
+        Threads when ``parallel`` (>= 1).
 
     Returns
     -------
@@ -1033,7 +1113,6 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         ``vary``, ``param_<name>`` of the fixed parameters, ``settings``
         (JSON), ``codegen_version``.
     """
-    from .equilibrium import equilibrium
     xr = _import_xarray()
     m = _as_model(model)
     base = dict(params or {})
@@ -1070,23 +1149,10 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     opts = dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol, amp_tol=amp_tol,
                 rtol=float(rtol), atol=float(atol), method=method, dt_eval=dt_eval, dt_hist=dt_eval)
 
-    def sweep_one(d: str) -> list[dict]:
-        order = range(len(vs)) if d == "up" else range(len(vs) - 1, -1, -1)
-        rows: dict[int, dict] = {}
-        hist = None
-        for j in order:
-            vals = all_vals[j]
-            if hist is None:
-                hist = equilibrium(m, vals) + pert
-            res, hist = _continue_point(m, vals, hist, **opts)
-            rows[j] = res
-        return [rows[j] for j in range(len(vs))]
-
-    if parallel and len(dirs) > 1:
-        with ThreadPoolExecutor(max_workers=len(dirs), thread_name_prefix="bifurcation") as pool:
-            rows = list(pool.map(sweep_one, dirs))
-    else:
-        rows = [sweep_one(d) for d in dirs]
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    nseg = _segment_count(segments, len(vs), bool(parallel))
+    rows = _run_segments(m, all_vals, pert, dirs, nseg, workers if parallel else 1, opts)
     names = ["ptp_x", "max_abs_v", "stick_fraction", "period", "capped", "t_used", "status"]
     data = {}
     for k in names:
