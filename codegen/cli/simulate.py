@@ -1,0 +1,97 @@
+"""``python -m codegen simulate``: integrate from the equilibrium plus a perturbation."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from ..simulate.equilibrium import equilibrium
+from ..simulate.integrate import METHODS, integrate
+from ..simulate.measures import late_peak_to_peak
+from .common import add_model_options, check_output_file, model_from_args, perturbation
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m codegen simulate",
+                                 description="integrate a model from its equilibrium plus a perturbation")
+    add_model_options(ap)
+    ap.add_argument("--perturb", action="append", metavar="STATE=DELTA",
+                    help="added to the equilibrium for the constant initial past")
+    ap.add_argument("--t-end", type=float, default=1000.0)
+    ap.add_argument("--rtol", type=float, default=1e-6)
+    ap.add_argument("--atol", type=float, default=1e-9)
+    ap.add_argument("--method", default="auto", choices=METHODS)
+    ap.add_argument("--window", type=float, default=100.0, help="time window for late_peak_to_peak")
+    ap.add_argument("--json", action="store_true", help="print a JSON summary")
+    ap.add_argument("--out", help="write the trajectory (accepted steps) as CSV")
+    ap.add_argument("--plot", help="write a time history and phase portrait (PNG/PDF)")
+    args = ap.parse_args(argv)
+    if not (math.isfinite(args.t_end) and args.t_end > 0):
+        raise ValueError(f"--t-end must be > 0, got {args.t_end}")
+    if not (math.isfinite(args.window) and args.window > 0):
+        raise ValueError(f"--window must be > 0, got {args.window}")
+    model, params = model_from_args(args)
+    offsets = perturbation(model, args.perturb)
+    for flag in ("out", "plot"):
+        if getattr(args, flag):
+            check_output_file(getattr(args, flag), f"--{flag}")
+    vals = model.resolve(params)
+    ue = equilibrium(model, vals)
+    u0 = ue + offsets
+    t0 = time.perf_counter()
+    r = integrate(model, vals, (0.0, args.t_end), u0, method=args.method, rtol=args.rtol,
+                  atol=args.atol, dense_output=True)
+    wall = time.perf_counter() - t0
+    ptp = late_peak_to_peak(r.sol, r.t_final, args.window, model.states) if r.sol is not None \
+        and len(r.sol.t) else {}
+    if args.out:
+        header = ",".join(["t", *model.states])
+        np.savetxt(args.out, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
+    if args.plot:
+        _plot(args.plot, r, model, ptp)
+    summary = {"model": model.name, "params": vals, "method": r.method, "status": r.status,
+               "status_name": r.status_name, "message": r.message, "success": r.success,
+               "nsteps": r.nsteps, "nreject": r.nreject, "nfev": r.nfev, "njev": r.njev, "nlu": r.nlu,
+               "t_final": r.t_final, "equilibrium": dict(zip(model.states, ue.tolist())),
+               "final_state": dict(zip(model.states, r.y_final.tolist())),
+               "late_peak_to_peak": ptp, "window": args.window, "wall_time_s": wall}
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        print(f"{model.name}: {r.message}; method {r.method}, {r.nsteps} steps "
+              f"({r.nreject} rejected) in {wall * 1e3:.1f} ms")
+        print("final state: " + ", ".join(f"{s}={v:.6g}" for s, v in summary["final_state"].items()))
+        print(f"peak-to-peak over the last {args.window:g}: "
+              + ", ".join(f"{s}={v:.6g}" for s, v in ptp.items()))
+    return 0 if r.success else 1
+
+
+def _plot(path: str, r, model, ptp) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    a1.plot(r.t, r.y[0], lw=0.8)
+    a1.set_xlabel("time t (non-dimensional)")
+    a1.set_ylabel(f"{model.states[0]} (non-dimensional)")
+    if model.n > 1:
+        a2.plot(r.y[0], r.y[1], lw=0.6)
+        a2.set_xlabel(model.states[0])
+        a2.set_ylabel(model.states[1])
+    a2.set_title("phase portrait")
+    fig.suptitle(f"{model.name}: {r.message}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
