@@ -88,9 +88,31 @@ def _reference_count(ext, m: DDEModel, vals: dict) -> int:
     return int(count_unstable(m, vals))
 
 
+def _compiled_labels(ext, m: DDEModel, vals: dict, ix: int, iy: int, curves: list[HopfCurve],
+                     gx: np.ndarray, gy: np.ndarray) -> np.ndarray:
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    n = [0]
+    for c in curves:
+        n.append(n[-1] + len(c.x))
+    cat = [np.ascontiguousarray(np.concatenate([getattr(c, k) for c in curves]) if curves else np.zeros(0))
+           for k in ("x", "y", "omega")]
+    args = (m.name, p, ix, iy, *cat, n, gx, gy)
+    r = ext.chart_label(*args, -1)
+    if r["status"] == _NEED_REF:
+        corner = {m.param_names[ix]: float(gx[0]), m.param_names[iy]: float(gy[0])}
+        ref = count_unstable(m, dict(vals, **corner))
+        r = ext.chart_label(*args, int(ref))
+    if r["status"] != 0:
+        raise RuntimeError(f"region labels: {r['message']}")
+    return np.frombuffer(r["counts"]).reshape(len(gy), len(gx)).copy()
+
+
+_NEED_REF = -43  # DDE_CHART_NEED_REF (csrc/dde_chart.h)
+
+
 def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = None,
                     x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
-                    labels: int = 20, **kw) -> StabilityChart:
+                    labels: int = 20, engine: str = "compiled", **kw) -> StabilityChart:
     """Hopf curves (continuation) and region labels: the number of unstable roots on a grid.
 
     Labels are exact counts, not samples of a brute-force spectrum: along each
@@ -101,9 +123,31 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     the sign of ``Re dlam/dx``).
     Real roots crossing at ``lam = 0`` are not tracked (they do not occur at a
     sliding equilibrium of the friction oscillator, where ``D(0) != 0``).
+
+    With ``engine="compiled"`` (the default) curves and labels are two C
+    calls (``dde_hopf_chart``, ``dde_chart_label``), and the reference count
+    is computed once per region of the left column ``x = lo``, not once per
+    row: the Hopf points along that column (:func:`hopf_points`) split it
+    into regions; a region's count is exact from the roots of ``P`` where
+    the delayed term vanishes, else carried by ``±2`` across the Hopf point
+    below it, and the one pseudospectral count needed (at ``(x lo, y lo)``,
+    only when the delayed term does not vanish there) is computed once.
+    ``engine="python"`` is the reference implementation (a count per row);
+    both give the same labels.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+    params : mapping, optional
+    x, y : (name, lo, hi)
+    labels : int
+        Grid points per axis (>= 2).
+    engine : {"compiled", "python"}
+    **kw
+        Passed to :func:`hopf_curves`.
     """
     m = as_model(model)
-    curves = hopf_curves(m, params, x, y, **kw)
+    curves = hopf_curves(m, params, x, y, engine=engine, **kw)
     if not isinstance(labels, int) or labels < 2:
         raise ValueError(f"labels must be an integer >= 2, got {labels!r}")
     vals = m.resolve(params, scope="equilibrium")
@@ -112,6 +156,9 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     iy = m.param_names.index(y[0])
     gx = np.linspace(float(x[1]), float(x[2]), labels)
     gy = np.linspace(float(y[1]), float(y[2]), labels)
+    if engine == "compiled":
+        cnt = _compiled_labels(ext, m, vals, ix, iy, curves, gx, gy)
+        return StabilityChart(x[0], y[0], curves, gx, gy, cnt)
     cnt = np.zeros((labels, labels))
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     for j, yv in enumerate(gy):

@@ -31,7 +31,7 @@ from .charfun import (
     pq_coefficients,
     resolve_ranges,
 )
-from .hopf import hopf_points
+from .hopf import check_engine, hopf_points
 
 __all__ = ["delay_switches", "gain_delay_curves", "hopf_curves"]
 
@@ -126,7 +126,7 @@ def _near(curves: list[HopfCurve], x: float, y: float, Lx: float, Ly: float, tol
 def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None,
                 x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
                 lines: int = 5, h: float = 0.01, hmax: float = 0.03, tol: float = 1e-12,
-                maxpts: int = 20000) -> list[HopfCurve]:
+                maxpts: int = 20000, engine: str = "compiled") -> list[HopfCurve]:
     """Hopf curves in the plane of two parameters, by pseudo-arclength continuation in C.
 
     Seeds are the Hopf points (:func:`hopf_points`) on ``lines`` lines of each
@@ -135,6 +135,27 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     or its frequency reaches 0.  A branch that leaves and re-enters the box is
     found again from the seeds where it re-enters.  Curves lying wholly between
     two seed lines (small closed loops) can be missed; raise ``lines``.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+    params : mapping, optional
+        The other parameters.
+    x, y : (name, lo, hi)
+        The plane and the box.
+    lines : int
+        Seed lines per direction (>= 2), the box edges included.
+    h, hmax : float
+        First and largest arclength step (box scaled to the unit square).
+    tol : float
+        Corrector tolerance (scaled units).
+    maxpts : int
+        Points per half curve.
+    engine : {"compiled", "python"}
+        ``"compiled"``: seeding, deduplication and continuation in one C call
+        (``dde_hopf_chart``); ``"python"``: the reference implementation (seeds
+        by :func:`hopf_points` with ``engine="python"``, one C continuation per
+        half curve).  Both give the same curves, point for point.
 
     Returns
     -------
@@ -153,15 +174,33 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     ylo, yhi = check_range(y[1], y[2], "y range")
     if not isinstance(lines, int) or lines < 2:
         raise ValueError(f"lines must be an integer >= 2, got {lines!r}")
+    if not isinstance(maxpts, int) or maxpts < 2:
+        raise ValueError(f"maxpts must be an integer >= 2, got {maxpts!r}")
+    for name, v in (("h", h), ("hmax", hmax), ("tol", tol)):
+        if not (isinstance(v, float | int) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a positive number, got {v!r}")
+    if hmax < h:
+        raise ValueError(f"hmax must be >= h, got hmax={hmax!r} < h={h!r}")
+    check_engine(engine)
     vals = resolve_ranges(m, params, {x[0]: (xlo, xhi), y[0]: (ylo, yhi)})
     ext = extension_for_model(m.name)
+    if engine == "compiled":
+        p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+        r = ext.hopf_chart(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), (float(h), 1e-7, float(hmax)),
+                           float(tol), 8, lines, 60, 1e-13, 3 * float(hmax), maxpts)
+        if r["status"] != 0:
+            raise RuntimeError(f"Hopf curves in ({x[0]}, {y[0]}): {r['message']}")
+        W, X, Y = (np.frombuffer(r[k]).copy() for k in ("omega", "x", "y"))
+        st = r["start"]
+        return [HopfCurve(x[0], y[0], X[a:b], Y[a:b], W[a:b], msg)
+                for a, b, msg in zip(st[:-1], st[1:], r["messages"])]
     Lx, Ly = xhi - xlo, yhi - ylo
     seeds: list[tuple[float, float, float]] = []
     for xv in np.linspace(xlo, xhi, lines):
-        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=60):
+        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=60, engine="python"):
             seeds.append((xv, hp.value, hp.omega))
     for yv in np.linspace(ylo, yhi, lines):
-        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=60):
+        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=60, engine="python"):
             seeds.append((hp.value, yv, hp.omega))
     curves: list[HopfCurve] = []
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)

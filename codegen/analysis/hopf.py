@@ -32,9 +32,16 @@ __all__ = ["hopf_points"]
 
 # -- Hopf points along one parameter -----------------------------------------
 
+def check_engine(engine) -> str:
+    """``"compiled"`` (one C call) or ``"python"`` (the reference implementation, same method)."""
+    if engine not in ("compiled", "python"):
+        raise ValueError(f"engine must be 'compiled' or 'python', got {engine!r}")
+    return engine
+
+
 def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None,
                 vary: str = "v_b", bounds: Sequence[float] = (0.05, 3.0), *,
-                grid: int = 400, tol: float = 1e-13) -> list[HopfPoint]:
+                grid: int = 400, tol: float = 1e-13, engine: str = "compiled") -> list[HopfPoint]:
     """All Hopf points of the equilibrium as ``vary`` runs over ``bounds``.
 
     Method (single delay, ``D = P + Q e^{-lam T}``): on a grid of the
@@ -63,6 +70,13 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     bounds : (lo, hi)
     grid : int
         Initial number of grid points (>= 8).
+    tol : float
+        Newton tolerance (relative steps in ``omega`` and the parameter).
+    engine : {"compiled", "python"}
+        ``"compiled"``: the whole search in one C call (``dde_hopf_line`` in
+        ``csrc/dde_chart.c``); ``"python"``: the reference implementation of
+        the same steps (NumPy sampling, one Newton call per bracket).  Both
+        give the same points.
 
     Returns
     -------
@@ -76,8 +90,19 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         raise ValueError(f"grid must be an integer >= 8, got {grid!r}")
     if len(m.delays) != 1:
         raise ValueError("hopf_points needs a model with one delay")
+    check_engine(engine)
+    if not (isinstance(tol, float | int) and math.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a positive number, got {tol!r}")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})
     ext = extension_for_model(m.name)
+    if engine == "compiled":
+        p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+        r = ext.hopf_line(m.name, p, iv, lo, hi, grid, float(tol))
+        if r["status"] != 0:
+            raise RuntimeError(f"Hopf points along {vary}: {r['message']}")
+        qs, ws, ds = (np.frombuffer(r[k]) for k in ("value", "omega", "re_dlam"))
+        return [HopfPoint(vary, float(q), float(w), "+" if d > 0 else "-", float(d),
+                          dict(vals, **{vary: float(q)})) for q, w, d in zip(qs, ws, ds)]
     p0 = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(m.delays[0])
 
