@@ -21,7 +21,7 @@ find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 # The integration core: no Python headers, testable from C alone.
 add_library(dde_core STATIC
   csrc/dde_solver.c csrc/dde_history.c csrc/dde_linalg.c csrc/dde_dopri5.c csrc/dde_rodas.c
-  csrc/dde_char.c csrc/dde_hopf.c csrc/dde_chart.c)
+  csrc/dde_char.c csrc/dde_hopf.c csrc/dde_chart.c csrc/dde_dense.c)
 target_include_directories(dde_core PUBLIC csrc)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(dde_core PRIVATE -Wall -Wextra)

@@ -61,6 +61,7 @@ PyObject *dde_py_char_eval(PyObject *self, PyObject *args);
 PyObject *dde_py_char_coef(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_newton(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args);
+PyObject *dde_py_dense_eval(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_line(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_chart(PyObject *self, PyObject *args);
 PyObject *dde_py_chart_label(PyObject *self, PyObject *args);

@@ -6,6 +6,8 @@
  */
 #include "dde_py_common.h"
 
+#include "dde_dense.h"
+
 #include <stdint.h>
 #include <string.h>
 
@@ -122,7 +124,7 @@ static PyObject *result_dict(const dde_result *r, int n, const char *extra_msg)
 }
 
 /* solve(name, p, t0, t1, hist, rtol, atol, first_step, max_step, max_steps,
- *       method, dense, disc_order, t_eval) -> dict
+ *       method, dense, disc_order, t_eval[, reference]) -> dict
  * hist: ("constant", u0) | ("samples", ts, us, dus) | ("callback", fn) */
 PyObject *dde_py_solve(PyObject *self, PyObject *args)
 {
@@ -131,10 +133,10 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     PyObject *op, *ohist, *oatol, *oteval;
     double t0, t1, rtol, first_step, max_step;
     long max_steps;
-    int dense, disc_order;
-    if (!PyArg_ParseTuple(args, "sOddOdOddlsiiO", &name, &op, &t0, &t1, &ohist, &rtol, &oatol,
+    int dense, disc_order, reference = 0;
+    if (!PyArg_ParseTuple(args, "sOddOdOddlsiiO|p", &name, &op, &t0, &t1, &ohist, &rtol, &oatol,
                           &first_step, &max_step, &max_steps, &method_name, &dense, &disc_order,
-                          &oteval))
+                          &oteval, &reference))
         return NULL;
     const dde_model *m = dde_py_model_or_raise(name);
     if (m == NULL)
@@ -222,6 +224,7 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     opt.method = method;
     opt.dense = dense;
     opt.disc_order = disc_order;
+    opt.reference = reference;
     opt.n_eval = have_teval ? (long)(bteval.len / (Py_ssize_t)sizeof(double)) : 0;
     opt.t_eval = have_teval ? (const double *)bteval.buf : NULL;
     if (have_teval && opt.n_eval == 0) {
@@ -272,5 +275,59 @@ PyObject *dde_py_methods(PyObject *self, PyObject *noargs)
         }
         Py_DECREF(order);
     }
+    return out;
+}
+
+/* dense_eval(n, ncoef, piece_t, piece_h, piece_c, ts) -> (y bytes, dy bytes), each n*len(ts) */
+PyObject *dde_py_dense_eval(PyObject *self, PyObject *args)
+{
+    (void)self;
+    int n, ncoef;
+    PyObject *opt, *oph, *opc, *ots;
+    if (!PyArg_ParseTuple(args, "iiOOOO", &n, &ncoef, &opt, &oph, &opc, &ots))
+        return NULL;
+    if (n < 1 || ncoef < 1 || ncoef > 64) {
+        PyErr_Format(PyExc_ValueError, "n must be >= 1 and ncoef in [1, 64], got %d, %d", n, ncoef);
+        return NULL;
+    }
+    Py_buffer bt, bh, bc, bs;
+    if (dde_py_get_doubles(opt, &bt, -1, "piece_t") != 0)
+        return NULL;
+    Py_ssize_t np = bt.len / (Py_ssize_t)sizeof(double);
+    PyObject *out = NULL;
+    if (np < 1) {
+        PyErr_SetString(PyExc_ValueError, "the dense solution is empty");
+        PyBuffer_Release(&bt);
+        return NULL;
+    }
+    if (dde_py_get_doubles(oph, &bh, np, "piece_h") != 0) {
+        PyBuffer_Release(&bt);
+        return NULL;
+    }
+    if (dde_py_get_doubles(opc, &bc, np * ncoef * n, "piece_c") != 0) {
+        PyBuffer_Release(&bt); PyBuffer_Release(&bh);
+        return NULL;
+    }
+    if (dde_py_get_doubles(ots, &bs, -1, "t") != 0) {
+        PyBuffer_Release(&bt); PyBuffer_Release(&bh); PyBuffer_Release(&bc);
+        return NULL;
+    }
+    Py_ssize_t nt = bs.len / (Py_ssize_t)sizeof(double);
+    PyObject *y = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)n * nt * (Py_ssize_t)sizeof(double));
+    PyObject *dy = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)n * nt * (Py_ssize_t)sizeof(double));
+    if (y != NULL && dy != NULL) {
+        double *yp = (double *)PyBytes_AS_STRING(y), *dyp = (double *)PyBytes_AS_STRING(dy);
+        int rc;
+        Py_BEGIN_ALLOW_THREADS
+        rc = dde_dense_eval(n, ncoef, (long)np, (const double *)bt.buf, (const double *)bh.buf,
+                            (const double *)bc.buf, (long)nt, (const double *)bs.buf, yp, dyp);
+        Py_END_ALLOW_THREADS
+        if (rc != 0)
+            PyErr_SetString(PyExc_ValueError, "invalid dense solution");
+        else
+            out = Py_BuildValue("(OO)", y, dy);
+    }
+    Py_XDECREF(y); Py_XDECREF(dy);
+    PyBuffer_Release(&bt); PyBuffer_Release(&bh); PyBuffer_Release(&bc); PyBuffer_Release(&bs);
     return out;
 }

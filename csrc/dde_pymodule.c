@@ -24,6 +24,8 @@ static PyMethodDef module_methods[] = {
      "kernel(name, role, t, u, ud, p) -> bytes: evaluate rhs, jac_u or jac_ud."},
     {"solve", dde_py_solve, METH_VARARGS, "Integrate a DDE (see codegen.simulate.integrate)."},
     {"methods", dde_py_methods, METH_NOARGS, "Integration methods: {name: order}."},
+    {"dense_eval", dde_py_dense_eval, METH_VARARGS,
+     "dense_eval(n, ncoef, piece_t, piece_h, piece_c, t) -> (values, derivatives) as bytes."},
     {"char_eval", dde_py_char_eval, METH_VARARGS,
      "char_eval(name, p, lam, with_dp) -> (D, dD/dlam, dD/dp or None)."},
     {"mms", dde_py_mms, METH_VARARGS, "mms(name, p, omega) -> (Re/Im alpha per parameter..., Re beta, Im beta)."},

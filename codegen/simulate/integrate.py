@@ -45,7 +45,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               method: str = "auto", rtol: float = 1e-6, atol: float | Sequence[float] = 1e-9,
               t_eval: Sequence[float] | None = None, max_step: float = math.inf,
               first_step: float | None = None, max_steps: int = 10_000_000,
-              dense_output: bool = False, disc_order: int | None = None) -> DDEResult:
+              dense_output: bool = False, disc_order: int | None = None,
+              shortcuts: bool = True) -> DDEResult:
     """Integrate a compiled DDE model.
 
     Parameters
@@ -86,6 +87,13 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     disc_order : int, optional
         Track the initial discontinuity at ``t0 + sum m_k T_k`` for
         ``sum m_k <= disc_order`` (default: the method's order).
+    shortcuts : bool
+        ``True`` (default): a retry after a rejected ``rodas4`` attempt reuses
+        the Jacobian (and ``f_t``) of the same ``(t, y)``, and the delayed
+        states are not looked up when ``df/dud`` vanishes identically (e.g.
+        zero feedback gain).  ``False``: the reference path (a Jacobian per
+        attempt, every lookup).  Results are the same; only ``njev``, ``nlu``
+        and the time differ.
 
     Returns
     -------
@@ -123,6 +131,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not isinstance(shortcuts, bool | np.bool_):
+        raise ValueError(f"shortcuts must be True or False, got {shortcuts!r}")
     if disc_order is None:
         disc = -1
     elif isinstance(disc_order, (int, np.integer)) and 0 <= disc_order <= 64:
@@ -146,7 +156,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
             hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
         method = _auto_method(ext, m.name, p, np.ascontiguousarray(u0, dtype=float), len(m.delays), n)
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
-                  int(bool(dense_output)), disc, te)
+                  int(bool(dense_output)), disc, te, not shortcuts)
     tout = np.frombuffer(r["t"], dtype=float).copy()
     yout = np.frombuffer(r["y"], dtype=float).reshape(len(tout), n).T.copy()
     sol = None

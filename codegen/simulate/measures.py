@@ -6,7 +6,9 @@ import math
 
 import numpy as np
 
-__all__ = ["dense_eval", "late_peak_to_peak", "upward_period", "window_measures", "window_times"]
+from ..build.extension import load_extension
+
+__all__ = ["dense_eval", "dense_eval_python", "late_peak_to_peak", "upward_period", "window_measures", "window_times"]
 
 
 def upward_period(t: np.ndarray, x: np.ndarray) -> float:
@@ -45,7 +47,23 @@ def window_times(t0: float, t1: float, dt: float) -> np.ndarray:
 
 
 def dense_eval(sol, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Values and time derivatives (each shape (n, len(t))) of a dense solution."""
+    """Values and time derivatives (each shape (n, len(t))) of a dense solution.
+
+    Evaluated in C (``csrc/dde_dense.c``, without the GIL) by the same
+    arithmetic as :func:`dense_eval_python`, the reference.
+    """
+    tt = np.ascontiguousarray(t, dtype=float).ravel()
+    if len(sol.t) == 0:
+        raise ValueError("the dense solution is empty")
+    _, ncoef, n = sol.c.shape
+    y, dy = load_extension().dense_eval(n, ncoef, np.ascontiguousarray(sol.t, dtype=float),
+                                        np.ascontiguousarray(sol.h, dtype=float),
+                                        np.ascontiguousarray(sol.c, dtype=float), tt)
+    return np.frombuffer(y).reshape(n, len(tt)), np.frombuffer(dy).reshape(n, len(tt))
+
+
+def dense_eval_python(sol, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Values and time derivatives (each shape (n, len(t))) of a dense solution, in NumPy."""
     tt = np.clip(np.asarray(t, dtype=float), sol.t_min, sol.t_max)
     i = np.clip(np.searchsorted(sol.t, tt, side="right") - 1, 0, len(sol.t) - 1)
     theta = (tt - sol.t[i]) / sol.h[i]

@@ -83,40 +83,62 @@ def _segment_count(segments, n: int, parallel: bool) -> int:
     return segments
 
 
+def _agree(a: dict, b: dict, tol: float, amp_tol: float) -> bool:
+    """Two converged results at one point describe the same attractor (to the convergence tolerance)."""
+    if a["status"] != 0 or b["status"] != 0 or a["capped"] or b["capped"]:
+        return False
+    pa, pb = a["ptp_x"], b["ptp_x"]
+    return max(pa, pb) <= amp_tol or abs(pa - pb) <= 2 * tol * max(pa, pb)
+
+
 def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: list[str], nseg: int,
                   workers: int, opts: dict) -> list[list[dict]]:
-    """Both directions as coarse chains through the segment starts plus segments (see bifurcation_sweep)."""
+    """Coarse chains through the segment starts, the segments, the junction check (see bifurcation_sweep)."""
     n = len(all_vals)
     starts = [round(k * n / nseg) for k in range(nseg)] + [n]
     rows = {d: [None] * n for d in dirs}
+    final = {d: [None] * nseg for d in dirs}   # history at the end of each segment
 
     def order(d: str) -> list[int]:
         return list(range(n)) if d == "up" else list(range(n - 1, -1, -1))
 
-    def chain(d: str, positions: range, hist) -> None:
-        """Sequential continuation over order(d)[positions], from hist (None: equilibrium + perturb)."""
+    def point(d: str, j: int, hist):
+        if hist is None:
+            hist = equilibrium(m, all_vals[j]) + pert
+        return _continue_point(m, all_vals[j], hist, **opts)
+
+    def segment(d: str, k: int, hist) -> None:
         idx = order(d)
-        for pos in positions:
-            j = idx[pos]
-            if hist is None:
-                hist = equilibrium(m, all_vals[j]) + pert
-            res, hist = _continue_point(m, all_vals[j], hist, **opts)
-            rows[d][j] = res
+        for pos in range(starts[k] + 1, starts[k + 1]):
+            rows[d][idx[pos]], hist = point(d, idx[pos], hist)
+        final[d][k] = hist
 
     def coarse(d: str, submit) -> None:
         idx = order(d)
         hist = None
         for k in range(nseg):
-            j = idx[starts[k]]
-            if hist is None:
-                hist = equilibrium(m, all_vals[j]) + pert
-            res, hist = _continue_point(m, all_vals[j], hist, **opts)
-            rows[d][j] = res
-            submit(chain, d, range(starts[k] + 1, starts[k + 1]), hist)
+            rows[d][idx[starts[k]]], hist = point(d, idx[starts[k]], hist)
+            submit(segment, d, k, hist)
+
+    def junctions(d: str) -> None:
+        """Continue each segment's end into the next segment until it agrees with what is there."""
+        idx = order(d)
+        for k in range(1, nseg):
+            hist = final[d][k - 1]
+            for pos in range(starts[k], starts[k + 1]):
+                res, hist = point(d, idx[pos], hist)
+                same = _agree(res, rows[d][idx[pos]], opts["tol"], opts["amp_tol"])
+                rows[d][idx[pos]] = res
+                if same:
+                    break
+            else:
+                final[d][k] = hist
 
     if workers == 1:
         for d in dirs:
             coarse(d, lambda fn, *a: fn(*a))
+        for d in dirs:
+            junctions(d)
     else:
         with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="bifurcation") as pool:
             futures = []
@@ -127,8 +149,9 @@ def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: lis
             heads = [pool.submit(coarse, d, submit) for d in dirs]
             for f in heads:
                 f.result()
-            # every segment has been submitted once the coarse chains are done
-            for f in list(futures):
+            for f in list(futures):   # every segment is submitted once the coarse chains are done
+                f.result()
+            for f in [pool.submit(junctions, d) for d in dirs]:
                 f.result()
     return [rows[d] for d in dirs]
 
@@ -165,13 +188,17 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     sequential sweep does.  The coarse chains and the segments run on
     ``workers`` threads (a segment starts as soon as its coarse state is
     known; the extension releases the GIL).  With one segment per direction
-    this is the sequential sweep.  With more, a point that starts a segment
-    continues from a state further away in the parameter: where the
-    attractor is unique the measures agree with the sequential sweep to the
-    convergence tolerance ``tol``; where two attractors coexist the coarse
-    chain stays on the branch it continues (as the sequential sweep does),
-    so the hysteresis loop is the same.  Results depend on ``segments``
-    only, never on ``parallel`` or ``workers``.
+    this is the sequential sweep.  With more, each junction is then checked:
+    the end state of segment ``k - 1`` is continued into segment ``k``, point
+    after point, replacing its results, until a point agrees with the one
+    already there (both converged, amplitudes within ``2 tol``); only then
+    is the rest of segment ``k`` kept.  So each point either is what the
+    sequential sweep computes or follows a point where both chains sit on
+    the same attractor: where the attractor is unique the measures agree
+    with the sequential sweep to the convergence tolerance, and slow
+    transients near a bifurcation (capped points) and jumps between
+    coexisting attractors (hysteresis) are recomputed in sequence.  Results
+    depend on ``segments`` only, never on ``parallel`` or ``workers``.
 
     Parameters
     ----------
