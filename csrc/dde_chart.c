@@ -12,6 +12,7 @@
  * and deduplication), so the two agree to the Newton tolerance.
  */
 #include <complex.h>
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -80,24 +81,33 @@ static int real_roots_rec(int deg, const double *a, double *r)
         }
         if ((fu < 0) == (fv < 0))
             continue;
-        /* bisection to the last bit: the interval holds exactly one root */
-        for (int it = 0; it < 2200; ++it) {
-            double mid = 0.5 * (u + v);
-            if (mid <= u || mid >= v)
+        /* the interval holds exactly one simple root: Newton safeguarded by the
+         * bracket (bisection when a step leaves it), to the last bits */
+        double x = 0.5 * (u + v);
+        for (int it = 0; it < 200; ++it) {
+            double f = a[deg], df = 0;
+            for (int j = deg - 1; j >= 0; --j) {
+                df = df * x + f;
+                f = f * x + a[j];
+            }
+            if (f == 0)
                 break;
-            double fm = peval(deg, a, mid);
-            if (fm == 0) {
-                u = v = mid;
+            if ((f < 0) == (fu < 0))
+                u = x;
+            else
+                v = x;
+            double xn = df != 0 ? x - f / df : 0.5 * (u + v);
+            if (!(xn > u && xn < v))
+                xn = 0.5 * (u + v);
+            const int tiny = fabs(xn - x) <= 4 * DBL_EPSILON * fabs(x)
+                             || !(v - u > 4 * DBL_EPSILON * fmax(fabs(u), fabs(v)));
+            if (xn == x || tiny) {
+                x = xn;
                 break;
             }
-            if ((fm < 0) == (fu < 0)) {
-                u = mid;
-                fu = fm;
-            } else {
-                v = mid;
-            }
+            x = xn;
         }
-        r[nr++] = 0.5 * (u + v);
+        r[nr++] = x;
     }
     return nr;
 }

@@ -8,7 +8,8 @@ import numpy as np
 
 from ..build.extension import load_extension
 
-__all__ = ["dense_eval", "dense_eval_python", "late_peak_to_peak", "upward_period", "window_measures", "window_times"]
+__all__ = ["dense_eval", "dense_eval_python", "late_peak_to_peak", "upward_period", "window_measures",
+           "window_times"]
 
 
 def upward_period(t: np.ndarray, x: np.ndarray) -> float:
