@@ -209,11 +209,11 @@ class Run:
         return 1e6 * self.wall / self.steps if self.steps else math.nan
 
 
-def run_ours(method: str, p: dict, rtol: float, atol: float) -> dict:
+def run_ours(method: str, p: dict, rtol: float, atol: float, shortcuts: bool = True) -> dict:
     """``codegen.integrate``; the timing covers the whole call."""
     t0 = time.perf_counter()
     r = codegen.integrate(MODEL, p, (0.0, T_END), history(p), method=method, rtol=rtol,
-                          atol=atol, t_eval=T_EVAL, max_steps=MAX_STEPS)
+                          atol=atol, t_eval=T_EVAL, max_steps=MAX_STEPS, shortcuts=shortcuts)
     wall = time.perf_counter() - t0
     ok = r.success and r.y.shape[1] == len(T_EVAL)
     return dict(wall=wall, ok=ok, message=r.message, x=r.y[0] if ok else None,
@@ -767,6 +767,62 @@ def print_run(r: Run) -> None:
           + (f"  {r.message}" if not r.ok and r.message else ""), flush=True)
 
 
+def report_reuse(refs: dict, repeats: int, threshold: float) -> list[dict]:
+    """Before/after of the Jacobian reuse and the skipped delayed lookups, in the same run.
+
+    ``before`` is ``integrate(..., shortcuts=False)`` (a Jacobian and LU per
+    attempt, every delayed lookup), ``after`` the default.  Both must give
+    identical states; at matched accuracy (the cheapest rtol of the ladder with
+    amplitude error below ``threshold``, the same for both since the results
+    are identical) it prints the Jacobian evaluations, wall times and the
+    estimated share of time in kernels + LU (per-call costs from the C harness).
+    """
+    print("\nJacobian reuse across rejected attempts, delayed lookups skipped when df/dud = 0 (rodas4)")
+    print(f"  {'case':<4} {'sigma0':<7} {'rtol':<7} {'same':>5} {'steps':>7} {'rej':>6} {'njev before':>12} "
+          f"{'njev after':>11} {'ratio':>6} {'wall before':>12} {'wall after':>11} {'k+LU before':>12} "
+          f"{'k+LU after':>11}")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        harness = CHarness(Path(tmp))
+        for case in CASES:
+            for s0 in SIGMA0:
+                p, ref = parameters(case, s0), refs[case, s0]
+                for rtol in RTOL_LADDER:
+                    atol = atol_for(rtol, p)
+                    runs, xs = {}, {}
+                    for label, sc in (("before", False), ("after", True)):
+                        def fn(rt, at, _sc=sc, _p=p, _xs=xs):
+                            out = run_ours("rodas4", _p, rt, at, shortcuts=_sc)
+                            _xs[_sc] = out["x"]
+                            return out
+                        runs[label] = measure_run(fn, case, s0, "rodas4", rtol, atol, repeats, ref)
+                    b, a = runs["before"], runs["after"]
+                    if not (a.ok and b.ok) or a.amp_err >= threshold:
+                        continue
+                    same = bool(np.array_equal(xs[False], xs[True]))
+                    share = {}
+                    if harness.exe is not None:
+                        fac = 1.0 / (0.25 * T_END / max(a.steps, 1))
+                        ns = harness.kernels(p, ref["y"], fac)
+                        if ns is not None:
+                            for label, r in runs.items():
+                                k = kernel_share(r, ns)
+                                share[label] = k["kernel_share"] + k["linalg_share"]
+                    row = dict(case=case, sigma0=s0, rtol=rtol, same=same, steps=a.steps, rejects=a.rejects,
+                               njev_before=b.njev, njev_after=a.njev, ratio=b.njev / max(a.njev, 1),
+                               wall_before=b.wall, wall_after=a.wall,
+                               share_before=share.get("before", math.nan),
+                               share_after=share.get("after", math.nan))
+                    rows.append(row)
+                    print(f"  {case:<4} {s0:<7.0e} {rtol:<7.0e} {str(same):>5} {a.steps:>7} {a.rejects:>6} "
+                          f"{b.njev:>12} {a.njev:>11} {row['ratio']:>6.2f} {b.wall:>12.4f} {a.wall:>11.4f} "
+                          f"{pct(row['share_before']):>12} {pct(row['share_after']):>11}", flush=True)
+                    break   # the matched-accuracy run only
+    print("  (k+LU: estimated share of the wall time in the generated kernels and the LU,"
+          " counts x per-call cost)")
+    return rows
+
+
 def main(argv=None) -> int:
     """Run the benchmark and print the tables; targets are reported, not asserted."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -782,6 +838,8 @@ def main(argv=None) -> int:
                     help="a ladder goes on past the threshold only while runs take "
                          "less than this many seconds (default 1)")
     ap.add_argument("--json", metavar="PATH", help="also write the results as JSON")
+    ap.add_argument("--reuse-only", action="store_true",
+                    help="only the before/after table of the Jacobian reuse (and its target)")
     args = ap.parse_args(argv)
     repeats = args.repeats or (1 if args.quick else 3)
     if repeats < 1 or args.jitc_repeats < 1:
@@ -823,6 +881,15 @@ def main(argv=None) -> int:
                   f"{fmt(ref['scatter']):>9} {ref['ncross']:>5} {ref['steps']:>8} "
                   f"{ref['wall']:>8.3f}", flush=True)
     print("  (scatter: relative spread of the individual periods in the window)")
+
+    reuse = report_reuse(refs, repeats, args.threshold)
+    stick = [r for r in reuse if r["case"] == "A"]
+    worst = min((r["ratio"] for r in stick), default=math.nan)
+    ok = bool(stick) and all(r["same"] for r in reuse) and worst >= 1.3
+    print(f"  {'PASS' if ok else 'FAIL'}  stick-slip (case A): Jacobian evaluations before / after at "
+          f"matched accuracy >= 1.3x at every sigma0, identical results: worst {worst:.2f}x")
+    if args.reuse_only:
+        return 0
 
     print("\nCross-check: dopri5 at the reference tolerances, sigma0 = 1e3")
     checks = []

@@ -95,8 +95,8 @@ def main() -> None:
     ]
     rows, results = [], {}
     for name, target, fn, base in cases:
-        new, t_new = timed(lambda: fn("compiled"), args.repeats)
-        old, t_old = timed(lambda: fn("python"), ref_repeats)
+        new, t_new = timed(lambda f=fn: f("compiled"), args.repeats)
+        old, t_old = timed(lambda f=fn: f("python"), ref_repeats)
         if hasattr(new, "unstable"):
             same = f"labels equal: {bool(np.array_equal(new.unstable, old.unstable))}; " \
                    f"curves differ by {curve_diff(new.curves, old.curves):.1e}"
@@ -149,7 +149,8 @@ def main() -> None:
             print(f"  {name} <= {1e3 * target:.0f} ms: {1e3 * t_new:.2f} ms "
                   f"{'PASS' if t_new <= target else 'FAIL'}")
     if g == 100:
-        print(f"  labelled 100x100 chart >= 300x brute force: {ratio:.0f}x {'PASS' if ratio >= 300 else 'FAIL'}")
+        verdict = "PASS" if ratio >= 300 else "FAIL"
+        print(f"  labelled 100x100 chart >= 300x brute force: {ratio:.0f}x {verdict}")
     else:
         print(f"  (labelled-chart targets are for --grid 100; this run used {g})")
     print(f"  surface < 10 s: {t_surf:.3f} s {'PASS' if t_surf < 10 else 'FAIL'}")
