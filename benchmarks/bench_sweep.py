@@ -6,9 +6,12 @@ Run::
 
 (1) A ``--points``-point two-way (up and down) bifurcation diagram of the
 uncontrolled flagship across its subcritical Hopf point, by
-:func:`codegen.sweep.bifurcation_sweep`, on 1 worker (directions one
-after the other) and on 2 (up and down concurrently; the extension releases
-the GIL): median wall times and the scaling.  (2) In the same run, the same
+:func:`codegen.sweep.bifurcation_sweep`: sequential on 1 worker; before, the
+up and down chains on 2 workers (``segments=1``); after, each direction split
+into segments started from a coarse continuation pass, on 2 workers (the
+extension releases the GIL): median wall times, the speed-up against the
+sequential sweep, and the agreement (converged points within ``2 tol``, the
+same hysteresis).  Target: >= 1.8x on 2 workers.  (2) In the same run, the same
 kind of continuation sweep with JiTCDDE as the integrator against ours on a
 subset of ``--jitc-points`` values (fixed 200 time units per point, the final
 state of one point as the constant past of the next, identical for both), and
@@ -95,15 +98,38 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
     values = np.linspace(0.6, 0.9, args.points)
+    kw_amp = 1e-6  # the default amp_tol
     kw = dict(direction="both", t_settle=40.0, t_max=600.0, window=20.0, tol=1e-2, perturb={"x": 0.05})
-    ds1, t1 = timed(lambda: bifurcation_sweep("friction_lugre", {"Kc": 0.0}, "v_b", values,
-                                              parallel=False, **kw), args.repeats)
-    ds2, t2 = timed(lambda: bifurcation_sweep("friction_lugre", {"Kc": 0.0}, "v_b", values,
-                                              parallel=True, **kw), args.repeats)
-    same = bool(np.array_equal(np.asarray(ds1["ptp_x"]), np.asarray(ds2["ptp_x"])))
+
+    def run(**extra):
+        return bifurcation_sweep("friction_lugre", {"Kc": 0.0}, "v_b", values, **kw, **extra)
+
+    ds1, t1 = timed(lambda: run(parallel=False), args.repeats)                 # sequential, 1 worker
+    ds_dir, t_dir = timed(lambda: run(parallel=True, segments=1), args.repeats)  # before: the two chains
+    ds2, t2 = timed(lambda: run(parallel=True), args.repeats)                  # after: segments, 2 workers
+    nseg = max(4, round(args.points / 25))
+    ds_s1 = run(parallel=False, segments=nseg)                                  # segments, 1 worker
+    a, b = np.asarray(ds1["ptp_x"]), np.asarray(ds2["ptp_x"])
+    conv = ~np.asarray(ds1["capped"]) & ~np.asarray(ds2["capped"])
+    rel = np.abs(a - b) / np.maximum(np.maximum(a, b), 1e-300)
+    close = (np.maximum(a, b) <= kw_amp) | (rel <= 2 * kw["tol"])
+    osc1, osc2 = a > 1e-3, b > 1e-3
+    hyst1 = osc1[0] != osc1[1]
+    hyst2 = osc2[0] != osc2[1]
     print(f"two-way bifurcation diagram, {args.points} points x 2 directions (median of {args.repeats})")
-    print(f"  1 worker : {t1:8.3f} s  ({t1 / (2 * args.points) * 1e3:.2f} ms per point)")
-    print(f"  2 workers: {t2:8.3f} s  speed-up {t1 / t2:.2f}x  (identical results: {same})")
+    print(f"  {'run':58s} {'wall s':>8s} {'speed-up':>9s}")
+    print(f"  {'sequential, 1 worker':58s} {t1:8.3f} {1.0:8.2f}x")
+    print(f"  {'before: up and down chains on 2 workers (segments=1)':58s} {t_dir:8.3f} {t1 / t_dir:8.2f}x"
+          f"  identical to sequential: {bool(np.array_equal(a, np.asarray(ds_dir['ptp_x'])))}")
+    print(f"  {f'after: {nseg} segments per direction on 2 workers':58s} {t2:8.3f} {t1 / t2:8.2f}x")
+    print(f"  segmented on 1 worker gives the same numbers as on 2: "
+          f"{bool(np.array_equal(np.asarray(ds_s1['ptp_x']), b))}")
+    print(f"  segmented vs sequential: converged points agree within 2 tol: {int(np.sum(close & conv))}/"
+          f"{int(np.sum(conv))}; largest relative difference {float(np.max(np.where(conv, rel, 0))):.1e}; "
+          f"same oscillating/equilibrium set: {bool(np.array_equal(osc1, osc2))}; same hysteresis "
+          f"(up != down at {int(np.sum(hyst1))} values): {bool(np.array_equal(hyst1, hyst2))}")
+    print(f"  target: speed-up >= 1.8x on 2 workers: {t1 / t2:.2f}x {'PASS' if t1 / t2 >= 1.8 else 'FAIL'}"
+          f"  ({os.cpu_count()} CPUs; the load average at the start was {os.getloadavg()[0]:.1f})")
     sub = np.linspace(0.6, 0.9, args.jitc_points)
     (p_ours, t_ours) = ours_sweep(sub, 200.0)
     try:
