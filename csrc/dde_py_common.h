@@ -67,5 +67,7 @@ PyObject *dde_py_hopf_chart(PyObject *self, PyObject *args);
 PyObject *dde_py_chart_label(PyObject *self, PyObject *args);
 PyObject *dde_py_mms(PyObject *self, PyObject *args);
 PyObject *dde_py_dkernel(PyObject *self, PyObject *args);
+/* dde_py_orbit.c */
+PyObject *dde_py_orbit_assemble(PyObject *self, PyObject *args);
 
 #endif /* DDE_PY_COMMON_H */

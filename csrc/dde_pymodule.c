@@ -39,6 +39,9 @@ static PyMethodDef module_methods[] = {
      "hopf_line(name, p, ivary, lo, hi, grid, tol) -> dict: every Hopf point on a line."},
     {"hopf_chart", dde_py_hopf_chart, METH_VARARGS, "Every Hopf curve of a box: seeding and continuation."},
     {"chart_label", dde_py_chart_label, METH_VARARGS, "Unstable-root counts on a grid from the Hopf curves."},
+    {"orbit_assemble", dde_py_orbit_assemble, METH_VARARGS,
+     "orbit_assemble(name, p, mesh, degree, y, period, ivary, jacobian) -> (status, res, dres_dP, "
+     "dres_dpar, rows, cols, vals): collocation residual and Jacobian of a periodic orbit."},
     {NULL, NULL, 0, NULL}
 };
 
