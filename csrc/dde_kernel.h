@@ -71,7 +71,16 @@ typedef struct dde_model {
     dde_dkernel d3;
     /* parameter Jacobian of f (periodic-orbit continuation); may be NULL */
     dde_kernel jac_p;
+    /* Exact zero test of the delayed terms, derived symbolically at build time:
+     * delay_gate[k] = l >= 0 when every entry of d f / d u(t - tau_k) vanishes
+     * identically for p[l] == 0 (a feedback gain), DDE_GATE_NEVER (-2) when the
+     * entries vanish for all parameters, DDE_GATE_NONE (-1) otherwise.
+     * NULL (hand-written models): nothing is known, the terms are evaluated. */
+    const int *delay_gate;
 } dde_model;
+
+#define DDE_GATE_NONE (-1)
+#define DDE_GATE_NEVER (-2)
 
 #ifdef __cplusplus
 }

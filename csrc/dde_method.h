@@ -52,13 +52,11 @@ typedef struct dde_stepper {
  * into s->dud.  Returns 0 or DDE_ERR_HISTORY. */
 int dde_stepper_delayed(dde_stepper *s, double t, int want_deriv);
 
-/* 1 when jac_ud is exactly zero at the initial data and at 8 deterministic
- * probes spread around it (u and ud scaled by factors in [-3, 3], t over
- * [t0, t1]): the delayed block is taken to vanish identically, as it does
- * structurally when the delayed terms carry a zero factor.  Uses s->ud
- * (left holding the delayed states at t0) and scratch[2n + n*n*nd]. */
-int dde_stepper_probe_no_delay(dde_stepper *s, double t0, double t1, const double *y0,
-                               double *scratch);
+/* 1 when every delayed term of the model vanishes identically at these
+ * parameters (the model's delay_gate, derived symbolically at build time:
+ * e.g. a feedback gain equal to 0): the delayed lookups and jac_ud can be
+ * skipped without changing a digit.  0 when anything is unknown. */
+int dde_delays_off(const dde_model *m, const double *p);
 
 /* out = f(t, u, u(t - tau_1), ...) with the delayed states looked up at t.
  * Counts one nfev.  Returns 0, DDE_ERR_HISTORY or DDE_ERR_KERNEL. */

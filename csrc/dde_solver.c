@@ -113,35 +113,16 @@ int dde_stepper_rhs_ud(dde_stepper *s, double t, const double *u, double *out)
     return rc != 0 ? kernel_failed(s, "rhs", rc, t) : 0;
 }
 
-int dde_stepper_probe_no_delay(dde_stepper *s, double t0, double t1, const double *y0,
-                               double *scratch)
+int dde_delays_off(const dde_model *m, const double *p)
 {
-    const int n = s->n, nd = s->nd;
-    const size_t nj = (size_t)nd * n * n;
-    double *u = scratch, *ud = u + n, *J = ud + (size_t)nd * n;
-    unsigned long long x = 0x9E3779B97F4A7C15ULL;  /* local LCG: deterministic probes */
-    if (nd <= 0 || s->model->jac_ud == NULL)
+    if (m->nd <= 0 || m->delay_gate == NULL)
         return 0;
-    if (dde_stepper_delayed(s, t0, 0) != 0)
-        return 0;
-    for (int probe = 0; probe <= 8; ++probe) {
-        double t = t0;
-        memcpy(u, y0, sizeof(double) * n);
-        memcpy(ud, s->ud, sizeof(double) * (size_t)nd * n);
-        if (probe > 0) {
-            for (int i = 0; i < n * (1 + nd); ++i) {
-                x = x * 6364136223846793005ULL + 1442695040888963407ULL;
-                double r = (double)(x >> 11) / 9007199254740992.0;  /* [0, 1) */
-                double *v = i < n ? &u[i] : &ud[i - n];
-                *v = *v * (6 * r - 3) + (2 * r - 1);
-            }
-            t = t0 + (t1 - t0) * probe / 8.0;
-        }
-        if (s->model->jac_ud(t, u, ud, s->p, J) != 0)
+    for (int k = 0; k < m->nd; ++k) {
+        int g = m->delay_gate[k];
+        if (g == DDE_GATE_NEVER)
+            continue;
+        if (g < 0 || g >= m->np || p[g] != 0.0)
             return 0;
-        for (size_t k = 0; k < nj; ++k)
-            if (J[k] != 0.0)
-                return 0;
     }
     return 1;
 }
@@ -585,13 +566,8 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
         }
     }
 
-    if (!opt->reference && nd > 0) {
-        double *probe = malloc(sizeof(double) * ((size_t)n * (1 + nd) + (size_t)nd * n * n));
-        if (probe == NULL)
-            goto nomem;
-        st.no_delay = dde_stepper_probe_no_delay(&st, t0, t1, y, probe);
-        free(probe);
-    }
+    if (!opt->reference && nd > 0)
+        st.no_delay = dde_delays_off(model, p);
     if ((rc = dde_stepper_rhs(&st, t0, y, f)) != 0)
         goto kernel_or_history;
     if (!all_finite(n, f)) {

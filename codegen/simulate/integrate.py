@@ -90,8 +90,10 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     shortcuts : bool
         ``True`` (default): a retry after a rejected ``rodas4`` attempt reuses
         the Jacobian (and ``f_t``) of the same ``(t, y)``, and the delayed
-        states are not looked up when ``df/dud`` vanishes identically (e.g.
-        zero feedback gain).  ``False``: the reference path (a Jacobian per
+        states are not looked up when ``df/dud`` vanishes identically: when
+        the gate parameter of every delay, found symbolically at build time
+        (:mod:`codegen.derive.gates`; the feedback gain ``Kc`` of the
+        flagship), is exactly 0.  ``False``: the reference path (a Jacobian per
         attempt, every lookup).  Results are the same; only ``njev``, ``nlu``
         and the time differ.
 

@@ -139,6 +139,8 @@ static int delayed_duffing_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 3 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 1 };
 static const char *const state_names[2] = { "x", "v" };
 static const char *const param_names[4] = { "zeta", "k", "gamma", "T" };
 static const double param_defaults[4] = { 0.05, 0.5, 1.0, 1.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_mms,
     delayed_duffing_d2,
     delayed_duffing_d3,
-    delayed_duffing_jac_p
+    delayed_duffing_jac_p,
+    delay_gate
 };

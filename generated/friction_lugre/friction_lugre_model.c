@@ -139,6 +139,8 @@ static int friction_lugre_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 10 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 9 };
 static const char *const state_names[3] = { "x", "v", "z" };
 static const char *const param_names[11] = { "xi", "N0", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "v_b", "Kc", "T" };
 static const double param_defaults[11] = { 0.05, 1.0, 0.4, 0.25, 0.5, 1000.0, 31.6, 0.0, 0.5, 0.0, 1.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_friction_lugre = {
     friction_lugre_mms,
     friction_lugre_d2,
     friction_lugre_d3,
-    friction_lugre_jac_p
+    friction_lugre_jac_p,
+    delay_gate
 };

@@ -139,6 +139,8 @@ static int friction_lugre_vdamp_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 11 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 10 };
 static const char *const state_names[3] = { "x", "v", "z" };
 static const char *const param_names[12] = { "xi", "N0", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "v_d", "v_b", "Kc", "T" };
 static const double param_defaults[12] = { 0.05, 1.0, 0.4, 0.25, 0.5, 1000.0, 31.6, 0.0, 0.1, 0.5, 0.0, 1.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_friction_lugre_vdamp = {
     friction_lugre_vdamp_mms,
     friction_lugre_vdamp_d2,
     friction_lugre_vdamp_d3,
-    friction_lugre_vdamp_jac_p
+    friction_lugre_vdamp_jac_p,
+    delay_gate
 };

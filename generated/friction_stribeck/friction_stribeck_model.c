@@ -139,6 +139,8 @@ static int friction_stribeck_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 8 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 7 };
 static const char *const state_names[2] = { "x", "v" };
 static const char *const param_names[9] = { "xi", "N0", "mu_s", "mu_k", "v_s", "sigma2", "v_b", "Kc", "T" };
 static const double param_defaults[9] = { 0.05, 1.0, 0.4, 0.25, 0.5, 0.0, 0.5, 0.0, 1.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_friction_stribeck = {
     friction_stribeck_mms,
     friction_stribeck_d2,
     friction_stribeck_d3,
-    friction_stribeck_jac_p
+    friction_stribeck_jac_p,
+    delay_gate
 };

@@ -139,6 +139,8 @@ static int linear_dde_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 2 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 0 };
 static const char *const state_names[1] = { "y" };
 static const char *const param_names[3] = { "a", "b", "T" };
 static const double param_defaults[3] = { 1.0, 0.0, 1.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_linear_dde = {
     linear_dde_mms,
     linear_dde_d2,
     linear_dde_d3,
-    linear_dde_jac_p
+    linear_dde_jac_p,
+    delay_gate
 };

@@ -139,6 +139,8 @@ static int wright_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 1 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 0 };
 static const char *const state_names[1] = { "y" };
 static const char *const param_names[2] = { "a", "T" };
 static const double param_defaults[2] = { 1.5, 1.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_wright = {
     wright_mms,
     wright_d2,
     wright_d3,
-    wright_jac_p
+    wright_jac_p,
+    delay_gate
 };

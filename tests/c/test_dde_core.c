@@ -1114,6 +1114,9 @@ static void test_reuse(void)
     double p[L_NP];
     const double x0[] = {0.0, 0.0, 0.0}, atol[] = {1e-9, 1e-9, 1e-9};
     dde_history_spec hs = hist_const(x0);
+    static const int gate_kd[1] = {L_KD};
+    dde_model lg = model_l;          /* the lugre test model with its exact gate: kd = 0 */
+    lg.delay_gate = gate_kd;
     for (int mi = 0; mi < 2; ++mi) {
         const char *name = dde_method_name(methods[mi]);
         for (int gain = 0; gain < 2; ++gain) {
@@ -1123,9 +1126,9 @@ static void test_reuse(void)
             p[L_KD] = gain ? 0.2 : 0.0;
             memset(&a, 0, sizeof a);
             memset(&b, 0, sizeof b);
-            dde_solve(&model_l, p, 0.0, 20.0, &hs, &o, &a);
+            dde_solve(&lg, p, 0.0, 20.0, &hs, &o, &a);
             o.reference = 1;
-            dde_solve(&model_l, p, 0.0, 20.0, &hs, &o, &b);
+            dde_solve(&lg, p, 0.0, 20.0, &hs, &o, &b);
             char lbl[80];
             snprintf(lbl, sizeof lbl, "[%s] kd=%g same as the reference path", name, p[L_KD]);
             int njev_ok = mi == 1 ? a.njev == 0 && b.njev == 0
@@ -1137,24 +1140,26 @@ static void test_reuse(void)
             dde_result_free(&b);
         }
     }
-    /* the probe: a delayed block zero only at the initial data is not taken as zero */
+    /* the exact gate: delayed terms skipped only when the gate parameter is 0 */
     {
-        dde_stepper s;
-        dde_history hh;
-        double ud[3], dud[3], scratch[3 * 2 + 9], pp[L_NP];
-        long cur[1] = {0};
+        static const int gate_kd[1] = {L_KD}, gate_none[1] = {DDE_GATE_NONE};
+        static const int gate_never[1] = {DDE_GATE_NEVER};
+        dde_model lg = model_l;
+        double pp[L_NP];
         memcpy(pp, lugre_p, sizeof pp);
-        memset(&s, 0, sizeof s);
-        memset(&hh, 0, sizeof hh);
-        dde_history_init(&hh, 3, 0.0, pp[L_TAU], &hs);
-        s.model = &model_l; s.p = pp; s.n = 3; s.nd = 1; s.tau = &pp[L_TAU]; s.hist = &hh;
-        s.cursor = cur; s.ud = ud; s.dud = dud;
-        int with = dde_stepper_probe_no_delay(&s, 0.0, 1.0, x0, scratch);
+        int unknown = dde_delays_off(&lg, pp);          /* delay_gate NULL: nothing known */
+        lg.delay_gate = gate_kd;
+        pp[L_KD] = 0.2;
+        int open = dde_delays_off(&lg, pp);
         pp[L_KD] = 0.0;
-        int without = dde_stepper_probe_no_delay(&s, 0.0, 1.0, x0, scratch);
-        dde_history_free(&hh);
-        check(with == 0 && without == 1, "probe of an identically zero df/dud",
-              "kd=0.2 -> %d, kd=0 -> %d", with, without);
+        int closed = dde_delays_off(&lg, pp);
+        lg.delay_gate = gate_none;
+        int none = dde_delays_off(&lg, pp);
+        lg.delay_gate = gate_never;
+        pp[L_KD] = 0.2;
+        int never = dde_delays_off(&lg, pp);
+        check(!unknown && !open && closed && !none && never, "exact delay gate",
+              "unknown %d, kd=0.2 %d, kd=0 %d, no gate %d, never %d", unknown, open, closed, none, never);
     }
 }
 
