@@ -9,17 +9,25 @@ exports the public API documented in the README.
 
 from . import models
 from .analysis import (
+    DangerChart,
+    FoldCurve,
     HopfCurve,
     HopfPoint,
+    Orbit,
+    OrbitBranch,
     StabilityChart,
     count_unstable,
     criticality_along,
+    danger_zone,
     delay_switches,
+    fold_curve,
+    from_simulation,
     gain_delay_curves,
     hopf_curves,
     hopf_points,
     lyapunov_coefficient,
     mms_coefficients,
+    orbit_branch,
     rightmost_roots,
     stability_chart,
     stability_surface,
@@ -30,7 +38,9 @@ from .simulate import DDEResult, DenseSolution, equilibrium, integrate
 from .sweep import HopfTask, SimulationTask, bifurcation_sweep, run_sweep
 
 __all__ = [
-    "Constraint", "DDEModel", "DDEResult", "DenseSolution", "FrictionLaw", "HopfCurve", "HopfPoint",
+    "Constraint", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "danger_zone", "fold_curve",
+    "from_simulation", "orbit_branch",
+    "DDEModel", "DDEResult", "DenseSolution", "FrictionLaw", "HopfCurve", "HopfPoint",
     "HopfTask", "Param", "SimulationTask", "StabilityChart", "bifurcation_sweep", "count_unstable",
     "criticality_along", "delay_switches", "delayed_symbol", "equilibrium", "friction_oscillator",
     "gain_delay_curves", "get_model", "hopf_curves", "hopf_points", "integrate", "lyapunov_coefficient",

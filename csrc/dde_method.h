@@ -35,6 +35,13 @@ typedef struct dde_stepper {
     double *work;              /* method->work_doubles(n, nd) doubles */
     int *iwork;                /* n ints (pivots) */
     long nfev, njev, nlu;
+    /* set by the solver before each attempt: 1 when the attempt is a retry
+     * at the same (t, y) as the previous one (the method may reuse what
+     * depends only on (t, y): the Jacobian, f_t) */
+    int retry;
+    /* 1 when df/dud vanishes identically (e.g. zero feedback gain): the
+     * delayed states are not looked up (s->ud keeps the values at t0) */
+    int no_delay;
     /* filled when a kernel fails, for the status message */
     const char *fail_kernel;   /* "rhs", "jac_u", "jac_ud" */
     int fail_code;
@@ -44,6 +51,12 @@ typedef struct dde_stepper {
 /* Delayed states u(t - tau_k) into s->ud and, when want_deriv, u'(t - tau_k)
  * into s->dud.  Returns 0 or DDE_ERR_HISTORY. */
 int dde_stepper_delayed(dde_stepper *s, double t, int want_deriv);
+
+/* 1 when every delayed term of the model vanishes identically at these
+ * parameters (the model's delay_gate, derived symbolically at build time:
+ * e.g. a feedback gain equal to 0): the delayed lookups and jac_ud can be
+ * skipped without changing a digit.  0 when anything is unknown. */
+int dde_delays_off(const dde_model *m, const double *p);
 
 /* out = f(t, u, u(t - tau_1), ...) with the delayed states looked up at t.
  * Counts one nfev.  Returns 0, DDE_ERR_HISTORY or DDE_ERR_KERNEL. */

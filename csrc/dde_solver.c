@@ -113,9 +113,23 @@ int dde_stepper_rhs_ud(dde_stepper *s, double t, const double *u, double *out)
     return rc != 0 ? kernel_failed(s, "rhs", rc, t) : 0;
 }
 
+int dde_delays_off(const dde_model *m, const double *p)
+{
+    if (m->nd <= 0 || m->delay_gate == NULL)
+        return 0;
+    for (int k = 0; k < m->nd; ++k) {
+        int g = m->delay_gate[k];
+        if (g == DDE_GATE_NEVER)
+            continue;
+        if (g < 0 || g >= m->np || p[g] != 0.0)
+            return 0;
+    }
+    return 1;
+}
+
 int dde_stepper_rhs(dde_stepper *s, double t, const double *u, double *out)
 {
-    if (s->nd > 0) {
+    if (s->nd > 0 && !s->no_delay) {
         int rc = dde_stepper_delayed(s, t, 0);
         if (rc != 0)
             return rc;
@@ -552,6 +566,8 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
         }
     }
 
+    if (!opt->reference && nd > 0)
+        st.no_delay = dde_delays_off(model, p);
     if ((rc = dde_stepper_rhs(&st, t0, y, f)) != 0)
         goto kernel_or_history;
     if (!all_finite(n, f)) {
@@ -592,6 +608,7 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
             if (h < hmin)
                 h = hmin;
             hprop = h;
+            st.retry = 0;
 
             for (;;) { /* attempts at this t */
                 double norm;
@@ -616,6 +633,7 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
                      * off it.  Repeated failures mean J itself is broken. */
                     res->nreject++;
                     rejected = 1;
+                    st.retry = !opt->reference;
                     h *= 0.5;
                     if (h < hmin || ++nsing >= 10) {
                         snprintf(res->message, sizeof(res->message),
@@ -643,6 +661,9 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
                 }
                 res->nreject++;
                 rejected = 1;
+                /* what depends only on (t, y) -- J, f_t -- is the same for the
+                 * next attempt; after a non-finite attempt it is re-evaluated */
+                st.retry = !opt->reference && isfinite(norm);
                 h *= isfinite(norm) ? fmax(0.2, 0.9 * pow(norm, expo)) : 0.25;
                 if (h < hmin) {
                     rc = DDE_ERR_STEP_UNDERFLOW;

@@ -13,6 +13,7 @@
 int friction_lugre_k_rhs(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_jac_u(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_jac_ud(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
@@ -57,6 +58,19 @@ static int friction_lugre_jac_ud(double t, const double *u, const double *ud,
     arg[0] = &t; arg[1] = u; arg[2] = ud; arg[3] = p;
     res[0] = out;
     return friction_lugre_k_jac_ud(arg, res, iw, w, 0);
+}
+
+static int friction_lugre_jac_p(double t, const double *u, const double *ud,
+        const double *p, double *out)
+{
+    /* CasADi work arrays live on the stack: kernels never allocate */
+    const double *arg[4];
+    double *res[1];
+    int iw[1];
+    double w[22];
+    arg[0] = &t; arg[1] = u; arg[2] = ud; arg[3] = p;
+    res[0] = out;
+    return friction_lugre_k_jac_p(arg, res, iw, w, 0);
 }
 
 
@@ -125,6 +139,8 @@ static int friction_lugre_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 10 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 9 };
 static const char *const state_names[3] = { "x", "v", "z" };
 static const char *const param_names[11] = { "xi", "N0", "mu_s", "mu_k", "v_s", "sigma0", "sigma1", "sigma2", "v_b", "Kc", "T" };
 static const double param_defaults[11] = { 0.05, 1.0, 0.4, 0.25, 0.5, 1000.0, 31.6, 0.0, 0.5, 0.0, 1.0 };
@@ -145,5 +161,7 @@ const dde_model dde_model_friction_lugre = {
     friction_lugre_char_coef_dp,
     friction_lugre_mms,
     friction_lugre_d2,
-    friction_lugre_d3
+    friction_lugre_d3,
+    friction_lugre_jac_p,
+    delay_gate
 };
