@@ -41,17 +41,20 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parent.parent
 
-# the tests that must kill a mutant of each kind of file, fastest and sharpest first
+# the tests that must kill a mutant of each kind of file, fastest and sharpest first; a "-k"
+# entry deselects slow cases that check the same code again (lugre_vdamp's huge crossing
+# polynomial in test_linear, the CLI and fuzzing runs)
 MODEL_TESTS = ["tests/test_models.py", "tests/test_peers.py",
                "tests/test_criticality.py::test_mms_beta_equals_normal_form_c1"]
-LINEAR_TESTS = ["tests/test_peers.py", "tests/test_linear.py", "tests/test_stability.py"]
+LINEAR_TESTS = ["tests/test_peers.py", "tests/test_linear.py", "tests/test_stability.py",
+                "-k", "not lugre_vdamp and not cli"]
 MMS_TESTS = ["tests/test_criticality.py::test_mms_beta_equals_normal_form_c1",
              "tests/test_criticality.py::test_alpha_is_the_crossing_direction",
              "tests/test_criticality.py::test_wright_published_amplitude",
              "tests/test_criticality.py::test_paper_criticality_findings"]
 GLUE_TESTS = ["tests/test_peers.py", "tests/test_criticality.py::test_mms_beta_equals_normal_form_c1",
               "tests/test_criticality.py::test_alpha_is_the_crossing_direction", "tests/test_stability.py",
-              "tests/test_extension.py"]
+              "-k", "not cli"]
 
 # module -> (functions whose bodies are mutated (None: every function), tests, rebuild?)
 TARGETS: dict[str, tuple[tuple[str, ...] | None, list[str], bool]] = {
@@ -168,6 +171,7 @@ def make_mutants(seed: int, per_module: int, only: list[str]) -> list[Mutant]:
     """The seeded AST mutants of every target module and the hand-made ones."""
     rng = random.Random(seed)
     out: list[Mutant] = []
+    seeded: list[Mutant] = []
     for rel, (functions, tests, rebuild) in TARGETS.items():
         if only and rel not in only:
             continue
@@ -176,8 +180,8 @@ def make_mutants(seed: int, per_module: int, only: list[str]) -> list[Mutant]:
         cands = _candidates(src, functions)
         for k, (node, new, what) in enumerate(rng.sample(cands, min(per_module, len(cands)))):
             start, text = _segment(src, offs, node)
-            out.append(Mutant(f"{Path(rel).stem}-{k}", rel, start, text, new, what, node.lineno,
-                              tests, rebuild))
+            seeded.append(Mutant(f"{Path(rel).stem}-{k}", rel, start, text, new, what, node.lineno,
+                                 tests, rebuild))
     for k, (rel, text, new, what) in enumerate(HAND):
         if only and rel not in only:
             continue
@@ -187,7 +191,7 @@ def make_mutants(seed: int, per_module: int, only: list[str]) -> list[Mutant]:
             raise SystemExit(f"hand mutant {k} of {rel}: {text!r} must occur exactly once")
         out.append(Mutant(f"hand-{k}", rel, start, text, new, what, src.count("\n", 0, start) + 1,
                           HAND_TESTS[rel], True))
-    return out
+    return out + seeded
 
 
 def _copy_tree(dst: Path) -> None:
@@ -258,6 +262,9 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--per-module must be >= 0, got {args.per_module}")
     muts = make_mutants(args.seed, args.per_module, args.only)
     if args.ids is not None:
+        unknown = set(args.ids) - {m.id for m in muts}
+        if unknown:
+            ap.error(f"--ids: no mutant {', '.join(sorted(unknown))} (see --list)")
         muts = [m for m in muts if m.id in args.ids]
     if args.list:
         for m in muts:
@@ -272,7 +279,8 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         # every test subset must pass on the unmutated copy, or a failure would kill nothing
         for tests in {tuple(m.tests) for m in muts}:
-            missing = [t for t in tests if not (work / t.split("::")[0]).is_file()]
+            files = [t for i, t in enumerate(tests) if not t.startswith("-") and tests[i - 1] != "-k"]
+            missing = [t for t in files if not (work / t.split("::")[0]).is_file()]
             if missing:
                 print(f"missing test files: {missing}", file=sys.stderr)
                 return 2
