@@ -69,13 +69,14 @@ TARGETS: dict[str, tuple[tuple[str, ...] | None, list[str], bool]] = {
 
 # hand-made mutants: (file, text, replacement, why); applied through the build
 HAND: list[tuple[str, str, str, str]] = [
-    ("codegen/models/friction.py", '* dzz + _p("sigma2") * v_r', '* dzz + _p("sigma2") * _p("v_b")',
+    ("codegen/models/friction.py", '* dzz + _p("sigma2") * v_r',
+     '* dzz + _p("sigma2") * param_symbol("v_b", positive=True)',
      "viscous term on the belt speed instead of the relative speed"),
     ("codegen/models/friction.py", '_p("sigma1") * sp.exp(-((v / _p("v_d")) ** 2))',
      '_p("sigma1") * sp.exp(-((v / _p("v_d"))))', "micro-damping decay exponent 1 instead of 2"),
     ("codegen/models/friction.py", "sp.Abs(v_r) * zz", "v_r * zz", "|v_r| dropped in the bristle law"),
     ("codegen/models/friction.py", "sp.sign(v_r) * stribeck_curve(v_r)", "stribeck_curve(v_r)",
-     "sign(v_r) dropped in the static law (equivalent while sliding, v_r > 0)"),
+     "sign(v_r) dropped in the static law (differs only where v_r < 0)"),
     ("codegen/models/oscillator.py", 'p["Kc"] * (delayed_symbol("x", "T") - x)',
      'p["Kc"] * (x - delayed_symbol("x", "T"))', "sign of the delayed feedback"),
     ("codegen/models/oscillator.py", '-2 * p["xi"] * v', '-p["xi"] * v', "damping 2 xi -> xi"),
