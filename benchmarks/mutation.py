@@ -91,6 +91,17 @@ HAND: list[tuple[str, str, str, str]] = [
 HAND_TESTS = {"codegen/models/friction.py": MODEL_TESTS, "codegen/models/oscillator.py": MODEL_TESTS,
               "csrc/dde_char.c": GLUE_TESTS, "csrc/dde_py_mms.c": GLUE_TESTS}
 
+# survivors shown to be equivalent: with them ``python -m codegen build --check`` finds
+# generated/ byte-identical, so no test can tell them apart.  (file, line, text, replacement, why)
+EQUIVALENT: list[tuple[str, int, str, str, str]] = [
+    ("codegen/derive/linear.py", 264, "len(a) + len(b) - 1", "(len(a) + len(b) + 1)",
+     "longer product lists: the extra zero coefficients are stripped by _clean"),
+    ("codegen/derive/mms.py", 99, "0", "1",
+     "skipping d1 == 1 instead of d1 == 0: a constant first derivative has no higher ones"),
+    ("codegen/derive/mms.py", 133, "EX**2", "(EX * 2)",
+     "in the Abar^2 h20bar term of x2: no Abar^2 term reaches the A^2 Abar E coefficient"),
+]
+
 _SWAP = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult, ast.Pow: ast.Mult,
          ast.FloorDiv: ast.Mult}
 _SKIP_KEYWORDS = {"equilibrium_guess", "description", "doc"}
@@ -249,6 +260,29 @@ def run_mutant(mut: Mutant, work: Path, timeout: float) -> None:
         path.write_text(orig)
 
 
+def summarize(muts: list[Mutant]) -> None:
+    """Print the kill rate per module and the survivors (equivalent ones marked)."""
+    print("\nkill rate per module (stillborn mutants left out):")
+    for rel in dict.fromkeys(m.file for m in muts):
+        ms = [m for m in muts if m.file == rel and m.outcome != "stillborn"]
+        k = sum(m.outcome == "killed" for m in ms)
+        print(f"  {rel:32s} {k}/{len(ms)}" + (f" = {100 * k / len(ms):.0f} %" if ms else ""))
+    valid = [m for m in muts if m.outcome != "stillborn"]
+    k = sum(m.outcome == "killed" for m in valid)
+    print(f"  {'total':32s} {k}/{len(valid)}" + (f" = {100 * k / len(valid):.0f} %" if valid else ""))
+    surv = [m for m in muts if m.outcome == "survived"]
+    equivalent = {(f, ln, t, n): why for f, ln, t, n, why in EQUIVALENT}
+    eq = [m for m in surv if (m.file, m.line, m.text, m.new) in equivalent]
+    if eq:
+        print(f"  {'total without equivalent mutants':32s} {k}/{len(valid) - len(eq)}")
+    if surv:
+        print("\nsurvivors:")
+        for m in surv:
+            why = equivalent.get((m.file, m.line, m.text, m.new))
+            print(f"  {m.id:14s} {m.file}:{m.line}  {m.what}:  {m.text!r} -> {m.new!r}"
+                  + (f"\n  {'':14s} equivalent (generated/ unchanged): {why}" if why else ""))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=16)
@@ -295,19 +329,7 @@ def main(argv: list[str] | None = None) -> int:
             run_mutant(m, work, args.timeout)
             print(f"[{i}/{len(muts)}] {m.id:14s} {m.outcome:9s} {m.seconds:6.1f} s  {m.file}:{m.line} "
                   f"{m.what}  {m.detail[:100]}", flush=True)
-    print("\nkill rate per module (stillborn mutants left out):")
-    for rel in dict.fromkeys(m.file for m in muts):
-        ms = [m for m in muts if m.file == rel and m.outcome != "stillborn"]
-        k = sum(m.outcome == "killed" for m in ms)
-        print(f"  {rel:32s} {k}/{len(ms)}" + (f" = {100 * k / len(ms):.0f} %" if ms else ""))
-    valid = [m for m in muts if m.outcome != "stillborn"]
-    k = sum(m.outcome == "killed" for m in valid)
-    print(f"  {'total':32s} {k}/{len(valid)}" + (f" = {100 * k / len(valid):.0f} %" if valid else ""))
-    surv = [m for m in muts if m.outcome == "survived"]
-    if surv:
-        print("\nsurvivors:")
-        for m in surv:
-            print(f"  {m.id:14s} {m.file}:{m.line}  {m.what}:  {m.text!r} -> {m.new!r}")
+    summarize(muts)
     if args.json:
         args.json.write_text(json.dumps([asdict(m) for m in muts], indent=1))
     return 0
