@@ -28,8 +28,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kc", nargs=2, type=float, default=(0.0, 3.0))
     ap.add_argument("--t", nargs=2, type=float, default=(0.0, 10.0))
     ap.add_argument("--branches", type=int, default=4)
+    ap.add_argument("--n-vb", type=int, default=60, help="v_b samples (default 60)")
+    ap.add_argument("--n-omega", type=int, default=400, help="frequency samples per v_b (default 400)")
     ap.add_argument("--out", default="surface.png")
     args = ap.parse_args(argv)
+    for flag, n in (("--n-vb", args.n_vb), ("--n-omega", args.n_omega)):
+        if n < 2:
+            raise ValueError(f"{flag} must be >= 2, got {n}")
     model, params = model_from_args(args)
     check_output_file(args.out, "--out")
     t0 = time.perf_counter()
@@ -37,14 +42,15 @@ def main(argv: list[str] | None = None) -> int:
         # the surface coloured by the sign of Re beta, with the criticality curve
         files: list[str] = []
         out = Path(args.out)
-        surf = compute_surface(model, 60, 400, bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)))
+        surf = compute_surface(model, args.n_vb, args.n_omega,
+                               bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)))
         write_surface(surf, out.parent, files, name=out.stem)
         frac = subcritical_fraction(surf)
         print(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s); "
               f"{100 * frac:.1f}% of the surface is subcritical")
         return 0
     s = stability_surface(model, params, tuple(args.v_b), tuple(args.kc), tuple(args.t),
-                          branches=args.branches)
+                          n_vb=args.n_vb, n_omega=args.n_omega, branches=args.branches)
     wall = time.perf_counter() - t0
     fig = plt.figure(figsize=(7, 5.5))
     ax = fig.add_subplot(projection="3d")
