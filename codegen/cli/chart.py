@@ -7,7 +7,7 @@ import json
 import time
 
 from ..analysis.charts import stability_chart
-from ..paper.figures import colour_criticality
+from ..paper.figures import draw_chart
 from .common import add_model_options, check_output_file, has_mms, model_from_args
 
 __all__ = ["main", "parse_axis"]
@@ -35,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     add_model_options(ap)
     _axis(ap, "--x")
     _axis(ap, "--y")
-    ap.add_argument("--labels", type=int, default=20, help="grid of region labels per axis")
+    ap.add_argument("--labels", type=int, default=20,
+                    help="grid of exact counts per axis (the shading is refined from it)")
     ap.add_argument("--out", default="chart.png", help="figure (PNG/PDF); the JSON goes beside it")
     args = ap.parse_args(argv)
     model, params = model_from_args(args)
@@ -44,15 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     ch = stability_chart(model, params, x, y, labels=args.labels)
     wall = time.perf_counter() - t0
     check_output_file(args.out, "--out")
-    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fig, ax = plt.subplots(figsize=(8.6, 4.8))
     fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
-    ch.plot(ax, title=f"{model.name}" + (f" ({fixed})" if fixed else "")
-            + "\nred: subcritical, blue: supercritical, *: generalised Hopf")
-    ghs = []
-    if has_mms(model):
-        ghs = colour_criticality(ax, model, params, ch.curves)
-        for g in ghs:
-            ax.plot(g.x, g.y, "k*", ms=10)
+    drawn = draw_chart(ax, ch, model, params, criticality=has_mms(model),
+                       title=f"{model.name}" + (f" ({fixed})" if fixed else ""))
+    ghs = drawn["generalised_hopf"]
     fig.tight_layout()
     fig.savefig(args.out, dpi=130)
     plt.close(fig)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.charts import stability_chart
-from .figures import colour_criticality
+from .figures import chart_legend, draw_chart
 from .report import Report, save_figure
 
 __all__ = ["compute_charts", "draw_charts", "report_charts"]
@@ -28,23 +28,24 @@ def draw_charts(m, charts: dict, out: Path, files: list[str]) -> list:
     import matplotlib.pyplot as plt
 
     kc_t = charts["Kc_T"]
-    fig, axes = plt.subplots(1, len(kc_t), figsize=(5 * len(kc_t), 4.2))
-    for ax, (vb, ch) in zip(np.atleast_1d(axes), kc_t.items()):
-        ch.plot(ax, title=f"(Kc, T) at v_b = {vb}")
-        colour_criticality(ax, m, {"v_b": vb}, ch.curves)
-    fig.tight_layout()
+    fig, axes = plt.subplots(1, len(kc_t), figsize=(4.6 * len(kc_t), 4.6), squeeze=False)
+    counts, gh_any = set(), False
+    for ax, (vb, ch) in zip(axes[0], kc_t.items()):
+        d = draw_chart(ax, ch, m, {"v_b": vb}, legend=False, title=f"(Kc, T) at v_b = {vb}")
+        counts |= {int(c) for c in np.unique(d["raster"].counts)}
+        gh_any = gh_any or bool(d["generalised_hopf"])
+    fig.legend(handles=chart_legend(sorted(counts), True, gh_any), loc="lower center",
+               ncol=3, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
     save_figure(fig, out, "chart_Kc_T", files)
     plt.close(fig)
     ch = charts["vb_Kc"]
-    fig, ax = plt.subplots(figsize=(6.5, 5))
-    ch.plot(ax, title="(v_b, Kc) at T = 1; red: subcritical, blue: supercritical")
-    ghs = colour_criticality(ax, m, {"T": 1.0}, ch.curves)
-    for g in ghs:
-        ax.plot(g.x, g.y, "k*", ms=10)
+    fig, ax = plt.subplots(figsize=(8.6, 4.8))
+    d = draw_chart(ax, ch, m, {"T": 1.0}, title="(v_b, Kc) at T = 1")
     fig.tight_layout()
     save_figure(fig, out, "chart_vb_Kc", files)
     plt.close(fig)
-    return ghs
+    return d["generalised_hopf"]
 
 
 def report_charts(rep: Report, charts: dict, ghs: list) -> None:

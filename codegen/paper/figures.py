@@ -1,4 +1,13 @@
-"""Drawing shared by the reproduction and the ``chart``/``surface`` commands."""
+"""Drawing shared by the reproduction and the ``chart``/``surface`` commands.
+
+:func:`draw_chart` draws a stability chart for print: regions shaded by their
+number of unstable roots on a fine raster bounded by the exact Hopf curves
+(:func:`codegen.analysis.raster.chart_raster`), one label per region at its
+most interior point, the curves coloured by criticality, the generalised Hopf
+points marked, and a legend for both.  :func:`draw_surface` draws the
+stability surface coloured by the sign of Re beta with the criticality curve
+on it.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +16,20 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..analysis.criticality import criticality_along
+from ..analysis.raster import ChartRaster, chart_raster
 
-__all__ = ["colour_criticality", "draw_surface"]
+__all__ = ["CRITICALITY_COLOURS", "SHADES", "chart_legend", "colour_criticality", "draw_chart", "draw_surface",
+           "region_labels", "shade_of"]
+
+#: grey levels of the regions with 0, 2, 4, 6 and 8 or more unstable roots (print-safe)
+SHADES = ("#ffffff", "#d4d4d4", "#a3a3a3", "#737373", "#4d4d4d")
+#: curve colours: subcritical (Re beta > 0), supercritical (Re beta < 0)
+CRITICALITY_COLOURS = {"subcritical": "tab:red", "supercritical": "tab:blue"}
+
+
+def shade_of(count: int) -> str:
+    """The grey of a region with ``count`` unstable roots (see :data:`SHADES`)."""
+    return SHADES[int(np.clip(count // 2, 0, len(SHADES) - 1))]
 
 
 def colour_criticality(ax, m, params: Mapping[str, float] | None, curves) -> list:
@@ -22,29 +43,163 @@ def colour_criticality(ax, m, params: Mapping[str, float] | None, curves) -> lis
         ghs += g
         for k in range(len(c.x) - 1):
             if np.isfinite(rb[k]):
-                ax.plot(c.x[k:k + 2], c.y[k:k + 2], "-", lw=2.2,
-                        color="tab:red" if rb[k] > 0 else "tab:blue")
+                ax.plot(c.x[k:k + 2], c.y[k:k + 2], "-", lw=2.2, zorder=3, solid_capstyle="butt",
+                        color=CRITICALITY_COLOURS["subcritical" if rb[k] > 0 else "supercritical"])
     return ghs
 
 
-def draw_surface(surf: dict, title: str = "stability surface: red subcritical, blue supercritical"):
-    """A 3-D figure of a criticality-coloured surface (from :func:`codegen.paper.surface.compute_surface`)."""
+def region_labels(raster: ChartRaster, min_share: float = 0.002) -> list[tuple[float, float, int]]:
+    """One label per region of the raster: ``(x, y, count)`` at the region's most interior pixel.
+
+    Regions are the connected sets of pixels of equal count (4-connected);
+    those smaller than ``min_share`` of the box get no label.  The interior
+    point maximises the distance to the region's boundary (the box edges
+    included), so it lies inside the region even when the region is not
+    convex.
+    """
+    from scipy import ndimage
+
+    out = []
+    total = raster.counts.size
+    for c in np.unique(raster.counts):
+        comp, n = ndimage.label(raster.counts == c)
+        for k in range(1, n + 1):
+            mask = comp == k
+            if mask.sum() < min_share * total:
+                continue
+            dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+            j, i = np.unravel_index(int(np.argmax(dist)), dist.shape)
+            out.append((float(raster.xs[i]), float(raster.ys[j]), int(c)))
+    return sorted(out, key=lambda t: (t[2], t[0], t[1]))
+
+
+def chart_legend(counts, criticality: bool, generalised_hopf: bool) -> list:
+    """Legend handles: one shade per count present, the curve colours and the generalised Hopf mark."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    handles = [Patch(facecolor=shade_of(c), edgecolor="0.3", lw=0.6,
+                     label=f"{c} unstable roots" + (" (stable)" if c == 0 else ""))
+               for c in sorted({int(c) for c in counts})]
+    if criticality:
+        handles += [Line2D([], [], color=CRITICALITY_COLOURS["subcritical"], lw=2.2,
+                           label="subcritical Hopf (Re β > 0)"),
+                    Line2D([], [], color=CRITICALITY_COLOURS["supercritical"], lw=2.2,
+                           label="supercritical Hopf (Re β < 0)")]
+    else:
+        handles.append(Line2D([], [], color="k", lw=1.2, label="Hopf curve"))
+    if generalised_hopf:
+        handles.append(Line2D([], [], color="k", marker="*", ms=10, ls="none",
+                              label="generalised Hopf (Re β = 0)"))
+    return handles
+
+
+def draw_chart(ax, chart, model, params: Mapping[str, float] | None = None, *, criticality: bool = True,
+               raster: tuple[int, int] = (600, 400), labels: bool = True, legend: bool = True,
+               title: str | None = None) -> dict:
+    """Draw a stability chart for print on ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    chart : StabilityChart
+        From :func:`codegen.stability_chart`.
+    model : str or DDEModel
+        The chart's model.
+    params : mapping, optional
+        The fixed parameters the chart was computed with.
+    criticality : bool
+        Colour the curves by the sign of Re beta (MMS; needs the model's
+        ``mms`` kernel) and mark the generalised Hopf points; else black curves.
+    raster : (int, int)
+        Columns and rows of the shading (:func:`codegen.analysis.raster.chart_raster`).
+    labels : bool
+        Write the count of each region at its most interior point.
+    legend : bool
+        Put the legend beside the axes (else only return its handles).
+    title : str, optional
+
+    Returns
+    -------
+    dict
+        ``raster`` (:class:`~codegen.analysis.raster.ChartRaster`),
+        ``generalised_hopf`` (list of points), ``labels`` (list of
+        ``(x, y, count)``) and ``handles`` (legend handles).
+
+    Notes
+    -----
+    The shading is exact along each raster row: a pixel's count changes
+    exactly where the row meets a Hopf curve, so region boundaries follow the
+    curves drawn on top to within half a pixel.
+    """
+    r = chart_raster(model, params, chart, *raster)
+    rgb = np.array([[int(s[k:k + 2], 16) / 255 for k in (1, 3, 5)] for s in SHADES])
+    img = rgb[np.clip(r.counts // 2, 0, len(SHADES) - 1)]
+    ax.imshow(img, origin="lower", extent=r.extent, aspect="auto", interpolation="nearest", zorder=0)
+    for c in chart.curves:
+        ax.plot(c.x, c.y, "-", color="k", lw=1.2, zorder=2)
+    ghs = colour_criticality(ax, model, params, chart.curves) if criticality else []
+    for g in ghs:
+        ax.plot(g.x, g.y, "k*", ms=11, zorder=5, markeredgecolor="w", markeredgewidth=0.6)
+    placed = region_labels(r) if labels else []
+    for x, y, c in placed:
+        ax.text(x, y, str(c), ha="center", va="center", fontsize=9, zorder=4,
+                bbox=dict(boxstyle="round,pad=0.2", fc="w", ec="0.4", lw=0.5, alpha=0.9))
+    ax.set_xlim(r.extent[0], r.extent[1])
+    ax.set_ylim(r.extent[2], r.extent[3])
+    ax.set_xlabel(f"{chart.x_name} (non-dimensional)")
+    ax.set_ylabel(f"{chart.y_name} (non-dimensional)")
+    if title:
+        ax.set_title(title)
+    handles = chart_legend(np.unique(r.counts), criticality, bool(ghs))
+    if legend:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
+                  borderaxespad=0.0)
+    return {"raster": r, "generalised_hopf": ghs, "labels": placed, "handles": handles}
+
+
+def draw_surface(surf: dict, title: str = "stability surface, coloured by criticality"):
+    """A 3-D figure of the criticality-coloured surface with the criticality curve on it.
+
+    Parameters
+    ----------
+    surf : dict
+        From :func:`codegen.paper.surface.compute_surface`: ``v_b`` (n,),
+        ``Kc``, ``T``, ``re_beta`` (n, m) and ``criticality_segments``.
+    title : str
+
+    Returns
+    -------
+    matplotlib Figure
+        Faces red where Re beta > 0 (subcritical), blue where Re beta < 0
+        (supercritical); the curve Re beta = 0 as a thick black line drawn in
+        front of the faces, and a legend for all three.
+    """
     import matplotlib.pyplot as plt
-    from matplotlib import cm
+    from matplotlib.colors import to_rgba
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     vbs, K, T, RB = surf["v_b"], surf["Kc"], surf["T"], surf["re_beta"]
-    fig = plt.figure(figsize=(7, 5.5))
-    ax = fig.add_subplot(projection="3d")
+    fig = plt.figure(figsize=(7.5, 5.8))
+    ax = fig.add_subplot(projection="3d", computed_zorder=False)
     V = np.repeat(vbs[:, None], K.shape[1], axis=1)
-    colours = np.where(RB > 0, 0.85, 0.25)
-    ax.plot_surface(V, K, T, facecolors=cm.coolwarm(np.nan_to_num(colours, nan=0.5)), linewidth=0,
-                    antialiased=False, alpha=0.8, shade=False)
-    cx, cy, cz = surf["criticality_curve"]
-    ax.scatter(cx, cy, cz, color="k", s=6, label="criticality curve (Re beta = 0)")
+    sub, sup = to_rgba("#e8836f"), to_rgba("#7fa6e0")
+    faces = np.where((RB > 0)[..., None], sub, sup)
+    ax.plot_surface(V, K, T, facecolors=faces, linewidth=0, antialiased=False, shade=False, zorder=1)
+    segs = surf.get("criticality_segments")
+    if segs is None:   # a surface dict from before the segments existed: the points alone
+        segs = [tuple(np.asarray(a) for a in surf["criticality_curve"])]
+    for x, y, z in segs:
+        ax.plot(x, y, z, color="k", lw=3.0, zorder=10, solid_capstyle="round")
+    ax.view_init(elev=28, azim=-120)     # the side where the sub/supercritical border is in view
     ax.set_xlabel("v_b")
     ax.set_ylabel("Kc")
     ax.set_zlabel("T")
     ax.set_title(title)
-    ax.legend(fontsize=7)
+    ax.legend(handles=[Patch(facecolor=sub, label="subcritical (Re β > 0)"),
+                       Patch(facecolor=sup, label="supercritical (Re β < 0)"),
+                       Line2D([], [], color="k", lw=3.0, label="criticality curve (Re β = 0)")],
+              fontsize=8, loc="upper left")
     fig.tight_layout()
     return fig

@@ -1,0 +1,199 @@
+"""Fine rasters of a stability chart: unstable-root counts bounded by the exact Hopf curves.
+
+A :class:`~codegen.analysis.charts.StabilityChart` holds exact counts on a
+coarse grid.  Between two crossings of a Hopf curve the count along a line is
+constant, so a fine raster needs no new spectra: along each raster row the
+count starts from its value on the chart's left edge and changes by ``±2``
+exactly where the row crosses a curve (the crossing polished by Newton on the
+row, its direction the sign of ``Re dlam/dx``).  The left-edge values come from
+the chart's own counts on its rows, carried up or down the edge across the
+curves that meet it.  The shading of a figure is then exact in ``x`` to the
+Newton tolerance and resolved to one raster row in ``y``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..build.extension import extension_for_model
+from ..model import DDEModel
+from ..models import as_model
+from .charfun import HopfCurve, crossing_rate
+
+__all__ = ["ChartRaster", "chart_raster", "line_crossings"]
+
+
+@dataclass
+class ChartRaster:
+    """Unstable-root counts at the centres of a fine raster, with the exact row crossings.
+
+    Attributes
+    ----------
+    xs : ndarray, shape (nx,)
+        Pixel centres in ``x``.
+    ys : ndarray, shape (ny,)
+        Pixel centres (row values) in ``y``.
+    counts : ndarray of int, shape (ny, nx)
+        Number of characteristic roots with positive real part.
+    left : ndarray of int, shape (ny,)
+        Count on the left edge ``x = xlo`` of each row.
+    crossings : list of list of (float, int)
+        Per row, the crossings ``(x, step)`` sorted in ``x``; ``step`` is ``+2``
+        or ``-2``, the change of the count when ``x`` increases through it.
+    extent : tuple of float
+        ``(xlo, xhi, ylo, yhi)``, the box of the chart.
+    """
+
+    xs: np.ndarray
+    ys: np.ndarray
+    counts: np.ndarray
+    left: np.ndarray
+    crossings: list
+    extent: tuple
+
+    def areas(self) -> dict[int, float]:
+        """Exact share of the box taken by each count, from the crossings (not the pixels).
+
+        Along each row the length of every constant-count interval is summed;
+        rows are weighted equally.  Returns ``{count: fraction}``, fractions
+        summing to 1.
+        """
+        xlo, xhi = self.extent[:2]
+        out: dict[int, float] = {}
+        for c0, row in zip(self.left, self.crossings):
+            edges = [xlo] + [min(max(x, xlo), xhi) for x, _ in row] + [xhi]
+            c = int(c0)
+            for k in range(len(edges) - 1):
+                out[c] = out.get(c, 0.0) + (edges[k + 1] - edges[k]) / (xhi - xlo) / len(self.ys)
+                if k < len(row):
+                    c += row[k][1]
+        return out
+
+
+def line_crossings(curves: list[HopfCurve], axis: int, value: float,
+                   tol: float = 0.0) -> list[tuple[float, float]]:
+    """Where the polylines cross the line ``coordinate[axis] = value``.
+
+    Parameters
+    ----------
+    curves : list of HopfCurve
+    axis : {0, 1}
+        0: the vertical line ``x = value``; 1: the horizontal line ``y = value``.
+    value : float
+    tol : float
+        Distances up to ``tol`` count as on the line (for end points that
+        continuation interpolated onto a box edge).
+
+    Returns
+    -------
+    list of (float, float)
+        ``(other coordinate, omega)`` of each crossing, linearly interpolated.
+        A vertex on the line counts once, and only where the curve passes
+        through (or ends there), not where it touches the line.
+    """
+    out = []
+    for c in curves:
+        a, b = (c.x, c.y) if axis == 0 else (c.y, c.x)
+        d = np.asarray(a, dtype=float) - value
+        d = np.where(np.abs(d) <= tol, 0.0, d)
+        n = len(d)
+        for i in range(n - 1):
+            if d[i] * d[i + 1] < 0:
+                s = d[i] / (d[i] - d[i + 1])
+                out.append((float(b[i] + s * (b[i + 1] - b[i])),
+                            float(c.omega[i] + s * (c.omega[i + 1] - c.omega[i]))))
+        for i in np.nonzero(d == 0)[0]:
+            through = i == 0 or i == n - 1 or d[i - 1] * d[i + 1] < 0
+            if through:
+                out.append((float(b[i]), float(c.omega[i])))
+    return out
+
+
+def _polished(ext, name: str, p: np.ndarray, ivary: int, omega: float,
+              span: float) -> tuple[float, float, int]:
+    """Newton on parameter ``ivary`` from ``p`` (the crossing seed); returns (value, omega, step).
+
+    A Newton result farther than ``span`` from the seed (another crossing) is not taken."""
+    r = ext.hopf_newton(name, p, ivary, omega, 1e-13, 20)
+    q = p.copy()
+    if r["status"] == 0 and abs(r["value"] - p[ivary]) <= span:   # the same crossing, polished
+        q[ivary], omega = r["value"], r["omega"]
+    rate = crossing_rate(ext, name, q, omega, ivary)
+    return float(q[ivary]), float(omega), 2 if rate > 0 else -2
+
+
+def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, chart, nx: int = 600,
+                 ny: int = 400) -> ChartRaster:
+    """The counts of ``chart`` on a fine ``ny`` x ``nx`` raster, bounded by the exact curves.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+        The model of the chart.
+    params : mapping or None
+        The fixed parameters the chart was computed with.
+    chart : StabilityChart
+        From :func:`codegen.stability_chart`; its box is ``gx[0]..gx[-1]`` by
+        ``gy[0]..gy[-1]``.
+    nx, ny : int
+        Raster columns and rows (pixel centres).
+
+    Returns
+    -------
+    ChartRaster
+        ``counts`` has shape ``(ny, nx)``.
+
+    Notes
+    -----
+    Cost: one Newton polish and one crossing rate (both in C) per crossing of
+    a row or of the left edge; no spectrum is computed.  Each row's left-edge
+    count is taken from the nearest chart row and carried along the edge
+    across the curves that meet it (end points within ``1e-9`` of the box
+    width count as on the edge).
+    """
+    for name, v in (("nx", nx), ("ny", ny)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 2:
+            raise ValueError(f"{name} must be an integer >= 2, got {v!r}")
+    m = as_model(model)
+    vals = m.resolve(params, scope="equilibrium")
+    ext = extension_for_model(m.name)
+    ix, iy = m.param_names.index(chart.x_name), m.param_names.index(chart.y_name)
+    xlo, xhi, ylo, yhi = float(chart.gx[0]), float(chart.gx[-1]), float(chart.gy[0]), float(chart.gy[-1])
+    xs = xlo + (np.arange(nx) + 0.5) * (xhi - xlo) / nx
+    ys = ylo + (np.arange(ny) + 0.5) * (yhi - ylo) / ny
+    base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+
+    # the left edge: crossings in y, each with its step for increasing y
+    edge = []
+    for yc, wc in line_crossings(chart.curves, 0, xlo, tol=1e-9 * (xhi - xlo)):
+        p = base.copy()
+        p[ix], p[iy] = xlo, yc
+        edge.append(_polished(ext, m.name, p, iy, wc, 0.01 * (yhi - ylo))[::2])
+    left = np.zeros(ny, dtype=int)
+    for j, yv in enumerate(ys):
+        k = int(np.argmin(np.abs(chart.gy - yv)))
+        c = int(round(chart.unstable[k, 0]))
+        lo_, hi_ = sorted((float(chart.gy[k]), yv))
+        sign = 1 if yv >= chart.gy[k] else -1
+        c += sign * sum(st for yc, st in edge if lo_ < yc <= hi_)
+        left[j] = c
+
+    counts = np.zeros((ny, nx), dtype=int)
+    rows = []
+    for j, yv in enumerate(ys):
+        row = []
+        for xc, wc in line_crossings(chart.curves, 1, yv):
+            p = base.copy()
+            p[ix], p[iy] = xc, yv
+            x, _, st = _polished(ext, m.name, p, ix, wc, 0.01 * (xhi - xlo))
+            row.append((x, st))
+        row.sort()
+        rows.append(row)
+        c = np.full(nx, left[j])
+        for x, st in row:
+            c[xs >= x] += st
+        counts[j] = c
+    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi))
