@@ -18,8 +18,8 @@ import numpy as np
 from ..analysis.criticality import criticality_along
 from ..analysis.raster import ChartRaster, chart_raster
 
-__all__ = ["CRITICALITY_COLOURS", "SHADES", "chart_legend", "colour_criticality", "draw_chart", "draw_surface",
-           "region_labels", "shade_of"]
+__all__ = ["CRITICALITY_COLOURS", "SHADES", "chart_legend", "colour_criticality", "draw_chart",
+           "draw_surface", "region_labels", "shade_of"]
 
 #: grey levels of the regions with 0, 2, 4, 6 and 8 or more unstable roots (print-safe)
 SHADES = ("#ffffff", "#d4d4d4", "#a3a3a3", "#737373", "#4d4d4d")

@@ -11,7 +11,8 @@ from ..build.extension import extension_for_model
 from .figures import draw_surface
 from .report import Report, save_figure
 
-__all__ = ["BOUNDS", "compute_surface", "criticality_segments", "report_surface", "subcritical_fraction", "write_surface"]
+__all__ = ["BOUNDS", "compute_surface", "criticality_segments", "report_surface", "subcritical_fraction",
+           "write_surface"]
 
 #: (v_b, Kc, T) ranges of the surface.
 BOUNDS = ((0.05, 1.5), (0.0, 3.0), (0.0, 10.0))
@@ -67,12 +68,9 @@ def criticality_segments(vbs: np.ndarray, w: np.ndarray, K: np.ndarray, T: np.nd
         i0 = np.minimum(fi.astype(int), len(vbs) - 2)
         j0 = np.minimum(fj.astype(int), len(w) - 2)
         a, b = fi - i0, fj - j0
-
-        def at(A):
-            return ((1 - a) * (1 - b) * A[i0, j0] + a * (1 - b) * A[i0 + 1, j0]
-                    + (1 - a) * b * A[i0, j0 + 1] + a * b * A[i0 + 1, j0 + 1])
-
-        x, y, z = line[:, 1], at(K), at(T)
+        y, z = ((1 - a) * (1 - b) * A[i0, j0] + a * (1 - b) * A[i0 + 1, j0]
+                + (1 - a) * b * A[i0, j0 + 1] + a * b * A[i0 + 1, j0 + 1] for A in (K, T))
+        x = line[:, 1]
         ok = np.isfinite(y) & np.isfinite(z)
         # split at undefined points, keep pieces of two or more points
         cuts = np.split(np.arange(len(x)), np.nonzero(~ok)[0])
