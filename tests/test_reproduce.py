@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import pty
 import subprocess
 import sys
+import threading
 
 import pytest
 
@@ -13,9 +16,31 @@ FIGURES = ["friction_hysteresis", "chart_Kc_T", "chart_vb_Kc", "stability_surfac
 
 
 def _run(tmp_path, *extra):
+    """Run the quick reproduction with stderr on a pseudo-terminal (the progress bar shows on terminals)."""
     out = tmp_path / "res"
-    r = subprocess.run([sys.executable, "-m", "codegen", "reproduce", "--quick", "--out", str(out), *extra],
-                       cwd=tmp_path, capture_output=True, text=True)
+    master, slave = pty.openpty()
+    chunks: list[bytes] = []
+
+    def drain():
+        while True:
+            try:
+                data = os.read(master, 65536)
+            except OSError:          # the terminal closed
+                return
+            if not data:
+                return
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    try:
+        r = subprocess.run([sys.executable, "-m", "codegen", "reproduce", "--quick", "--out", str(out),
+                            *extra], cwd=tmp_path, stdout=subprocess.PIPE, stderr=slave, text=True)
+    finally:
+        os.close(slave)
+    reader.join(timeout=10)
+    os.close(master)
+    r.stderr = b"".join(chunks).decode(errors="replace")
     return r, out
 
 
@@ -36,13 +61,17 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     assert nums["findings"] == {"1": True, "2": True, "3": True, "4": True}
     kinds = [k for _, _, k in nums["uncontrolled_hopf"]]
     assert kinds[-1] == "subcritical"
+    # progress on the terminal: every step counted (6 steps and 3 diagrams), the sweeps' own bars
+    assert "reproduce: 100%" in r.stderr and "9/9" in r.stderr
+    assert "bifurcation sweep in v_b" in r.stderr
 
 
 def test_report_follows_the_computation(tmp_path, p0_run):
     """Without the Stribeck drop (mu_s close to mu_k) there is no negative damping: the
     uncontrolled system has no Hopf point and finding 1 must be reported as not holding."""
-    r, out = _run(tmp_path, "--set", "mu_s=0.26")
+    r, out = _run(tmp_path, "--set", "mu_s=0.26", "--quiet")
     assert r.returncode == 0, r.stderr[-3000:]
+    assert "reproduce:" not in r.stderr and "bifurcation sweep" not in r.stderr    # --quiet
     text = (out / "report.md").read_text()
     assert "1. No Hopf point of the uncontrolled system found: **does not hold**" in text
     assert text != (p0_run[1] / "report.md").read_text()

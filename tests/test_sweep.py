@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -121,17 +122,46 @@ def test_hopf_task():
         run_sweep(task, {"v_b": [0.5]}, progress=False)
 
 
-def test_progress_line_for_a_long_sweep(capsys):
+class _Terminal(io.StringIO):
+    """A captured stream that says it is a terminal (tqdm draws on terminals only)."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_on_a_terminal_only(capsys, monkeypatch):
     def slow(point):
-        time.sleep(0.35)
+        time.sleep(0.05)
         return {"y": point["a"] * 2}
 
-    ds = run_sweep(slow, {"a": [1.0, 2.0, 3.0, 4.0]}, workers=1, progress=True)
+    points = {"a": [1.0, 2.0, 3.0, 4.0]}
+    tty = _Terminal()
+    monkeypatch.setattr("sys.stderr", tty)
+    ds = run_sweep(slow, points, workers=1, progress=True)
     np.testing.assert_array_equal(ds["y"].values, [2.0, 4.0, 6.0, 8.0])
-    err = capsys.readouterr().err
-    assert "4/4 points" in err and "points/s" in err
-    run_sweep(slow, {"a": [1.0]}, workers=1, progress=True)
-    assert capsys.readouterr().err == ""        # short sweeps stay quiet
+    assert "sweep" in tty.getvalue() and "4/4" in tty.getvalue()      # tqdm's bar, finished
+    tty.seek(0)
+    tty.truncate()
+    run_sweep(slow, points, workers=1, progress=False)                  # progress=False: nothing
+    assert tty.getvalue() == ""
+    monkeypatch.undo()
+    run_sweep(slow, points, workers=1, progress=True)                   # stderr not a terminal
+    assert capsys.readouterr().err == ""
+
+
+def test_bifurcation_sweep_progress(monkeypatch):
+    tty = _Terminal()
+    monkeypatch.setattr("sys.stderr", tty)
+    kw = dict(t_settle=0.0, t_max=20.0, window=5.0, parallel=False)
+    bd = bifurcation_sweep("wright", None, "a", [1.0, 1.2, 1.4], **kw)
+    assert "bifurcation sweep in a" in tty.getvalue() and "6/6" in tty.getvalue()
+    tty.seek(0)
+    tty.truncate()
+    quiet = bifurcation_sweep("wright", None, "a", [1.0, 1.2, 1.4], progress=False, **kw)
+    assert tty.getvalue() == ""
+    assert quiet.identical(bd)                     # the bar changes nothing in the result
+    with pytest.raises(ValueError, match="progress"):
+        bifurcation_sweep("wright", None, "a", [1.0, 1.2], progress="yes", **kw)
 
 
 # -- (2) resume ------------------------------------------------------------------------

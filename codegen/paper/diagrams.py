@@ -13,13 +13,16 @@ from .report import Report, save_figure
 __all__ = ["compute_diagram", "draw_diagram", "hysteresis", "report_diagram"]
 
 
-def compute_diagram(m, case: HopfCase, rng: tuple, quick: bool):
-    """The two-way simulation sweep (an xarray Dataset) over ``rng`` at the case's control parameters."""
+def compute_diagram(m, case: HopfCase, rng: tuple, quick: bool, progress: bool = False):
+    """The two-way simulation sweep (an xarray Dataset) over ``rng`` at the case's control parameters.
+
+    ``progress`` shows the sweep's own bar (removed when done) below the reproduction's."""
     n = 13 if quick else 41
     values = np.linspace(rng[0], rng[1], n)
     t_max = 2000.0 if quick else 5000.0
     return bifurcation_sweep(m, case.params, "v_b", values, direction="both", t_settle=40.0, t_max=t_max,
-                             window=20.0, tol=1e-2, perturb={"x": 0.05})
+                             window=20.0, tol=1e-2, perturb={"x": 0.05}, progress=progress,
+                             progress_leave=False)
 
 
 def hysteresis(ds) -> dict:

@@ -15,6 +15,7 @@ from pathlib import Path
 from ..model import Param
 from ..models import get_model
 from ..outputs import check_output_dir
+from ..sweep.progress import progress_bar
 from .charts import compute_charts, draw_charts, report_charts
 from .diagrams import compute_diagram, draw_diagram, hysteresis, report_diagram
 from .findings import report_findings
@@ -45,20 +46,46 @@ def _model(params: dict | None):
 
 
 class _Timer:
-    def __init__(self, rep: Report, name: str):
-        self.rep, self.name = rep, name
+    """Times a step into the report and advances the progress bar when it ends."""
+
+    def __init__(self, rep: Report, name: str, bar=None, steps: int = 1):
+        self.rep, self.name, self.bar, self.steps = rep, name, bar, steps
 
     def __enter__(self):
         self.t0 = time.perf_counter()
+        if self.bar is not None:
+            self.bar.set_postfix_str(self.name)
 
     def __exit__(self, *exc):
         self.rep.timings[self.name] = time.perf_counter() - self.t0
+        if self.bar is not None and exc[0] is None:
+            self.bar.update(self.steps)
 
 
-def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Path:
+#: the steps of the reproduction, for the progress bar (each bifurcation diagram counts as one)
+_STEPS = ("friction loops", "Hopf points and MMS", "stability charts", "stability surface",
+          "re-entrant search", "time histories")
+
+
+def reproduce(out: Path, quick: bool = False, params: dict | None = None, progress: bool = True) -> Path:
     """Run every analysis for P0 (overridden by ``params``) and write figures and ``report.md``.
 
-    Returns the path of ``report.md`` (``report.json`` beside it holds the numbers).
+    Parameters
+    ----------
+    out : path
+        Output folder (created if needed).
+    quick : bool
+        Coarser grids and shorter sweeps.
+    params : dict, optional
+        Parameter values replacing those of P0.
+    progress : bool
+        Show a progress bar over the steps (tqdm, on stderr, only when it is a
+        terminal), with the bifurcation sweeps' own bars below it.
+
+    Returns
+    -------
+    Path
+        ``report.md`` (``report.json`` beside it holds the numbers).
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -68,38 +95,56 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
     rep = Report()
     files: list[str] = []
     t_all = time.perf_counter()
+    bar = progress_bar(len(_STEPS) + 3, progress, "reproduce", unit="step")
+    try:
+        _run_steps(m, out, quick, rep, files, bar, progress)
+    finally:
+        bar.close()
+    rep.h("Run times")
+    for k, v in rep.timings.items():
+        rep.p(f"- {k}: {v:.2f} s")
+    rep.p(f"- total: {time.perf_counter() - t_all:.2f} s")
+    rep.h("Figures")
+    rep.p(", ".join(sorted(files)))
+    (out / "report.md").write_text("\n".join(rep.lines) + "\n")
+    (out / "report.json").write_text(json.dumps(rep.numbers, indent=1, default=str) + "\n")
+    return out / "report.md"
+
+
+def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, progress: bool) -> None:
+    """The steps of :func:`reproduce`, in order, each timed and counted on ``bar``."""
     rep.p("# Reproduction report: delayed normal control of friction-induced vibrations (P0)")
     rep.p("")
     rep.p(f"Model `{m.name}`; parameters P0: " + ", ".join(f"{k}={v:g}" for k, v in m.defaults.items())
           + ". Every number below was computed by this run (`python -m codegen reproduce"
           + (" --quick" if quick else "") + "`).")
 
-    with _Timer(rep, "friction loops"):
+    with _Timer(rep, "friction loops", bar):
         loops = compute_friction_loops(m.defaults)
         draw_friction_loops(m.defaults, loops, out, files)
     report_friction_loops(rep, loop_widths(loops))
 
-    with _Timer(rep, "Hopf points and MMS"):
+    with _Timer(rep, "Hopf points and MMS", bar):
         unc = compute_hopf_case(m, "Uncontrolled (Kc = 0)", {"Kc": 0.0})
         ctl = compute_hopf_case(m, "Controlled (Kc = 0.5, T = 1.0)", {"Kc": 0.5, "T": 1.0})
     report_hopf_cases(rep, unc, ctl)
 
-    with _Timer(rep, "stability charts"):
+    with _Timer(rep, "stability charts", bar):
         charts = compute_charts(m, quick)
         ghs = draw_charts(m, charts, out, files)
     report_charts(rep, charts, ghs)
 
-    with _Timer(rep, "stability surface"):
+    with _Timer(rep, "stability surface", bar):
         surf = compute_surface(m, *((25, 150) if quick else (60, 400)))
         write_surface(surf, out, files)
     sub_frac = subcritical_fraction(surf)
     report_surface(rep, sub_frac)
 
-    with _Timer(rep, "re-entrant search"):
+    with _Timer(rep, "re-entrant search", bar):
         reentrant = find_reentrant(m, quick)
     report_reentrant(rep, reentrant)
 
-    with _Timer(rep, "time histories"):
+    with _Timer(rep, "time histories", bar):
         runs = compute_histories(m, unc, ctl)
         draw_histories(runs, out, files)
     report_histories(rep, late_ptp(runs))
@@ -113,24 +158,18 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
         diagrams.append(("bifurcation_reentrant", reentrant.title, reentrant,
                          (max(0.05, pts[0].value - 0.1), pts[1].value + 0.1)))
     hyst = {}
-    with _Timer(rep, "bifurcation diagrams"):
+    bar.total = len(_STEPS) + len(diagrams)
+    bar.refresh()
+    with _Timer(rep, "bifurcation diagrams", bar, steps=0):
         for name, title, case, rng in diagrams:
-            ds = compute_diagram(m, case, rng, quick)
+            bar.set_postfix_str(name)
+            ds = compute_diagram(m, case, rng, quick, progress=progress)
             draw_diagram(ds, case, title, name, rng, out, files)
             h = hysteresis(ds)
             report_diagram(rep, title, rng, h)
             h.pop("where")
             hyst[name] = h
+            bar.update(1)
     rep.numbers["hysteresis"] = hyst
 
     report_findings(rep, unc, ctl, sub_frac, reentrant, hyst)
-
-    rep.h("Run times")
-    for k, v in rep.timings.items():
-        rep.p(f"- {k}: {v:.2f} s")
-    rep.p(f"- total: {time.perf_counter() - t_all:.2f} s")
-    rep.h("Figures")
-    rep.p(", ".join(sorted(files)))
-    (out / "report.md").write_text("\n".join(rep.lines) + "\n")
-    (out / "report.json").write_text(json.dumps(rep.numbers, indent=1, default=str) + "\n")
-    return out / "report.md"

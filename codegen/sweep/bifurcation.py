@@ -16,6 +16,7 @@ from ..simulate.integrate import integrate
 from ..simulate.measures import dense_eval, window_measures, window_times
 from ..simulate.validate import positive
 from .describe import canonical, import_xarray, package_version
+from .progress import Progress
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray
@@ -80,7 +81,8 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
                       t_max: float = 1000.0, window: float = 20.0, tol: float = 1e-2,
                       amp_tol: float = 1e-6, perturb: Mapping[str, float] | None = None,
                       rtol: float = 1e-6, atol: float = 1e-9, method: str = "auto",
-                      dt_eval: float = 0.01, parallel: bool = True) -> xarray.Dataset:
+                      dt_eval: float = 0.01, parallel: bool = True, progress: bool = True,
+                      progress_leave: bool = True) -> xarray.Dataset:
     """Continuation of the attractor in one parameter, sweeping up and down (hysteresis).
 
     Each direction starts at its first value (the lowest for ``up``, the
@@ -125,6 +127,12 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         Sample spacing over the measured window and of the history samples.
     parallel : bool
         Run the two directions on two threads.
+    progress : bool
+        Show a progress bar (tqdm, one step per point and direction) on
+        stderr; it is only drawn when stderr is a terminal.
+    progress_leave : bool
+        Keep the finished bar on screen (False when the sweep runs inside a
+        longer job with a bar of its own).
 
     Returns
     -------
@@ -173,6 +181,8 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         tau = max((vals[d] for d in m.delays), default=0.0)
         if window < tau:
             raise ValueError(f"window must be >= the largest delay ({tau:g}), got {window:g}")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise ValueError(f"progress must be True or False, got {progress!r}")
     opts = dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol, amp_tol=amp_tol,
                 rtol=float(rtol), atol=float(atol), method=method, dt_eval=dt_eval, dt_hist=dt_eval)
 
@@ -186,13 +196,19 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
                 hist = equilibrium(m, vals) + pert
             res, hist = _continue_point(m, vals, hist, **opts)
             rows[j] = res
+            bar.update(1)
         return [rows[j] for j in range(len(vs))]
 
-    if parallel and len(dirs) > 1:
-        with ThreadPoolExecutor(max_workers=len(dirs), thread_name_prefix="bifurcation") as pool:
-            rows = list(pool.map(sweep_one, dirs))
-    else:
-        rows = [sweep_one(d) for d in dirs]
+    bar = Progress(len(dirs) * len(vs), 0, bool(progress), desc=f"bifurcation sweep in {vary}",
+                   leave=progress_leave)
+    try:
+        if parallel and len(dirs) > 1:
+            with ThreadPoolExecutor(max_workers=len(dirs), thread_name_prefix="bifurcation") as pool:
+                rows = list(pool.map(sweep_one, dirs))
+        else:
+            rows = [sweep_one(d) for d in dirs]
+    finally:
+        bar.close()
     names = ["ptp_x", "max_abs_v", "stick_fraction", "period", "capped", "t_used", "status"]
     data = {}
     for k in names:

@@ -55,8 +55,8 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
         Local threads (default ``os.cpu_count()``); with a scheduler the
         cluster's workers are used and ``workers`` must be None.
     progress : bool
-        Print a progress line on stderr about every second while a sweep runs
-        for longer than a second.
+        Show a progress bar (tqdm) on stderr while the sweep runs; it is only
+        drawn when stderr is a terminal.
     chunk : int, optional
         Points per submitted unit of work (journaled when the unit finishes).
         Default 1 locally; on Dask about four units per cluster thread, of at
