@@ -229,10 +229,17 @@ def test_readme_keeps_the_quick_start_as_ci_runs_it():
 
 # -- every document runs ----------------------------------------------------------------
 
-@pytest.mark.parametrize("doc", documents(), ids=lambda p: p.name)
+def _runnable() -> list[Path]:
+    return [d for d in documents() if steps_of(d)]
+
+
+def test_the_documents_with_examples_are_found():
+    assert {d.name for d in _runnable()} >= {"README.md", "models.rst", "commands.rst"}
+
+
+@pytest.mark.parametrize("doc", _runnable(), ids=lambda p: p.name)
 def test_document_runs_as_written(doc, tmp_path):
     steps = steps_of(doc)
-    assert steps, f"{doc.name} shows no Python block or codegen command"
     r = run_document(doc, tmp_path / doc.stem)
     assert r.returncode == 0, r.stderr[-8000:]
     assert f"ran {len(steps)} steps" in r.stdout
@@ -245,3 +252,50 @@ def test_readme_exercises_every_command_and_a_user_model():
     assert any(c.startswith("python -m codegen") and "--model friction_" in c for c in cmds)
     files = [s.name for s in steps_of(REPO / "README.md") if s.kind == "file"]
     assert "my_model.py" in files
+
+
+# -- the Sphinx site ------------------------------------------------------------------------
+
+def _sphinx(src: Path, out: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", str(src), str(out)],
+                          capture_output=True, text=True, timeout=300, env=dict(os.environ, MPLBACKEND="Agg"))
+
+
+def test_sphinx_site_builds_with_warnings_as_errors(tmp_path):
+    pytest.importorskip("sphinx")
+    import codegen
+
+    r = _sphinx(DOCS, tmp_path / "html")
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-5000:]
+    html = tmp_path / "html"
+    tutorial = (html / "tutorial.html").read_text()
+    # the tutorial ran at build time: its printed results and its two figures are in the page
+    assert "generalised Hopf point: v_b = 0.63" in tutorial
+    assert "(subcritical)" in tutorial and "(supercritical)" in tutorial
+    assert tutorial.count('src="data:image/png;base64,') == 2
+    # the API reference documents every public function and class
+    api = (html / "api.html").read_text()
+    for name in codegen.__all__:
+        if not isinstance(getattr(codegen, name), type(codegen)):
+            assert f'id="codegen.{name}"' in api, name
+    assert "Parameters" in api and "Returns" in api       # numpydoc sections rendered by napoleon
+    for page in ("index", "models", "commands"):
+        assert (html / f"{page}.html").is_file()
+
+
+def test_a_failing_tutorial_block_fails_the_site(tmp_path):
+    pytest.importorskip("sphinx")
+    src = tmp_path / "src"
+    src.mkdir()
+    (src / "conf.py").write_text(f"import sys\nsys.path.insert(0, {str(DOCS / '_ext')!r})\n"
+                                 "extensions = ['codegen_run']\n")
+    (src / "index.rst").write_text("Page\n====\n\n.. codegen-run::\n\n   x = 1\n   print(x + 1)\n\n"
+                                   ".. codegen-run::\n\n   print(x / 0)\n")
+    r = _sphinx(src, tmp_path / "html")
+    assert r.returncode != 0
+    assert "codegen-run block at index.rst" in r.stderr and "ZeroDivisionError" in r.stderr
+    (src / "index.rst").write_text("Page\n====\n\n.. codegen-run::\n\n   x = 1\n\n"
+                                   ".. codegen-run::\n\n   print('shared', x + 1)\n")
+    r = _sphinx(src, tmp_path / "html2")
+    assert r.returncode == 0, r.stderr
+    assert "shared 2" in (tmp_path / "html2" / "index.html").read_text()   # one namespace per page

@@ -68,7 +68,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         for stiff problems such as LuGre friction.  ``auto`` picks ``rodas4``
         when the Jacobian at the start has modes 50x faster than the others.
     rtol, atol : float or array (n,)
-        Tolerances, as in SciPy (error norm RMS of err/(atol + rtol |y|)).
+        Tolerances, as in SciPy (error norm: RMS of ``err / (atol + rtol |y|)``).
         Keep ``atol`` well below the scale of the smallest state: the LuGre
         bristle deflection is ``z ~ g(v_b)/sigma0`` (3e-6 at sigma0 = 1e5), and
         an ``atol`` above it leaves ``z`` without error control.
