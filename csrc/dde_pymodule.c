@@ -33,6 +33,9 @@ static PyMethodDef module_methods[] = {
     {"hopf_newton", dde_py_hopf_newton, METH_VARARGS,
      "hopf_newton(name, p, ivary, omega, tol, maxit) -> dict."},
     {"hopf_continue", dde_py_hopf_continue, METH_VARARGS, "Pseudo-arclength continuation of a Hopf curve."},
+    {"orbit_assemble", dde_py_orbit_assemble, METH_VARARGS,
+     "orbit_assemble(name, p, mesh, degree, y, period, ivary, jacobian) -> (status, res, dres_dP, "
+     "dres_dpar, rows, cols, vals): collocation residual and Jacobian of a periodic orbit."},
     {NULL, NULL, 0, NULL}
 };
 

@@ -61,8 +61,9 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     assert nums["findings"] == {"1": True, "2": True, "3": True, "4": True}
     kinds = [k for _, _, k in nums["uncontrolled_hopf"]]
     assert kinds[-1] == "subcritical"
-    # progress on the terminal: every step counted (6 steps and 3 diagrams), the sweeps' own bars
-    assert "reproduce: 100%" in r.stderr and "9/9" in r.stderr
+    # progress on the terminal: every step counted (6 steps, the orbit branches, 3 diagrams, the
+    # subcritical controlled branch, the danger zone), and the sweeps' own bars
+    assert "reproduce: 100%" in r.stderr and "12/12" in r.stderr
     assert "bifurcation sweep in v_b" in r.stderr
 
 

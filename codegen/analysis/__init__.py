@@ -5,7 +5,8 @@ roots, unstable counts, crossing direction), ``charfun`` (the characteristic
 function on the imaginary axis, Hopf types), ``hopf`` (points along one
 parameter), ``curves`` (continuation and closed forms), ``charts`` (labelled
 charts, the stability surface), ``criticality`` (MMS alpha/beta, Lyapunov
-coefficient, generalised Hopf points).
+coefficient, generalised Hopf points), ``orbits/`` (periodic orbits: collocation,
+Floquet multipliers, branches, folds of cycles, the danger-zone chart).
 May import: ``simulate``, ``build.extension``, ``models``, ``model``; never ``sweep``, ``paper`` or ``cli``.
 """
 
@@ -20,9 +21,22 @@ from .criticality import (
 )
 from .curves import delay_switches, gain_delay_curves, hopf_curves
 from .hopf import hopf_points
+from .orbits import (
+           DangerChart,
+           FoldCurve,
+           Orbit,
+           OrbitBranch,
+           OrbitSolveError,
+           danger_zone,
+           fold_curve,
+           from_simulation,
+           orbit_branch,
+)
 from .spectrum import count_unstable, crossing_direction, linearization, rightmost_roots
 
-__all__ = ["Criticality", "GeneralisedHopf", "HopfCurve", "HopfPoint", "StabilityChart", "count_unstable",
+__all__ = ["Criticality", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "OrbitSolveError",
+           "danger_zone", "fold_curve", "from_simulation", "orbit_branch", "GeneralisedHopf",
+           "HopfCurve", "HopfPoint", "StabilityChart", "count_unstable",
            "criticality_along", "crossing_direction", "delay_switches", "gain_delay_curves", "hopf_curves",
            "hopf_points", "linearization", "lyapunov_coefficient", "mms_coefficients", "rightmost_roots",
            "stability_chart", "stability_surface"]

@@ -22,6 +22,14 @@ from .findings import report_findings
 from .friction_loops import compute_friction_loops, draw_friction_loops, loop_widths, report_friction_loops
 from .histories import compute_histories, draw_histories, late_ptp, report_histories
 from .hopf_tables import compute_hopf_case, report_hopf_cases
+from .orbits import (
+    SUBCRITICAL_CONTROLLED,
+    compute_branches,
+    compute_danger,
+    draw_danger,
+    report_bistable,
+    report_danger,
+)
 from .reentrant import find_reentrant, report_reentrant
 from .report import Report
 from .surface import compute_surface, report_surface, subcritical_fraction, write_surface
@@ -62,7 +70,8 @@ class _Timer:
             self.bar.update(self.steps)
 
 
-#: the steps of the reproduction, for the progress bar (each bifurcation diagram counts as one)
+#: the steps of the reproduction before the diagrams, for the progress bar; then come the
+#: orbit branches, one step per bifurcation diagram, the subcritical controlled branch and the danger zone
 _STEPS = ("friction loops", "Hopf points and MMS", "stability charts", "stability surface",
           "re-entrant search", "time histories")
 
@@ -95,7 +104,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None, progre
     rep = Report()
     files: list[str] = []
     t_all = time.perf_counter()
-    bar = progress_bar(len(_STEPS) + 3, progress, "reproduce", unit="step")
+    bar = progress_bar(len(_STEPS) + 6, progress, "reproduce", unit="step")
     try:
         _run_steps(m, out, quick, rep, files, bar, progress)
     finally:
@@ -158,13 +167,19 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
         diagrams.append(("bifurcation_reentrant", reentrant.title, reentrant,
                          (max(0.05, pts[0].value - 0.1), pts[1].value + 0.1)))
     hyst = {}
-    bar.total = len(_STEPS) + len(diagrams)
+    branches = {}
+    bar.total = len(_STEPS) + len(diagrams) + 3
     bar.refresh()
+    with _Timer(rep, "periodic-orbit branches (diagrams)", bar):
+        for name, _, case, rng in diagrams:
+            # --quick: only the uncontrolled diagram gets its continued branches
+            branches[name] = compute_branches(m, case, rng, quick) if (
+                not quick or name == "bifurcation_uncontrolled") else []
     with _Timer(rep, "bifurcation diagrams", bar, steps=0):
         for name, title, case, rng in diagrams:
             bar.set_postfix_str(name)
             ds = compute_diagram(m, case, rng, quick, progress=progress)
-            draw_diagram(ds, case, title, name, rng, out, files)
+            draw_diagram(ds, case, title, name, rng, out, files, branches=branches[name])
             h = hysteresis(ds)
             report_diagram(rep, title, rng, h)
             h.pop("where")
@@ -172,4 +187,18 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
             bar.update(1)
     rep.numbers["hysteresis"] = hyst
 
-    report_findings(rep, unc, ctl, sub_frac, reentrant, hyst)
+    rep.h("Periodic orbits by collocation: unstable cycles, folds, the exact bistable intervals")
+    bistable = {"uncontrolled": report_bistable(rep, "uncontrolled (Kc = 0)",
+                                                branches["bifurcation_uncontrolled"])}
+    with _Timer(rep, "periodic-orbit branches (subcritical controlled)", bar):
+        sub = compute_hopf_case(m, "Controlled, subcritical (Kc = 0.1, T = 1)", SUBCRITICAL_CONTROLLED)
+        sub_br = compute_branches(m, sub, (0.5, 0.95), quick)
+    bistable["controlled_subcritical"] = report_bistable(
+        rep, "controlled, subcritical (Kc = {Kc}, T = {T})".format(**SUBCRITICAL_CONTROLLED), sub_br)
+    rep.numbers["bistable_intervals"] = bistable
+    with _Timer(rep, "danger zone", bar):
+        ch = compute_danger(m, quick)
+        draw_danger(ch, out, files)
+    report_danger(rep, ch)
+
+    report_findings(rep, unc, ctl, sub_frac, reentrant, hyst, bistable.get("uncontrolled"))
