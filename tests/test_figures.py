@@ -182,3 +182,59 @@ def test_surface_figure_shows_the_criticality_curve():
     blue = ((px[..., 2] > 200) & (px[..., 0] < 150)).sum()
     # the curve is a thick line of many pixels; both kinds of faces are in view
     assert black > 400 and red > 2000 and blue > 2000
+
+
+# -- the danger-zone chart -------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def danger():
+    from codegen.analysis.orbits import danger_zone
+    return danger_zone(M, {"T": 1.0}, ("v_b", 0.3, 1.2), ("Kc", 0.0, 0.5), labels=8, intervals=12)
+
+
+def test_danger_raster_bistable_band_runs_from_hopf_point_to_fold(danger):
+    """On each row the bistable pixels span exactly [subcritical Hopf point, fold of cycles]: the Hopf
+    point located independently by hopf_points on that row, the fold from the fold curve."""
+    from codegen import hopf_points
+    from codegen.paper.figures import danger_raster
+
+    r, codes = danger_raster(danger, M, (450, 150))
+    dx = (r.extent[1] - r.extent[0]) / 450
+    assert set(np.unique(codes)) == {0, 1, 2}
+    rows = [j for j in range(150) if np.any(codes[j] == 1)]
+    assert len(rows) > 20                                  # the band is tens of rows high
+    fold = danger.fold_curves[0]
+    assert np.all(np.diff(fold.y) < 0) or np.all(np.diff(fold.y) > 0)
+    for j in rows[::6]:
+        kc = float(r.ys[j])
+        band = r.xs[codes[j] == 1]
+        hopf = [h.value for h in hopf_points(M, {"T": 1.0, "Kc": kc}, "v_b", (0.3, 1.2))]
+        order = np.argsort(fold.y)                          # the fold curve is monotone in Kc here
+        xf = np.interp(kc, fold.y[order], fold.x[order])
+        assert min(abs(band[0] - h) for h in hopf) <= dx   # starts at a Hopf point
+        assert abs(band[-1] - xf) <= dx                     # ends at the fold of cycles
+        assert np.all(np.diff(band) < 1.5 * dx)             # one contiguous band
+    fr = {k: float(np.mean(codes == k)) for k in (0, 1, 2)}
+    assert abs(sum(fr.values()) - 1) < 1e-12 and 0.005 < fr[1] < 0.05
+
+
+def test_danger_png_shows_the_regions(danger, tmp_path):
+    from codegen.paper.figures import DANGER_COLOURS, DANGER_NAMES, danger_raster, draw_danger_chart
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    fig.subplots_adjust(0, 0, 1, 1)
+    ax.set_axis_off()
+    d = draw_danger_chart(ax, danger, M, raster=(600, 400), legend=False)
+    fig.savefig(tmp_path / "danger.png", dpi=100)
+    plt.close(fig)
+    px = np.round(plt.imread(tmp_path / "danger.png")[..., :3] * 255).astype(int)
+    which = np.full(px.shape[:2], -1)
+    for k, c in DANGER_COLOURS.items():
+        which[np.all(np.abs(px - [int(c[i:i + 2], 16) for i in (1, 3, 5)]) <= 1, axis=-1)] = k
+    shown = which >= 0
+    assert shown.mean() > 0.9
+    truth = danger_raster(danger, M, (600, 400))[1][::-1]
+    assert np.mean(which[shown] != truth[shown]) < 1e-3
+    assert sorted(c for _, _, c in d["labels"]) == [0, 1, 2]           # one name per region
+    names = [t.get_text() for t in ax.texts]
+    assert sorted(names) == sorted(DANGER_NAMES.values())

@@ -52,9 +52,13 @@ def main(argv: list[str] | None = None) -> int:
         import matplotlib
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
-        fig, ax = plt.subplots(figsize=(6.5, 4.8))
+
+        from ..paper.figures import draw_danger_chart
+
+        fig, ax = plt.subplots(figsize=(8.8, 4.8))
         fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
-        ch.plot(ax, title=f"{model.name}: danger zone" + (f" ({fixed})" if fixed else ""))
+        draw_danger_chart(ax, ch, model,
+                          title=f"{model.name}: danger zone" + (f" ({fixed})" if fixed else ""))
         fig.tight_layout()
         fig.savefig(args.out, dpi=130)
         plt.close(fig)

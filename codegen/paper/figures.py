@@ -18,13 +18,18 @@ import numpy as np
 from ..analysis.criticality import criticality_along
 from ..analysis.raster import ChartRaster, chart_raster
 
-__all__ = ["CRITICALITY_COLOURS", "SHADES", "chart_legend", "colour_criticality", "draw_chart",
-           "draw_surface", "region_labels", "shade_of"]
+__all__ = ["CRITICALITY_COLOURS", "DANGER_COLOURS", "SHADES", "chart_legend", "colour_criticality",
+           "danger_raster", "draw_chart", "draw_danger_chart", "draw_surface", "region_labels", "shade_of"]
 
 #: grey levels of the regions with 0, 2, 4, 6 and 8 or more unstable roots (print-safe)
 SHADES = ("#ffffff", "#d4d4d4", "#a3a3a3", "#737373", "#4d4d4d")
 #: curve colours: subcritical (Re beta > 0), supercritical (Re beta < 0)
 CRITICALITY_COLOURS = {"subcritical": "tab:red", "supercritical": "tab:blue"}
+
+
+#: shades of the danger-zone regions: equilibrium only, bistable (danger zone), equilibrium unstable
+DANGER_COLOURS = {0: "#e8f3e8", 1: "#f6c0b0", 2: "#d0d8ec"}
+DANGER_NAMES = {0: "equilibrium only", 1: "bistable (danger zone)", 2: "equilibrium unstable"}
 
 
 def shade_of(count: int) -> str:
@@ -48,14 +53,16 @@ def colour_criticality(ax, m, params: Mapping[str, float] | None, curves) -> lis
     return ghs
 
 
-def region_labels(raster: ChartRaster, min_share: float = 0.002) -> list[tuple[float, float, int]]:
+def region_labels(raster: ChartRaster, min_share: float = 0.002,
+                  min_depth: float = 0.0) -> list[tuple[float, float, int]]:
     """One label per region of the raster: ``(x, y, count)`` at the region's most interior pixel.
 
     Regions are the connected sets of pixels of equal count (4-connected);
     those smaller than ``min_share`` of the box get no label.  The interior
     point maximises the distance to the region's boundary (the box edges
     included), so it lies inside the region even when the region is not
-    convex.
+    convex.  Regions whose most interior pixel lies closer than ``min_depth``
+    pixels to their boundary (too thin for a label) get none either.
     """
     from scipy import ndimage
 
@@ -69,6 +76,8 @@ def region_labels(raster: ChartRaster, min_share: float = 0.002) -> list[tuple[f
                 continue
             dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
             j, i = np.unravel_index(int(np.argmax(dist)), dist.shape)
+            if dist[j, i] < min_depth:
+                continue
             out.append((float(raster.xs[i]), float(raster.ys[j]), int(c)))
     return sorted(out, key=lambda t: (t[2], t[0], t[1]))
 
@@ -156,6 +165,117 @@ def draw_chart(ax, chart, model, params: Mapping[str, float] | None = None, *, c
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
                   borderaxespad=0.0)
     return {"raster": r, "generalised_hopf": ghs, "labels": placed, "handles": handles}
+
+
+def _polyline_crossings(xs: np.ndarray, ys: np.ndarray, yv: float) -> list[float]:
+    """``x`` where the polyline ``(xs, ys)`` crosses ``y = yv`` (a vertex on the line counts once)."""
+    out = []
+    d = np.asarray(ys, dtype=float) - yv
+    for k in range(len(d) - 1):
+        a, b = d[k], d[k + 1]
+        if not (np.isfinite(a) and np.isfinite(b)) or a == b or a * b > 0 or (b == 0 and k < len(d) - 2):
+            continue
+        out.append(float(xs[k] + a / (a - b) * (xs[k + 1] - xs[k])))
+    return out
+
+
+def danger_raster(danger, model, raster: tuple[int, int] = (600, 400)) -> tuple[ChartRaster, np.ndarray]:
+    """Region codes of a danger-zone chart on a fine raster, bounded by the exact curves.
+
+    The unstable-root counts come from :func:`~codegen.analysis.raster.chart_raster`
+    on the stability chart of the same plane (computed again, exactly as
+    :func:`codegen.danger_zone` computes it).  Along each raster row, the
+    stable pixels between a Hopf crossing and the next fold-of-cycles crossing
+    (or the reverse) are bistable: the rule of :func:`codegen.danger_zone`,
+    applied at every pixel instead of a coarse grid.
+
+    Returns
+    -------
+    (ChartRaster, ndarray of int, shape (ny, nx))
+        The count raster and the codes (0 equilibrium only, 1 bistable,
+        2 equilibrium unstable).
+    """
+    from ..analysis.charts import stability_chart
+
+    gx, gy = danger.gx, danger.gy
+    chart = stability_chart(model, danger.params, (danger.x_name, float(gx[0]), float(gx[-1])),
+                            (danger.y_name, float(gy[0]), float(gy[-1])), labels=len(gx))
+    r = chart_raster(model, danger.params, chart, *raster)
+    codes = np.where(r.counts > 0, 2, 0)
+    for j, yv in enumerate(r.ys):
+        cross = [(x, "H") for x, _ in r.crossings[j]]
+        cross += [(x, "F") for f in danger.fold_curves for x in _polyline_crossings(f.x, f.y, yv)]
+        cross.sort()
+        for (xa, ta), (xb, tb) in zip(cross[:-1], cross[1:]):
+            if {ta, tb} == {"H", "F"}:
+                inside = (r.xs > xa) & (r.xs < xb) & (codes[j] == 0)
+                codes[j, inside] = 1
+    return r, codes
+
+
+def draw_danger_chart(ax, danger, model, *, raster: tuple[int, int] = (600, 400), labels: bool = True,
+                      legend: bool = True, title: str | None = None) -> dict:
+    """Draw a danger-zone chart (:class:`codegen.DangerChart`) for print on ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    danger : DangerChart
+        From :func:`codegen.danger_zone`.
+    model : str or DDEModel
+        Its model.
+    raster : (int, int)
+        Columns and rows of the shading (:func:`danger_raster`).
+    labels : bool
+        Name each region at its most interior point (where it is wide enough).
+    legend : bool
+        Put the legend beside the axes.
+    title : str, optional
+
+    Returns
+    -------
+    dict
+        ``raster`` (the count raster), ``codes`` (ny, nx), ``labels`` and ``handles``.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    r, codes = danger_raster(danger, model, raster)
+    rgb = np.array([[int(DANGER_COLOURS[k][i:i + 2], 16) / 255 for i in (1, 3, 5)] for k in (0, 1, 2)])
+    ax.imshow(rgb[codes], origin="lower", extent=r.extent, aspect="auto", interpolation="nearest", zorder=0)
+    for c in danger.hopf_curves:
+        ax.plot(c.x, c.y, "-", color="k", lw=1.2, zorder=2)
+    colour_criticality(ax, model, danger.params, danger.hopf_curves)
+    for f in danger.fold_curves:
+        ax.plot(f.x, f.y, "--", color="k", lw=1.6, zorder=3)
+    for g in danger.generalised_hopf:
+        ax.plot(g.x, g.y, "k*", ms=11, zorder=5, markeredgecolor="w", markeredgewidth=0.6)
+    coded = ChartRaster(r.xs, r.ys, codes, r.left, r.crossings, r.extent)
+    placed = region_labels(coded) if labels else []
+    wide = region_labels(coded, min_depth=25) if labels else []
+    box = dict(boxstyle="round,pad=0.2", fc="w", ec="0.4", lw=0.5, alpha=0.9)
+    for x, y, c in placed:
+        if (x, y, c) in wide:
+            ax.text(x, y, DANGER_NAMES[c], ha="center", va="center", fontsize=8, zorder=4, bbox=box)
+        else:   # too thin for its name: the name beside it, an arrow to its most interior point
+            ax.annotate(DANGER_NAMES[c], (x, y), xytext=(45, 30), textcoords="offset points", fontsize=8,
+                        zorder=4, bbox=box, arrowprops=dict(arrowstyle="->", lw=0.8, color="0.2"))
+    ax.set_xlim(r.extent[0], r.extent[1])
+    ax.set_ylim(r.extent[2], r.extent[3])
+    ax.set_xlabel(f"{danger.x_name} (non-dimensional)")
+    ax.set_ylabel(f"{danger.y_name} (non-dimensional)")
+    if title:
+        ax.set_title(title)
+    handles = [Patch(facecolor=DANGER_COLOURS[k], edgecolor="0.3", lw=0.6, label=DANGER_NAMES[k])
+               for k in (0, 1, 2) if np.any(codes == k)]
+    handles += chart_legend([], True, bool(danger.generalised_hopf))[:2]
+    if danger.fold_curves:
+        handles.append(Line2D([], [], color="k", ls="--", lw=1.6, label="fold of cycles"))
+    handles += chart_legend([], True, bool(danger.generalised_hopf))[2:]
+    if legend:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
+                  borderaxespad=0.0)
+    return {"raster": r, "codes": codes, "labels": placed, "handles": handles}
 
 
 def draw_surface(surf: dict, title: str = "stability surface, coloured by criticality"):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..analysis.orbits import danger_zone, orbit_branch
+from .figures import draw_danger_chart
 from .report import Report, save_figure
 
 __all__ = ["SUBCRITICAL_CONTROLLED", "compute_branches", "compute_danger", "draw_danger", "report_bistable",
@@ -56,10 +57,16 @@ def compute_danger(m, quick: bool):
                        intervals=20)
 
 
-def draw_danger(ch, out: Path, files: list[str]) -> None:
+def draw_danger(ch, out: Path, files: list[str], model=None) -> None:
+    """The danger-zone figure: exact region boundaries when ``model`` is given, else the chart's grid."""
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.5, 4.8))
-    ch.plot(ax, title="danger zone in (v_b, Kc) at T = 1: Hopf curve, fold of cycles, generalised Hopf point")
+    if model is None:
+        fig, ax = plt.subplots(figsize=(6.5, 4.8))
+        ch.plot(ax, title="danger zone in (v_b, Kc) at T = 1: Hopf curve, fold of cycles, "
+                          "generalised Hopf point")
+    else:
+        fig, ax = plt.subplots(figsize=(8.8, 4.8))
+        draw_danger_chart(ax, ch, model, title="danger zone in (v_b, Kc) at T = 1")
     for g in ch.generalised_hopf:
         ax.annotate(f"GH ({g.x:.5f}, {g.y:.5f})", (g.x, g.y), textcoords="offset points", xytext=(8, 4),
                     fontsize=7)

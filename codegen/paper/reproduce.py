@@ -198,7 +198,7 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
     rep.numbers["bistable_intervals"] = bistable
     with _Timer(rep, "danger zone", bar):
         ch = compute_danger(m, quick)
-        draw_danger(ch, out, files)
+        draw_danger(ch, out, files, model=m)
     report_danger(rep, ch)
 
     report_findings(rep, unc, ctl, sub_frac, reentrant, hyst, bistable.get("uncontrolled"))
