@@ -238,3 +238,13 @@ def test_danger_png_shows_the_regions(danger, tmp_path):
     assert sorted(c for _, _, c in d["labels"]) == [0, 1, 2]           # one name per region
     names = [t.get_text() for t in ax.texts]
     assert sorted(names) == sorted(DANGER_NAMES.values())
+
+
+def test_surface_command_refuses_a_grid_too_small(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "s.png"
+    r = subprocess.run([sys.executable, "-m", "codegen", "surface", "--n-vb", "1", "--out", str(out)],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2 and "error: --n-vb must be >= 2" in r.stderr and not out.exists()
