@@ -194,31 +194,6 @@ def test_hopf_cli_json(tmp_path):
     assert [p["value"] for p in pts] == pytest.approx([h.value for h in api], rel=1e-12)
 
 
-def _shade_fractions(png, js) -> tuple[np.ndarray, np.ndarray]:
-    """Fractions of the chart's axes drawn in each region shade (0, 2, 4, ... unstable roots),
-    and the area fractions of the same levels of the bilinear interpolant of the labels."""
-    from scipy.interpolate import RegularGridInterpolator
-
-    img = mpimg.imread(png)[..., :3]
-    u = np.array(js["unstable_roots"], float)
-    gx, gy = np.array(js["grid_x"]), np.array(js["grid_y"])
-    levels = np.arange(-1, int(max(2, u.max())) + 2, 2)
-    shades = [1 - 0.55 * i / max(1, len(levels) - 2) for i in range(len(levels) - 1)]   # ChartResult.plot
-    grey = np.ptp(img, axis=2) < 1e-3
-    masks = [grey & (np.abs(img[..., 0] - s) < 1.5 / 255) for s in shades]
-    # the axes: rows and columns well filled with the middle shade (text and lines are thin)
-    rows, cols = masks[1].sum(1), masks[1].sum(0)
-    r = np.nonzero(rows > 0.1 * rows.max())[0]
-    c = np.nonzero(cols > 0.1 * cols.max())[0]
-    counts = np.array([m[r[0]:r[-1] + 1, c[0]:c[-1] + 1].sum() for m in masks], float)
-    assert counts.sum() > 0.8 * (r[-1] - r[0] + 1) * (c[-1] - c[0] + 1)
-    f = RegularGridInterpolator((gy, gx), u)
-    yy, xx = np.meshgrid(np.linspace(gy[0], gy[-1], 400), np.linspace(gx[0], gx[-1], 400), indexing="ij")
-    v = f(np.c_[yy.ravel(), xx.ravel()])
-    expected = np.array([((v > lo) & (v <= hi)).mean() for lo, hi in zip(levels, levels[1:])])
-    return counts / counts.sum(), expected
-
-
 def test_chart_and_surface_cli_write_files(tmp_path):
     import json
     r = _cli(["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--set", "v_b=0.4",
@@ -226,10 +201,9 @@ def test_chart_and_surface_cli_write_files(tmp_path):
     assert r.returncode == 0, r.stderr
     js = json.loads((tmp_path / "chart.json").read_text())
     assert js["x"] == "Kc" and len(js["curves"]) == len(_closed_form_in_box())
-    fractions, expected = _shade_fractions(tmp_path / "chart.png", js)
-    # contourf's marching squares against the bilinear interpolant: they differ in the cells
-    # a boundary crosses (measured 0.013 at most)
-    np.testing.assert_allclose(fractions, expected, atol=0.025)
+    # the shading against the exact areas: tests/test_figures.py; here, the command drew it
+    img = mpimg.imread(tmp_path / "chart.png")[..., :3]
+    assert (img < 0.9).any(axis=2).mean() > 0.3
     r = _cli(["surface", "--out", "surface.png"], tmp_path)
     assert r.returncode == 0, r.stderr
     img = mpimg.imread(tmp_path / "surface.png")[..., :3]
