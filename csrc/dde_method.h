@@ -21,10 +21,38 @@
 #include "dde_history.h"
 #include "dde_solver.h"
 
+/* An augmented system integrated in place of the model's own (e.g. the
+ * variational equations beside the solution, dde_tangent.c): n states, the
+ * same delays; its kernels get their context.  on_accept (may be NULL) runs
+ * after every accepted step and may change the state y, its derivative f and
+ * the pieces of the history linearly (renormalisation); it returns 0 or a
+ * status < 0 with a message in msg, which ends the solve. */
+typedef struct dde_augment {
+    int n;
+    void *ctx;
+    int (*rhs)(void *ctx, double t, const double *u, const double *ud,
+               double *out);
+    int (*jac_u)(void *ctx, double t, const double *u, const double *ud,
+                 double *out);
+    int (*jac_ud)(void *ctx, double t, const double *u, const double *ud,
+                  double *out);
+    int (*on_accept)(void *ctx, dde_history *hist, double t, double *y,
+                     double *f, char *msg, size_t msglen);
+} dde_augment;
+
+/* dde_solve on the augmented system aug (NULL: the model itself); the
+ * model still gives the delays, the autonomy flag and the kernel checks.
+ * opt->atol and the history have aug->n entries. */
+int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
+                        const double *p, double t0, double t1,
+                        const dde_history_spec *hist, const dde_options *opt,
+                        dde_result *res);
+
 /* Per-solve context handed to a method's step function.  Owned by
  * dde_solve; all buffers are allocated once per solve. */
 typedef struct dde_stepper {
     const dde_model *model;
+    const dde_augment *aug;    /* NULL: integrate the model itself */
     const double *p;
     int n, nd;
     const double *tau;         /* nd delays, tau_k = p[delay_index[k]] */

@@ -63,5 +63,6 @@ PyObject *dde_py_hopf_newton(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args);
 PyObject *dde_py_mms(PyObject *self, PyObject *args);
 PyObject *dde_py_dkernel(PyObject *self, PyObject *args);
+PyObject *dde_py_lyapunov(PyObject *self, PyObject *args);
 
 #endif /* DDE_PY_COMMON_H */

@@ -32,6 +32,9 @@ static PyMethodDef module_methods[] = {
      "char_coef(name, p) -> (nterms, degree, powers, coefficients as bytes)."},
     {"hopf_newton", dde_py_hopf_newton, METH_VARARGS,
      "hopf_newton(name, p, ivary, omega, tol, maxit) -> dict."},
+    {"lyapunov", dde_py_lyapunov, METH_VARARGS,
+     "lyapunov(name, p, t0, t1, hist, rtol, atol, first_step, max_step, max_steps, method, "
+     "disc_order, n, interval) -> dict of renormalisation times and log-norms."},
     {"hopf_continue", dde_py_hopf_continue, METH_VARARGS, "Pseudo-arclength continuation of a Hopf curve."},
     {NULL, NULL, 0, NULL}
 };

@@ -108,7 +108,8 @@ static int kernel_failed(dde_stepper *s, const char *which, int code,
 
 int dde_stepper_rhs_ud(dde_stepper *s, double t, const double *u, double *out)
 {
-    int rc = s->model->rhs(t, u, s->ud, s->p, out);
+    int rc = s->aug ? s->aug->rhs(s->aug->ctx, t, u, s->ud, out)
+                    : s->model->rhs(t, u, s->ud, s->p, out);
     s->nfev++;
     return rc != 0 ? kernel_failed(s, "rhs", rc, t) : 0;
 }
@@ -125,14 +126,16 @@ int dde_stepper_rhs(dde_stepper *s, double t, const double *u, double *out)
 
 int dde_stepper_jac_u(dde_stepper *s, double t, const double *u, double *J)
 {
-    int rc = s->model->jac_u(t, u, s->ud, s->p, J);
+    int rc = s->aug ? s->aug->jac_u(s->aug->ctx, t, u, s->ud, J)
+                    : s->model->jac_u(t, u, s->ud, s->p, J);
     s->njev++;
     return rc != 0 ? kernel_failed(s, "jac_u", rc, t) : 0;
 }
 
 int dde_stepper_jac_ud(dde_stepper *s, double t, const double *u, double *Jd)
 {
-    int rc = s->model->jac_ud(t, u, s->ud, s->p, Jd);
+    int rc = s->aug ? s->aug->jac_ud(s->aug->ctx, t, u, s->ud, Jd)
+                    : s->model->jac_ud(t, u, s->ud, s->p, Jd);
     return rc != 0 ? kernel_failed(s, "jac_ud", rc, t) : 0;
 }
 
@@ -145,8 +148,8 @@ int dde_stepper_jac_ud(dde_stepper *s, double t, const double *u, double *Jd)
         return DDE_ERR_BAD_INPUT;                                       \
     } while (0)
 
-static int validate(const dde_model *model, const double *p, double t0,
-                    double t1, const dde_history_spec *hist,
+static int validate(const dde_model *model, int nstate, const double *p,
+                    double t0, double t1, const dde_history_spec *hist,
                     const dde_options *opt, dde_result *res)
 {
     int i, k;
@@ -198,7 +201,7 @@ static int validate(const dde_model *model, const double *p, double t0,
         BAD("opt->rtol=%g must be finite and > 0", opt->rtol);
     if (opt->atol == NULL)
         BAD("opt->atol is NULL");
-    for (i = 0; i < model->n; ++i)
+    for (i = 0; i < nstate; ++i)
         if (!isfinite(opt->atol[i]) || !(opt->atol[i] > 0.0))
             BAD("opt->atol[%d]=%g must be finite and > 0", i, opt->atol[i]);
     if (!(opt->max_step > 0.0))
@@ -223,7 +226,7 @@ static int validate(const dde_model *model, const double *p, double t0,
                     opt->t_eval[j - 1]);
         }
     }
-    if (dde_history_check_spec(hist, model->n, t0, res->message,
+    if (dde_history_check_spec(hist, nstate, t0, res->message,
                                sizeof(res->message)) != 0) {
         res->status = DDE_ERR_BAD_INPUT;
         return DDE_ERR_BAD_INPUT;
@@ -437,6 +440,14 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
               const dde_history_spec *hist, const dde_options *opt,
               dde_result *res)
 {
+    return dde_solve_augmented(model, NULL, p, t0, t1, hist, opt, res);
+}
+
+int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
+                        const double *p, double t0, double t1,
+                        const dde_history_spec *hist, const dde_options *opt,
+                        dde_result *res)
+{
     const dde_method *meth;
     dde_history hh;
     dde_stepper st;
@@ -456,12 +467,17 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
     memset(&hh, 0, sizeof(hh));
     memset(&st, 0, sizeof(st));
     if (model != NULL)
-        res->n = model->n;
-    if (validate(model, p, t0, t1, hist, opt, res) != 0)
+        res->n = aug ? aug->n : model->n;
+    if (aug != NULL && !(aug->n > 0)) {
+        snprintf(res->message, sizeof(res->message), "aug->n must be > 0");
+        res->status = DDE_ERR_BAD_INPUT;
+        return DDE_ERR_BAD_INPUT;
+    }
+    if (validate(model, res->n, p, t0, t1, hist, opt, res) != 0)
         return res->status;
 
     meth = method_table[opt->method];
-    n = model->n;
+    n = res->n;
     nd = model->nd;
 
     /* ---- one allocation for everything the loop needs */
@@ -498,6 +514,7 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
     hcap = fmin(opt->max_step, taumin);
 
     st.model = model;
+    st.aug = aug;
     st.p = p;
     st.n = n;
     st.nd = nd;
@@ -676,6 +693,10 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
             memcpy(y, ynew, sizeof(double) * n);
             memcpy(f, fnew, sizeof(double) * n);
             t = tnew;
+            if (aug != NULL && aug->on_accept != NULL &&
+                (rc = aug->on_accept(aug->ctx, &hh, t, y, f, res->message,
+                                     sizeof(res->message))) != 0)
+                goto done;
             res->t_final = t;
             memcpy(res->y_final, y, sizeof(double) * n);
             if (landed && ibp < bp.n && target == bp.v[ibp])

@@ -20,6 +20,7 @@ STATUS = {
     -6: "history_error",
     -7: "bad_input",
     -8: "singular_matrix",
+    -9: "tangent_dependent",
 }
 
 

@@ -86,7 +86,7 @@ static int friction_lugre_vdamp_char_coef_dp(const double *p, double *out)
 static int friction_lugre_vdamp_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
 {
-    const double *arg[4];
+    const double *arg[5];
     double *res[1];
     int iw[1];
     double w[32];

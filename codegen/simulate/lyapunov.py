@@ -1,0 +1,248 @@
+"""``lyapunov_exponents``: the leading Lyapunov exponents of a DDE, compiled and stiff.
+
+The variational equations ``w' = J(t) w + sum_k Jd_k(t) w(t - T_k)`` of ``n``
+tangent vectors are integrated beside the solution in C (``csrc/dde_tangent.c``)
+with the compiled ``jac_u``/``jac_ud`` kernels and the same method as the
+solution (RODAS4 by default: the tangent system is as stiff as the system;
+its Jacobian uses the emitted second-derivative kernel).  The tangent
+histories are carried in the integrator's history; every ``interval`` the
+tangent segments on ``[t - T_max, t]`` are orthonormalised by modified
+Gram–Schmidt in ``L2(t - T_max, t)`` and the log-norms recorded.  This module
+discards the transient and turns the records into exponents with a
+block-average error estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..build.extension import extension_for_model
+from ..model import DDEModel
+from ..models import as_model
+from .history import convert_history
+from .result import STATUS
+from .validate import check_int, finite_array, positive
+
+__all__ = ["LyapunovResult", "lyapunov_exponents", "MAX_EXPONENTS_PER_STATE"]
+
+#: The tangent vectors start from ``e_i cos(k pi (t0 - s)/T_max)``, ``k < 32``:
+#: more than 32 exponents per state are not asked of the history discretisation.
+MAX_EXPONENTS_PER_STATE = 32
+
+
+@dataclass(frozen=True)
+class LyapunovResult:
+    """Lyapunov exponents and their error estimate.
+
+    Attributes
+    ----------
+    exponents : ndarray, shape (n,)
+        The ``n`` leading exponents, in decreasing order of the Gram–Schmidt
+        (so in decreasing order up to their errors).
+    stderr : ndarray, shape (n,)
+        Standard error of each exponent from ``blocks`` block averages
+        (standard deviation of the block means over ``sqrt(blocks)``).
+    t_averaged : float
+        Length of the averaging window (after the transient).
+    blocks : int
+        Number of blocks of the error estimate.
+    t_renorm : ndarray, shape (r,)
+        Times of all renormalisations (transient included).
+    log_norms : ndarray, shape (r, n)
+        Log-norms of the tangent vectors at each renormalisation.
+    status : int
+        0 on success; < 0 when the integration failed (the exponents are then
+        those of the part computed, ``nan`` if none).
+    message : str
+        Status message of the integration.
+    nsteps, nfev, njev : int
+        Work counters of the augmented integration.
+    """
+
+    exponents: np.ndarray
+    stderr: np.ndarray
+    t_averaged: float
+    blocks: int
+    t_renorm: np.ndarray
+    log_norms: np.ndarray
+    status: int
+    message: str
+    nsteps: int
+    nfev: int
+    njev: int
+
+    @property
+    def success(self) -> bool:
+        """True when the integration reached the end of the span."""
+        return self.status == 0
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary: exponents, stderr, t_averaged, status, message."""
+        return {"exponents": [float(x) for x in self.exponents], "stderr": [float(x) for x in self.stderr],
+                "t_averaged": float(self.t_averaged), "blocks": self.blocks, "status": self.status,
+                "status_name": STATUS.get(self.status, "unknown"), "message": self.message,
+                "nsteps": self.nsteps}
+
+
+def _sample_callable(history: Callable, n: int, t0: float, max_delay: float) -> tuple:
+    ts = np.linspace(t0 - max_delay, t0, 401)
+    ys = np.array([np.asarray(history(t), dtype=float).ravel() for t in ts])
+    if ys.shape != (len(ts), n) or not np.all(np.isfinite(ys)):
+        raise ValueError(f"history(t) must return {n} finite values on [t0 - max delay, t0]")
+    return ("samples", ts, np.ascontiguousarray(ys), None)
+
+
+def block_exponents(t_renorm: np.ndarray, log_norms: np.ndarray, t_start: float,
+                    blocks: int) -> tuple[np.ndarray, np.ndarray, float, int]:
+    """Exponents and block-average standard errors from renormalisation records.
+
+    Parameters
+    ----------
+    t_renorm : ndarray, shape (r,)
+        Renormalisation times (increasing).
+    log_norms : ndarray, shape (r, n)
+        Log growth of each vector over the interval ending at ``t_renorm[i]``.
+    t_start : float
+        Start of the averaging: the records whose interval begins at or after
+        the first renormalisation at or after ``t_start`` are used.
+    blocks : int
+        Number of consecutive blocks for the error estimate (reduced to the
+        number of usable records when there are fewer).
+
+    Returns
+    -------
+    exponents, stderr : ndarray, shape (n,)
+    t_averaged : float
+    blocks : int
+        The number of blocks used (``stderr`` is ``nan`` below 2).
+    """
+    nvec = log_norms.shape[1]
+    starts = np.flatnonzero(t_renorm >= t_start)
+    if len(starts) < 2:
+        nan = np.full(nvec, np.nan)
+        return nan, nan.copy(), 0.0, 0
+    i0 = starts[0]
+    tt = t_renorm[i0:]
+    ll = log_norms[i0 + 1:]
+    total = float(tt[-1] - tt[0])
+    exps = ll.sum(axis=0) / total
+    nb = min(blocks, len(ll))
+    if nb < 2:
+        return exps, np.full(nvec, np.nan), total, nb
+    edges = np.linspace(0, len(ll), nb + 1).round().astype(int)
+    means = np.array([ll[a:b].sum(axis=0) / (tt[b] - tt[a]) for a, b in zip(edges[:-1], edges[1:])])
+    w = np.diff(tt[edges]) / total
+    var = np.sum(w[:, None] * (means - exps) ** 2, axis=0) * nb / (nb - 1)
+    return exps, np.sqrt(var / nb), total, nb
+
+
+def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None = None,
+                       history: np.ndarray | Sequence[float] | tuple | Callable | None = None,
+                       t_span: Sequence[float] = (0.0, 1000.0), *, n: int = 1,
+                       transient: float | None = None, interval: float | None = None,
+                       blocks: int = 10, method: str = "rodas4", rtol: float = 1e-6,
+                       atol: float | Sequence[float] = 1e-9, max_step: float = math.inf,
+                       max_steps: int = 50_000_000) -> LyapunovResult:
+    """The ``n`` leading Lyapunov exponents of a DDE with constant delays.
+
+    Parameters
+    ----------
+    model : str or DDEModel
+        A compiled model with at least one delay.
+    params : mapping, optional
+        Overrides of the default parameters.
+    history : array (n_states,), tuple or callable
+        The past of the solution, as for :func:`codegen.integrate` (a callable
+        is sampled at 401 points on ``[t0 - T_max, t0]``).
+    t_span : (t0, t1)
+        Integration interval.
+    n : int
+        Number of exponents, ``1 <= n <= 32 * n_states``.
+    transient : float, optional
+        Time discarded at the start (default: a tenth of the span).  Must be
+        shorter than the span, leaving room for two renormalisations.
+    interval : float, optional
+        Time between renormalisations (default ``T_max``, the largest delay).
+    blocks : int
+        Blocks of the error estimate (>= 2).
+    method : {"rodas4", "dopri5"}
+        Integration method of the augmented system.
+    rtol, atol : float
+        Tolerances; ``atol`` (scalar or per state) applies to the states and,
+        as a scalar (its smallest value), to the tangent vectors, which are
+        kept at unit norm.
+    max_step, max_steps : float, int
+        As for :func:`codegen.integrate`.
+
+    Returns
+    -------
+    LyapunovResult
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: a model without delays, ``n`` out of range, a
+        transient not shorter than the span, bad tolerances or history.
+
+    References
+    ----------
+    J. D. Farmer, Chaotic attractors of an infinite-dimensional dynamical
+    system, Physica D 4 (1982) 366–393.  G. Benettin, L. Galgani, A. Giorgilli,
+    J.-M. Strelcyn, Lyapunov characteristic exponents for smooth dynamical
+    systems, Meccanica 15 (1980) 9–20.
+    """
+    m = as_model(model)
+    if not m.delays:
+        raise ValueError(f"model {m.name} has no delays: Lyapunov exponents here are those of a DDE "
+                         "(the tangent norm lives on the history segment)")
+    vals = m.resolve(params)
+    p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+    ts = finite_array(t_span, "t_span")
+    if ts.shape != (2,):
+        raise ValueError(f"t_span must be (t0, t1), got shape {ts.shape}")
+    t0, t1 = float(ts[0]), float(ts[1])
+    if not t1 > t0:
+        raise ValueError(f"t_span must have t1 > t0, got t0={t0}, t1={t1}")
+    nmax = MAX_EXPONENTS_PER_STATE * m.n
+    nvec = check_int(n, "n", 1)
+    if nvec > nmax:
+        raise ValueError(f"n={nvec} exceeds what the discretisation supports for {m.n} state(s): "
+                         f"at most {nmax}")
+    taumax = max(vals[d] for d in m.delays)
+    iv = taumax if interval is None else positive(interval, "interval")
+    tr = 0.1 * (t1 - t0) if transient is None else float(transient)
+    if not math.isfinite(tr) or tr < 0:
+        raise ValueError(f"transient must be finite and >= 0, got {transient!r}")
+    if not tr < t1 - t0:
+        raise ValueError(f"transient={tr} must be shorter than the span t1 - t0 = {t1 - t0}")
+    first = max(iv, taumax, tr)
+    if t1 - t0 < first + 2 * iv:
+        raise ValueError(f"t_span leaves no room to average: after the transient/first renormalisation at "
+                         f"t0 + {first} it needs at least 2 intervals of {iv} (t1 - t0 = {t1 - t0})")
+    nb = check_int(blocks, "blocks", 2)
+    if method not in ("rodas4", "dopri5"):
+        raise ValueError(f"method must be rodas4 or dopri5, got {method!r}")
+    rtol = positive(rtol, "rtol")
+    at = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (m.n,)) if np.ndim(atol) == 0
+                      else atol, "atol", (m.n,))
+    if np.any(at <= 0):
+        raise ValueError(f"atol must be > 0, got {atol}")
+    atol_all = np.ascontiguousarray(np.concatenate([at, np.full(m.n * nvec, at.min())]))
+    max_step = positive(max_step, "max_step", allow_inf=True)
+    ms = check_int(max_steps, "max_steps", 1)
+    if callable(history) and not isinstance(history, np.ndarray):
+        hist = _sample_callable(history, m.n, t0, taumax)
+    else:
+        hist = convert_history(history, m.n, t0, taumax)
+    ext = extension_for_model(m.name)
+    r = ext.lyapunov(m.name, p, t0, t1, hist, rtol, atol_all, 0.0, max_step, ms, method, -1, nvec, float(iv))
+    t_ren = np.frombuffer(r["t_renorm"], dtype=float).copy()
+    logn = np.frombuffer(r["log_norms"], dtype=float).reshape(len(t_ren), nvec).copy()
+    exps, err, tav, used = block_exponents(t_ren, logn, t0 + tr, nb)
+    return LyapunovResult(exponents=exps, stderr=err, t_averaged=tav, blocks=used, t_renorm=t_ren,
+                          log_norms=logn, status=r["status"], message=r["message"], nsteps=r["nsteps"],
+                          nfev=r["nfev"], njev=r["njev"])

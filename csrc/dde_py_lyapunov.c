@@ -1,0 +1,143 @@
+/*
+ * dde_py_lyapunov.c -- glue for the Lyapunov exponents (dde_tangent.c):
+ * converts the history, releases the GIL around dde_lyapunov, and turns bad
+ * input and memory errors into exceptions; numerical failure (including
+ * tangent vectors that lose their independence) is returned as a status
+ * with the renormalisations recorded so far.
+ */
+#include "dde_py_common.h"
+
+#include <stdint.h>
+#include <string.h>
+
+#include "dde_solver.h"
+#include "dde_tangent.h"
+
+/* lyapunov(name, p, t0, t1, hist, rtol, atol, first_step, max_step,
+ *          max_steps, method, disc_order, m, interval) -> dict
+ * hist: ("constant", u0) | ("samples", ts, us, dus or None);
+ * atol: n*(1 + m) values */
+PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name, *method_name;
+    PyObject *op, *ohist, *oatol;
+    double t0, t1, rtol, first_step, max_step, interval;
+    long max_steps;
+    int disc_order, nvec;
+    if (!PyArg_ParseTuple(args, "sOddOdOddlsiid", &name, &op, &t0, &t1, &ohist, &rtol, &oatol,
+                          &first_step, &max_step, &max_steps, &method_name, &disc_order, &nvec,
+                          &interval))
+        return NULL;
+    const dde_model *m = dde_py_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    int method = dde_method_lookup(method_name);
+    if (method < 0) {
+        PyErr_Format(PyExc_ValueError, "unknown method %s", method_name);
+        return NULL;
+    }
+    if (nvec < 1 || nvec > 4096) {
+        PyErr_Format(PyExc_ValueError, "n must be in [1, 4096], got %d", nvec);
+        return NULL;
+    }
+    if (!PyTuple_Check(ohist) || PyTuple_GET_SIZE(ohist) < 2) {
+        PyErr_SetString(PyExc_ValueError, "history must be a (kind, data...) tuple");
+        return NULL;
+    }
+    const char *kind = PyUnicode_AsUTF8(PyTuple_GET_ITEM(ohist, 0));
+    if (kind == NULL)
+        return NULL;
+
+    Py_buffer bp = {0}, batol = {0}, bh0 = {0}, bh1 = {0}, bh2 = {0};
+    int have_h0 = 0, have_h1 = 0, have_h2 = 0;
+    PyObject *out = NULL;
+    dde_history_spec hs;
+    memset(&hs, 0, sizeof hs);
+    if (dde_py_get_doubles(op, &bp, m->np, "params") != 0)
+        return NULL;
+    if (dde_py_get_doubles(oatol, &batol, (Py_ssize_t)m->n * (1 + nvec), "atol") != 0)
+        goto done_p;
+    if (strcmp(kind, "constant") == 0 && PyTuple_GET_SIZE(ohist) == 2) {
+        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 1), &bh0, m->n, "history") != 0)
+            goto done_atol;
+        have_h0 = 1;
+        hs.kind = DDE_HIST_CONSTANT;
+        hs.u0 = (const double *)bh0.buf;
+    } else if (strcmp(kind, "samples") == 0 && PyTuple_GET_SIZE(ohist) == 4) {
+        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 1), &bh0, -1, "history times") != 0)
+            goto done_atol;
+        have_h0 = 1;
+        Py_ssize_t ns = bh0.len / (Py_ssize_t)sizeof(double);
+        if (ns < 2 || ns > INT32_MAX / (m->n > 0 ? m->n : 1)) {
+            PyErr_Format(PyExc_ValueError, "history needs at least 2 samples, got %zd", ns);
+            goto done_hist;
+        }
+        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 2), &bh1, ns * m->n, "history values") != 0)
+            goto done_hist;
+        have_h1 = 1;
+        if (PyTuple_GET_ITEM(ohist, 3) != Py_None) {
+            if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 3), &bh2, ns * m->n, "history derivatives") != 0)
+                goto done_hist;
+            have_h2 = 1;
+        }
+        hs.kind = DDE_HIST_SAMPLES;
+        hs.nsamples = (int)ns;
+        hs.ts = (const double *)bh0.buf;
+        hs.us = (const double *)bh1.buf;
+        hs.dus = have_h2 ? (const double *)bh2.buf : NULL;
+    } else {
+        PyErr_Format(PyExc_ValueError, "history kind must be constant or samples, got %s", kind);
+        goto done_atol;
+    }
+
+    dde_options opt;
+    memset(&opt, 0, sizeof opt);
+    opt.rtol = rtol;
+    opt.atol = (const double *)batol.buf;
+    opt.first_step = first_step;
+    opt.max_step = max_step;
+    opt.max_steps = max_steps;
+    opt.method = method;
+    opt.dense = 0;
+    opt.disc_order = disc_order;
+    opt.n_eval = 1;
+    opt.t_eval = &t1;   /* no output but the end */
+
+    dde_result res;
+    dde_lyap_record rec;
+    memset(&res, 0, sizeof res);
+    memset(&rec, 0, sizeof rec);
+    int status;
+    Py_BEGIN_ALLOW_THREADS
+    status = dde_lyapunov(m, (const double *)bp.buf, t0, t1, &hs, &opt, nvec, interval, &res, &rec);
+    Py_END_ALLOW_THREADS
+    if (status == DDE_ERR_BAD_INPUT) {
+        PyErr_Format(PyExc_ValueError, "%s", res.message);
+    } else if (status == DDE_ERR_MEMORY) {
+        PyErr_Format(PyExc_MemoryError, "%s", res.message);
+    } else {
+        PyObject *tr = dde_py_bytes_of(rec.t, rec.count);
+        PyObject *ln = dde_py_bytes_of(rec.logn, rec.count * nvec);
+        PyObject *yf = dde_py_bytes_of(res.y_final, res.y_final ? (Py_ssize_t)res.n : 0);
+        if (tr && ln && yf)
+            out = Py_BuildValue("{s:i,s:s,s:l,s:l,s:l,s:l,s:l,s:d,s:O,s:O,s:O}",
+                                "status", res.status, "message", res.message, "nfev", res.nfev,
+                                "njev", res.njev, "nlu", res.nlu, "nsteps", res.nsteps,
+                                "nreject", res.nreject, "t_final", res.t_final, "t_renorm", tr,
+                                "log_norms", ln, "y_final", yf);
+        Py_XDECREF(tr); Py_XDECREF(ln); Py_XDECREF(yf);
+    }
+    dde_result_free(&res);
+    dde_lyap_record_free(&rec);
+
+done_hist:
+    if (have_h2) PyBuffer_Release(&bh2);
+    if (have_h1) PyBuffer_Release(&bh1);
+    if (have_h0) PyBuffer_Release(&bh0);
+done_atol:
+    PyBuffer_Release(&batol);
+done_p:
+    PyBuffer_Release(&bp);
+    return out;
+}
