@@ -11,6 +11,8 @@ extern const dde_model dde_model_friction_stribeck;
 extern const dde_model dde_model_wright;
 extern const dde_model dde_model_delayed_duffing;
 extern const dde_model dde_model_linear_dde;
+extern const dde_model dde_model_two_delay_oscillator;
+extern const dde_model dde_model_mackey_glass;
 
 const dde_model *const dde_registry[] = {
     &dde_model_friction_lugre,
@@ -19,5 +21,7 @@ const dde_model *const dde_registry[] = {
     &dde_model_wright,
     &dde_model_delayed_duffing,
     &dde_model_linear_dde,
+    &dde_model_two_delay_oscillator,
+    &dde_model_mackey_glass,
     NULL
 };

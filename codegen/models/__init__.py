@@ -19,6 +19,7 @@ from functools import lru_cache
 from ..model import DDEModel
 from .checks import delayed_duffing, linear_dde, wright
 from .friction import FRICTION_LAWS, FrictionLaw, friction_law, register_friction_law, stribeck_curve
+from .multidelay import mackey_glass, two_delay_oscillator
 from .oscillator import DIMENSIONAL_NAMES, dimensionalize, friction_oscillator, nondimensionalize
 
 __all__ = [
@@ -33,10 +34,12 @@ __all__ = [
     "as_model",
     "get_model",
     "linear_dde",
+    "mackey_glass",
     "nondimensionalize",
     "register_friction_law",
     "register_model",
     "stribeck_curve",
+    "two_delay_oscillator",
     "wright",
 ]
 
@@ -47,6 +50,8 @@ _REGISTRY: dict[str, Callable[[], DDEModel]] = {
     "wright": wright,
     "delayed_duffing": delayed_duffing,
     "linear_dde": linear_dde,
+    "two_delay_oscillator": two_delay_oscillator,
+    "mackey_glass": mackey_glass,
 }
 
 #: Models built into the package (derived, emitted and compiled by ``codegen build``).
