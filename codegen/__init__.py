@@ -26,14 +26,14 @@ from .analysis import (
 )
 from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 from .models import FrictionLaw, friction_oscillator, get_model
-from .simulate import DDEResult, DenseSolution, equilibrium, integrate
+from .simulate import DDEResult, DenseSolution, LyapunovResult, equilibrium, integrate, lyapunov_exponents
 from .sweep import HopfTask, SimulationTask, bifurcation_sweep, run_sweep
 
 __all__ = [
     "Constraint", "DDEModel", "DDEResult", "DenseSolution", "FrictionLaw", "HopfCurve", "HopfPoint",
-    "HopfTask", "Param", "SimulationTask", "StabilityChart", "bifurcation_sweep", "count_unstable",
-    "criticality_along", "delay_switches", "delayed_symbol", "equilibrium", "friction_oscillator",
-    "gain_delay_curves", "get_model", "hopf_curves", "hopf_points", "integrate", "lyapunov_coefficient",
-    "mms_coefficients", "models", "param_symbol", "rightmost_roots", "run_sweep", "stability_chart",
-    "stability_surface", "state_symbol",
+    "HopfTask", "LyapunovResult", "Param", "SimulationTask", "StabilityChart", "bifurcation_sweep",
+    "count_unstable", "criticality_along", "delay_switches", "delayed_symbol", "equilibrium",
+    "friction_oscillator", "gain_delay_curves", "get_model", "hopf_curves", "hopf_points", "integrate",
+    "lyapunov_coefficient", "lyapunov_exponents", "mms_coefficients", "models", "param_symbol",
+    "rightmost_roots", "run_sweep", "stability_chart", "stability_surface", "state_symbol",
 ]

@@ -17,6 +17,7 @@ _COMMANDS = {
     "hopf": "all Hopf points along one parameter (--vary NAME --range LO HI [--json])",
     "chart": "stability chart in a parameter plane (--x NAME LO HI --y NAME LO HI --out FILE)",
     "surface": "stability surface in (v_b, Kc, T) (--out FILE)",
+    "lyapunov": "Lyapunov exponents from the equilibrium plus a perturbation (--n K --t-end T [--json])",
     "reproduce": "the paper's analyses for P0: figures and report.md ([--quick] [--out DIR])",
 }
 

@@ -8,6 +8,8 @@ measures of a motion.  May import: ``build.extension``, ``models``, ``model``
 
 from .equilibrium import equilibrium, state_offsets
 from .integrate import METHODS, integrate
+from .lyapunov import LyapunovResult, lyapunov_exponents
 from .result import STATUS, DDEResult, DenseSolution
 
-__all__ = ["METHODS", "STATUS", "DDEResult", "DenseSolution", "equilibrium", "integrate", "state_offsets"]
+__all__ = ["METHODS", "STATUS", "DDEResult", "DenseSolution", "LyapunovResult", "equilibrium", "integrate",
+           "lyapunov_exponents", "state_offsets"]

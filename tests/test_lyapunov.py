@@ -1,0 +1,159 @@
+"""Lyapunov exponents (tangent equations in C): against Floquet multipliers, the spectrum, bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import codegen
+from codegen.build.extension import extension_for_model
+from codegen.model import DDEModel, Param, param_symbol, state_symbol
+from codegen.simulate.lyapunov import block_exponents, lyapunov_exponents
+
+STICK_SLIP = {"v_b": 0.76, "Kc": 0.0}
+
+
+def _floquet_stick_slip():
+    """Period and multipliers of the Kc = 0 stick-slip cycle: an ODE, monodromy by solve_ivp (LSODA)."""
+    m = codegen.get_model("friction_lugre")
+    p = np.ascontiguousarray(m.param_vector(m.resolve(STICK_SLIP)))
+    ext = extension_for_model(m.name)
+    ue = codegen.equilibrium(m, STICK_SLIP)
+    u = codegen.integrate(m, STICK_SLIP, (0, 300), ue + [1.0, 0, 0], rtol=1e-10, atol=1e-12).y_final
+
+    def fv(t, y):
+        x = np.ascontiguousarray(y[:3])
+        J = np.frombuffer(ext.kernel(m.name, "jac_u", 0.0, x, x, p)).reshape(3, 3)
+        return np.concatenate([np.frombuffer(ext.kernel(m.name, "rhs", 0.0, x, x, p)),
+                               (J @ y[3:].reshape(3, 3)).ravel()])
+
+    def section(t, y):
+        return y[0] - ue[0]
+    section.direction = 1
+    y0 = np.concatenate([u, np.eye(3).ravel()])
+    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
+    y0 = np.concatenate([s.y_events[0][0][:3], np.eye(3).ravel()])
+    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
+    k = np.flatnonzero(s.t_events[0] > 1e-6)[0]
+    mu = np.linalg.eigvals(s.y_events[0][k][3:].reshape(3, 3))
+    return s.t_events[0][k], mu[np.argsort(-np.abs(mu))]
+
+
+def test_stick_slip_cycle_matches_floquet_multipliers():
+    """Largest exponent 0 (the flow direction), the next log|mu_2|/period of the monodromy matrix."""
+    period, mu = _floquet_stick_slip()
+    assert abs(mu[0] - 1) < 1e-6  # accuracy of the independent monodromy matrix
+    lam2 = np.log(abs(mu[1])) / period
+    m = codegen.get_model("friction_lugre")
+    u0 = codegen.equilibrium(m, STICK_SLIP) + [1.0, 0.0, 0.0]
+    r = lyapunov_exponents(m, STICK_SLIP, u0, (0, 1200), n=2, transient=200)
+    assert r.success, r.message
+    assert r.blocks == 10 and 990 < r.t_averaged <= 1000
+    # the error of a finite-time average: 4 standard errors of the block means
+    assert abs(r.exponents[0]) < 4 * r.stderr[0] + 1e-4
+    assert abs(r.exponents[1] - lam2) < 4 * r.stderr[1] + 1e-4
+    assert r.exponents[1] < -0.2
+
+
+def test_equilibrium_exponents_are_the_rightmost_roots():
+    """On an equilibrium the exponents are the real parts of the characteristic roots (pairs twice)."""
+    roots = codegen.rightmost_roots("mackey_glass", None, k=4)
+    r = lyapunov_exponents("mackey_glass", None, [1.0], (0, 4000), n=4, transient=500, method="dopri5")
+    assert r.success, r.message
+    want = np.sort(roots.real)[::-1]
+    assert np.all(np.abs(r.exponents - want) < 4 * r.stderr + 1e-4), (r.exponents, want)
+
+
+def test_mackey_glass_is_chaotic_with_both_methods():
+    """tau = 17: one positive exponent, a zero one (flow direction), the rest negative."""
+    for method in ("dopri5", "rodas4"):
+        r = lyapunov_exponents("mackey_glass", None, [0.5], (0, 6000), n=3, transient=1000,
+                               method=method)
+        assert r.success, r.message
+        e, s = r.exponents, r.stderr
+        assert e[0] > 4 * s[0] and e[0] > 0.002
+        assert abs(e[1]) < 4 * s[1] + 2e-4
+        assert e[2] < -0.02
+
+
+def test_block_exponents_by_hand():
+    t = np.arange(0.0, 11.0)
+    logs = np.column_stack([np.full(11, 0.5), np.r_[0.0, np.tile([-1.0, -3.0], 5)]])
+    e, s, tav, nb = block_exponents(t, logs, 0.0, 5)
+    assert tav == 10 and nb == 5
+    np.testing.assert_allclose(e, [0.5, -2.0])
+    np.testing.assert_allclose(s, [0.0, 0.0], atol=1e-15)  # every block holds one -1 and one -3
+    e, s, _, nb = block_exponents(t, logs, 0.0, 10)
+    assert nb == 10 and s[1] == pytest.approx(np.std([-1, -3] * 5, ddof=1) / np.sqrt(10))
+
+
+def test_bad_input_is_refused_before_work():
+    m = codegen.get_model("friction_lugre")
+    u0 = codegen.equilibrium(m, STICK_SLIP)
+    with pytest.raises(ValueError, match="n=97 exceeds"):
+        lyapunov_exponents(m, STICK_SLIP, u0, (0, 100), n=97)
+    with pytest.raises(ValueError, match="transient"):
+        lyapunov_exponents(m, STICK_SLIP, u0, (0, 100), n=2, transient=100)
+    with pytest.raises(ValueError, match="no room to average"):
+        lyapunov_exponents(m, STICK_SLIP, u0, (0, 100), n=2, transient=99)
+    with pytest.raises(ValueError, match="^n must be"):
+        lyapunov_exponents(m, STICK_SLIP, u0, (0, 100), n=0)
+    with pytest.raises(ValueError, match="history"):
+        lyapunov_exponents(m, STICK_SLIP, [1.0, 2.0], (0, 100), n=1)
+    with pytest.raises(ValueError, match="method"):
+        lyapunov_exponents(m, STICK_SLIP, u0, (0, 100), n=1, method="euler")
+    y = state_symbol("y")
+    ode = DDEModel("no_delay", states=["y"], params=[Param("a", 1.0)], delays=[],
+                   rhs=[-param_symbol("a") * y])
+    with pytest.raises(ValueError, match="no delays"):
+        lyapunov_exponents(ode, None, [1.0], (0, 100))
+
+
+def test_extension_refuses_bad_arguments():
+    """The C entry point checks what Python would: no crash on wrong sizes or values."""
+    m = codegen.get_model("wright")
+    ext = extension_for_model(m.name)
+    p = np.ascontiguousarray(m.param_vector(m.resolve(None)))
+    atol = np.full(3, 1e-8)
+    args = ("wright", p, 0.0, 10.0, ("constant", np.array([0.1])), 1e-6, atol, 0.0, np.inf, 10**6,
+            "rodas4", -1, 2, 1.0)
+    assert ext.lyapunov(*args)["status"] == 0
+    for i, bad in ((6, np.full(2, 1e-8)), (12, 0), (12, 5000), (13, 0.0), (13, np.nan), (3, -1.0),
+                   (4, ("callback", print)), (10, "nope")):
+        a = list(args)
+        a[i] = bad
+        with pytest.raises(ValueError):
+            ext.lyapunov(*a)
+
+
+def test_dependent_tangents_end_with_a_status():
+    """Two exponents of a scalar equation with the delay playing no part: a status, not a crash."""
+    r = lyapunov_exponents("linear_dde", {"a": 0.0, "b": -1.0}, [1.0], (0, 50), n=2, transient=5,
+                           interval=1.0)
+    assert r.status == -9 and "independence" in r.message
+    assert r.nsteps > 0 and np.all(np.isnan(r.exponents))  # the partial run, nothing averaged
+
+
+def test_cli_lyapunov_json():
+    out = subprocess.run([sys.executable, "-m", "codegen", "lyapunov", "--set", "v_b=0.76", "--set", "Kc=0",
+                          "--perturb", "x=1", "--t-end", "600", "--n", "2", "--json"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    assert set(d) >= {"exponents", "stderr", "t_averaged"}
+    assert len(d["exponents"]) == 2
+    assert abs(d["exponents"][0]) < 4 * d["stderr"][0] + 1e-4 and d["exponents"][1] < -0.2
+
+
+def test_cli_lyapunov_errors(capsys):
+    from codegen.cli import main
+    for argv, word in ((["--n", "0"], "--n"), (["--t-end", "-1"], "--t-end"),
+                       (["--transient", "1e6"], "transient"), (["--set", "v_b=-1"], "v_b")):
+        assert main(["lyapunov", *argv]) == 2, argv
+        err = capsys.readouterr().err
+        assert "error:" in err and word in err, (argv, err)
