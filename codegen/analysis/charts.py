@@ -80,6 +80,8 @@ def _row_crossings(curves: list[HopfCurve], yv: float) -> list[tuple[float, floa
 
 def _reference_count(ext, m: DDEModel, vals: dict) -> int:
     """Unstable roots at one point: exact polynomial roots when there is no delayed term."""
+    if len(m.delays) != 1:
+        return int(count_unstable(m, vals))
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     P, Q = pq_coefficients(ext, m.name, p)
     if not np.any(Q):

@@ -25,6 +25,7 @@ from .charfun import (
     pq_coefficients,
     resolve_ranges,
 )
+from .hopf_multi import hopf_points_multi
 
 __all__ = ["hopf_points"]
 
@@ -36,6 +37,9 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
                 vary: str = "v_b", bounds: Sequence[float] = (0.05, 3.0), *,
                 grid: int = 400, tol: float = 1e-13) -> list[HopfPoint]:
     """All Hopf points of the equilibrium as ``vary`` runs over ``bounds``.
+
+    Several delays: :func:`codegen.analysis.hopf_multi.hopf_points_multi`
+    (exact reduction along a delay, unstable-root counts otherwise).
 
     Method (single delay, ``D = P + Q e^{-lam T}``): on a grid of the
     parameter, the crossing frequencies ``w_i`` are the positive roots of the
@@ -74,10 +78,12 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     lo, hi = check_range(*bounds, argname="bounds")
     if not isinstance(grid, int) or grid < 8:
         raise ValueError(f"grid must be an integer >= 8, got {grid!r}")
-    if len(m.delays) != 1:
-        raise ValueError("hopf_points needs a model with one delay")
+    if not m.delays:
+        raise ValueError(f"hopf_points needs a model with delays; {m.name} has none")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})
     ext = extension_for_model(m.name)
+    if len(m.delays) > 1:
+        return hopf_points_multi(m, ext, vals, vary, lo, hi, grid=grid, tol=tol)
     p0 = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(m.delays[0])
 
