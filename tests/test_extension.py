@@ -85,7 +85,8 @@ def test_c_core_test_program(tmp_path):
     """The core is testable from C alone (no Python headers): tests/c/test_dde_core.c."""
     exe = tmp_path / "test_dde_core"
     srcs = [str(REPO / "csrc" / f) for f in
-            ("dde_solver.c", "dde_history.c", "dde_linalg.c", "dde_dopri5.c", "dde_rodas.c")]
+            ("dde_solver.c", "dde_history.c", "dde_linalg.c", "dde_dopri5.c", "dde_rodas.c",
+             "dde_tangent.c")]
     # the test models leave the optional trailing kernels of dde_model unset (zero)
     flags = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-missing-field-initializers"]
     subprocess.run(["gcc", *flags, f"-I{REPO / 'csrc'}", *srcs,

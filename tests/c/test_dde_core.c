@@ -19,6 +19,7 @@
 #include <time.h>
 
 #include "dde_solver.h"
+#include "dde_tangent.h"
 
 static int g_fail = 0, g_checks = 0, g_quick = 0;
 
@@ -935,6 +936,79 @@ static void test_speed(int method)
     dde_result_free(&r);
 }
 
+/* Lyapunov exponents of y' = -y(t - 1) from the constant past 1: the solution
+ * decays like the rightmost root pair of lam + e^{-lam} = 0,
+ * lam = -0.318131505 +- 1.337235701i, so both exponents of n = 2 equal its
+ * real part.  A linear equation: d2 = 0. */
+static int a_d2(const double *u, const double *ud, const double *p,
+                const double *q, double *out)
+{
+    (void)u; (void)ud; (void)p; (void)q;
+    out[0] = 0.0;
+    return 0;
+}
+static const dde_model model_a2 = {"delay1", 1, 1, 1, idx0, NULL, NULL, NULL,
+                                   1, a_rhs, a_jac, a_jacd, 0, 0, NULL, NULL,
+                                   NULL, NULL, a_d2, NULL};
+
+static void test_lyapunov(int method)
+{
+    const char *mn = dde_method_name(method);
+    double p[1] = {1.0}, u0[1] = {1.0}, atol[3] = {1e-10, 1e-10, 1e-10};
+    dde_history_spec hs = {0};
+    dde_options opt = {0};
+    dde_result res = {0};
+    dde_lyap_record rec = {0};
+    double sum[2] = {0.0, 0.0}, t_start = -1.0, t_last = 0.0;
+    long r;
+    int rc, j;
+    hs.kind = DDE_HIST_CONSTANT;
+    hs.u0 = u0;
+    opt.rtol = 1e-8;
+    opt.atol = atol;
+    opt.max_step = INFINITY;
+    opt.max_steps = 1000000;
+    opt.method = method;
+    opt.disc_order = -1;
+    rc = dde_lyapunov(&model_a2, p, 0.0, 200.0, &hs, &opt, 2, 1.0, &res, &rec);
+    check(rc == 0 && rec.count > 150, "lyapunov runs", "%s: rc=%d (%s), %ld records", mn, rc,
+          res.message, rec.count);
+    for (r = 0; r < rec.count; ++r) {
+        if (rec.t[r] < 20.0)
+            continue;
+        if (t_start < 0) {
+            t_start = rec.t[r];
+            continue;
+        }
+        for (j = 0; j < 2; ++j)
+            sum[j] += rec.logn[r * 2 + j];
+        t_last = rec.t[r];
+    }
+    for (j = 0; j < 2; ++j) {
+        double e = sum[j] / (t_last - t_start);
+        /* the pair rotates in its plane: Gram-Schmidt splits the growth between
+         * the two vectors unevenly by O(1/T) (T = 180 here) ... */
+        check(fabs(e + 0.318131505) < 1e-2, "lyapunov exponent", "%s: lambda_%d = %.6f", mn,
+              j + 1, e);
+    }
+    /* ... but the growth of the area they span is exact (no transient in a
+     * linear problem): the mean to the integration tolerance */
+    check(fabs(0.5 * (sum[0] + sum[1]) / (t_last - t_start) + 0.318131505) < 1e-5,
+          "lyapunov area growth", "%s: (lambda_1 + lambda_2)/2 = %.8f", mn,
+          0.5 * (sum[0] + sum[1]) / (t_last - t_start));
+    dde_result_free(&res);
+    dde_lyap_record_free(&rec);
+    /* bad input: no tangent vectors, a non-positive interval */
+    rc = dde_lyapunov(&model_a2, p, 0.0, 10.0, &hs, &opt, 0, 1.0, &res, &rec);
+    check(rc == DDE_ERR_BAD_INPUT, "lyapunov m=0", "%s: rc=%d", mn, rc);
+    dde_result_free(&res);
+    dde_lyap_record_free(&rec);
+    rc = dde_lyapunov(&model_a2, p, 0.0, 10.0, &hs, &opt, 1, -1.0, &res, &rec);
+    check(rc == DDE_ERR_BAD_INPUT, "lyapunov interval", "%s: rc=%d", mn, rc);
+    dde_result_free(&res);
+    dde_lyap_record_free(&rec);
+}
+
 int main(int argc, char **argv)
 {
     int m;
@@ -953,6 +1027,7 @@ int main(int argc, char **argv)
         test_histories(m);
         test_failures(m);
         test_speed(m);
+        test_lyapunov(m);
     }
     if (only == NULL || strcmp(only, "rodas4") == 0)
         test_stiff();
