@@ -61,8 +61,15 @@ PyObject *dde_py_char_eval(PyObject *self, PyObject *args);
 PyObject *dde_py_char_coef(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_newton(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args);
+PyObject *dde_py_dense_eval(PyObject *self, PyObject *args);
+PyObject *dde_py_hopf_line(PyObject *self, PyObject *args);
+PyObject *dde_py_hopf_chart(PyObject *self, PyObject *args);
+PyObject *dde_py_chart_label(PyObject *self, PyObject *args);
 PyObject *dde_py_mms(PyObject *self, PyObject *args);
 PyObject *dde_py_dkernel(PyObject *self, PyObject *args);
+/* dde_py_orbit.c */
+PyObject *dde_py_orbit_assemble(PyObject *self, PyObject *args);
+/* dde_py_lyapunov.c */
 PyObject *dde_py_lyapunov(PyObject *self, PyObject *args);
 
 #endif /* DDE_PY_COMMON_H */

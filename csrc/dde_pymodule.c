@@ -2,7 +2,7 @@
  * dde_pymodule.c -- the extension module: its method table and init.
  *
  * The methods live in the glue files of their area (dde_py_common.c,
- * dde_py_integrate.c, dde_py_stability.c, dde_py_mms.c); only the glue
+ * dde_py_integrate.c, dde_py_stability.c, dde_py_charts.c, dde_py_mms.c); only the glue
  * includes Python.h.  The module name is set at compile time
  * (DDE_MODULE_NAME), so the built-in models and each user model compile into
  * separate extensions.
@@ -24,6 +24,8 @@ static PyMethodDef module_methods[] = {
      "kernel(name, role, t, u, ud, p) -> bytes: evaluate rhs, jac_u or jac_ud."},
     {"solve", dde_py_solve, METH_VARARGS, "Integrate a DDE (see codegen.simulate.integrate)."},
     {"methods", dde_py_methods, METH_NOARGS, "Integration methods: {name: order}."},
+    {"dense_eval", dde_py_dense_eval, METH_VARARGS,
+     "dense_eval(n, ncoef, piece_t, piece_h, piece_c, t) -> (values, derivatives) as bytes."},
     {"char_eval", dde_py_char_eval, METH_VARARGS,
      "char_eval(name, p, lam, with_dp) -> (D, dD/dlam, dD/dp or None)."},
     {"mms", dde_py_mms, METH_VARARGS, "mms(name, p, omega) -> (Re/Im alpha per parameter..., Re beta, Im beta)."},
@@ -36,6 +38,13 @@ static PyMethodDef module_methods[] = {
      "lyapunov(name, p, t0, t1, hist, rtol, atol, first_step, max_step, max_steps, method, "
      "disc_order, n, interval) -> dict of renormalisation times and log-norms."},
     {"hopf_continue", dde_py_hopf_continue, METH_VARARGS, "Pseudo-arclength continuation of a Hopf curve."},
+    {"hopf_line", dde_py_hopf_line, METH_VARARGS,
+     "hopf_line(name, p, ivary, lo, hi, grid, tol) -> dict: every Hopf point on a line."},
+    {"hopf_chart", dde_py_hopf_chart, METH_VARARGS, "Every Hopf curve of a box: seeding and continuation."},
+    {"chart_label", dde_py_chart_label, METH_VARARGS, "Unstable-root counts on a grid from the Hopf curves."},
+    {"orbit_assemble", dde_py_orbit_assemble, METH_VARARGS,
+     "orbit_assemble(name, p, mesh, degree, y, period, ivary, jacobian) -> (status, res, dres_dP, "
+     "dres_dpar, rows, cols, vals): collocation residual and Jacobian of a periodic orbit."},
     {NULL, NULL, 0, NULL}
 };
 

@@ -17,6 +17,8 @@ _COMMANDS = {
     "hopf": "all Hopf points along one parameter (--vary NAME --range LO HI [--json])",
     "chart": "stability chart in a parameter plane (--x NAME LO HI --y NAME LO HI --out FILE)",
     "surface": "stability surface in (v_b, Kc, T) (--out FILE)",
+    "orbits": "branches of periodic orbits from the Hopf points in a range (--vary NAME --range LO HI)",
+    "danger": "danger-zone chart: Hopf and fold-of-cycles curves (--x NAME LO HI --y NAME LO HI)",
     "lyapunov": "Lyapunov exponents from the equilibrium plus a perturbation (--n K --t-end T [--json])",
     "reproduce": "the paper's analyses for P0: figures and report.md ([--quick] [--out DIR])",
 }
