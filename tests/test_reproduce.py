@@ -9,7 +9,8 @@ import sys
 import pytest
 
 FIGURES = ["friction_hysteresis", "chart_Kc_T", "chart_vb_Kc", "stability_surface", "time_histories",
-           "bifurcation_uncontrolled", "bifurcation_controlled", "bifurcation_reentrant"]
+           "bifurcation_uncontrolled", "bifurcation_controlled", "bifurcation_reentrant",
+           "lyapunov_stick_slip"]
 
 
 def _run(tmp_path, *extra):
@@ -36,6 +37,10 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     assert nums["findings"] == {"1": True, "2": True, "3": True, "4": True}
     kinds = [k for _, _, k in nums["uncontrolled_hopf"]]
     assert kinds[-1] == "subcritical"
+    ly = nums["lyapunov_stick_slip"]
+    assert ly["chaotic_at"] == [] and len(ly["v_b"]) == 8
+    for (l1, l2), (s1, s2) in zip(ly["exponents"], ly["stderr"]):
+        assert abs(l1) < 4 * s1 + 5e-4 and l2 < -4 * s2  # a stable cycle at every point
 
 
 def test_report_follows_the_computation(tmp_path, p0_run):

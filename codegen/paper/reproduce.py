@@ -21,6 +21,7 @@ from .findings import report_findings
 from .friction_loops import compute_friction_loops, draw_friction_loops, loop_widths, report_friction_loops
 from .histories import compute_histories, draw_histories, late_ptp, report_histories
 from .hopf_tables import compute_hopf_case, report_hopf_cases
+from .lyapunov import compute_lyapunov_scan, draw_lyapunov_scan, report_lyapunov_scan
 from .orbits import (
     SUBCRITICAL_CONTROLLED,
     compute_branches,
@@ -150,6 +151,13 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None) -> Pat
         ch = compute_danger(m, quick)
         draw_danger(ch, out, files)
     report_danger(rep, ch)
+
+    with _Timer(rep, "Lyapunov exponents (stick-slip branch)"):
+        iv = bistable.get("uncontrolled")
+        scan = compute_lyapunov_scan(m, (0.55, iv[1] - 0.002 if iv else 0.8), quick,
+                                     branches["bifurcation_uncontrolled"])
+        draw_lyapunov_scan(scan, out, files)
+    report_lyapunov_scan(rep, scan)
 
     report_findings(rep, unc, ctl, sub_frac, reentrant, hyst, bistable.get("uncontrolled"))
 
