@@ -134,3 +134,36 @@ def test_no_delay_and_bad_range_are_refused():
         codegen.hopf_points(ode, None, "a", (0.0, 1.0))
     with pytest.raises(ValueError, match="bounds"):
         codegen.hopf_points(MODEL, None, "tau1", (2.0, 1.0))
+
+
+USER_TWO_DELAY = '''
+from codegen.model import DDEModel, Param, delayed_symbol, param_symbol, state_symbol
+x, v = state_symbol("x"), state_symbol("v")
+MODEL = DDEModel("user_two_delay", states=["x", "v"],
+                 params=[Param("zeta", 0.05), Param("kp", 0.6), Param("kd", 0.3), Param("tau1", 1.0),
+                         Param("tau2", 0.5)], delays=["tau1", "tau2"],
+                 rhs=[v, -2 * param_symbol("zeta") * v - x - param_symbol("kp") * delayed_symbol("x", "tau1")
+                      - param_symbol("kd") * delayed_symbol("v", "tau2") - x**3])
+'''
+
+
+def test_hopf_cli_on_a_two_delay_user_model_file(tmp_path):
+    """`build --model FILE.py`, then `hopf --model FILE.py --vary tau1`: every Hopf point of the file."""
+    import os
+    import subprocess
+    import sys
+    src = tmp_path / "two_delay.py"
+    src.write_text(USER_TWO_DELAY)
+    env = dict(os.environ, CODEGEN_LIB_DIR=str(tmp_path / "lib"))
+    b = subprocess.run([sys.executable, "-m", "codegen", "build", "--model", str(src), "--out",
+                        str(tmp_path / "gen"), "--build-dir", str(tmp_path / "cmake")], cwd=tmp_path, env=env,
+                       capture_output=True, text=True)
+    assert b.returncode == 0, b.stderr
+    r = subprocess.run([sys.executable, "-m", "codegen", "hopf", "--model", str(src), "--vary", "tau1",
+                        "--range", "0.05", "10", "--json"], cwd=tmp_path, env=env, capture_output=True,
+                       text=True)
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
+    want = _closed_form_tau1(dict(DEFAULTS, gamma=1.0), 0.05, 10.0)
+    assert [h["value"] for h in d["hopf_points"]] == pytest.approx([t for t, _ in want], rel=1e-10)
+    assert [h["kind"] for h in d["hopf_points"]] == ["subcritical", "supercritical", "subcritical"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 
@@ -36,8 +37,12 @@ def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 
 def model_from_args(args: argparse.Namespace) -> tuple[DDEModel, dict[str, float]]:
-    """The model named by ``--model`` and the ``--set`` overrides."""
-    model = get_model(args.model)
+    """The model named by ``--model`` (a registry name, or a FILE.py defining ``MODEL``) and ``--set``."""
+    if str(args.model).endswith(".py"):
+        from ..models.user import load_user_model
+        model = load_user_model(Path(args.model))
+    else:
+        model = get_model(args.model)
     return model, parse_assignments(args.set, "--set")
 
 
