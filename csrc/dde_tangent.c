@@ -153,7 +153,11 @@ static int tangent_history(void *vc, double t, double *U)
     tangent_ctx *c = (tangent_ctx *)vc;
     const int n = c->n;
     int j, i;
-    if (dde_history_eval(&c->base, t, U, NULL, NULL) != 0)
+    /* the difference quotient of a callback history looks a hair before
+     * t0 - tau_max: samples ending there are held constant for it */
+    double tb = (c->base.kind == DDE_HIST_SAMPLES && t < c->base.seg_t[0])
+                    ? c->base.seg_t[0] : t;
+    if (dde_history_eval(&c->base, tb, U, NULL, NULL) != 0)
         return 1;
     for (j = 0; j < c->m; ++j) {
         double v = cos((j / n) * 3.14159265358979323846 * (c->t0 - t)

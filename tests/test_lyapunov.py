@@ -157,3 +157,19 @@ def test_cli_lyapunov_errors(capsys):
         assert main(["lyapunov", *argv]) == 2, argv
         err = capsys.readouterr().err
         assert "error:" in err and word in err, (argv, err)
+
+
+def test_orbits_report_the_largest_exponent(capsys):
+    """On the unstable cycle of the subcritical Hopf point it is log|mu|/P of its unstable multiplier,
+    on the stable stick-slip cycle 0."""
+    from codegen.cli import main
+    assert main(["orbits", "--vary", "v_b", "--range", "0.55", "0.95", "--set", "Kc=0", "--intervals", "20",
+                 "--at", "0.76", "--lyapunov", "1000", "--json"]) == 0
+    orbs = json.loads(capsys.readouterr().out)["at"][0]["orbits"]
+    assert sorted(o["stable"] for o in orbs) == [False, True]
+    for o in orbs:
+        mu = max(abs(complex(*z)) for z in o["multipliers"])
+        want = np.log(mu) / o["period"] if not o["stable"] else 0.0
+        assert o["lyapunov_status"] == 0
+        assert abs(o["largest_lyapunov"] - want) < 4 * o["largest_lyapunov_stderr"] + 2e-4, (o, want)
+    assert min(o["largest_lyapunov"] for o in orbs if not o["stable"]) > 0.005

@@ -57,6 +57,20 @@ def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
     return found
 
 
+def _largest_exponent(model, vals: dict, vary: str, value: float, point, t_avg: float) -> dict:
+    """Largest Lyapunov exponent from the orbit as the initial past (an unstable orbit is left: the
+    exponent is then that of the attractor the motion settles on)."""
+    from ..simulate.lyapunov import lyapunov_exponents
+    orb = point.orbit
+
+    def past(t):
+        return orb(np.asarray([t / orb.period]))[0]
+    tr = 0.1 * t_avg
+    r = lyapunov_exponents(model, dict(vals, **{vary: value}), past, (0.0, tr + t_avg), n=1, transient=tr)
+    return {"largest_lyapunov": float(r.exponents[0]), "largest_lyapunov_stderr": float(r.stderr[0]),
+            "lyapunov_status": r.status}
+
+
 def main(argv: list[str] | None = None) -> int:
     from ..analysis.hopf import hopf_points
     from ..analysis.orbits import orbit_branch
@@ -70,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--range", nargs=2, type=float, required=True, metavar=("LO", "HI"))
     ap.add_argument("--at", nargs="+", type=float, default=None, metavar="V",
                     help="also every orbit at these parameter values")
+    ap.add_argument("--lyapunov", type=float, default=None, metavar="T",
+                    help="with --at: the largest Lyapunov exponent of the motion started on each orbit, "
+                         "averaged over T after a transient of T/10")
     ap.add_argument("--intervals", type=int, default=60, help="collocation intervals (default 60)")
     ap.add_argument("--degree", type=int, default=4, help="polynomial degree (default 4)")
     ap.add_argument("--json", action="store_true")
@@ -82,6 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.vary not in model.param_names:
         raise ValueError(f"--vary: model {model.name} has no parameter {args.vary!r}")
     lo, hi = args.range
+    if args.lyapunov is not None and not (args.lyapunov > 0 and args.at):
+        raise ValueError(f"--lyapunov needs --at and a positive averaging time, got {args.lyapunov}")
     t0 = time.perf_counter()
     hps = hopf_points(model, vals, args.vary, (lo, hi))
     branches = []
@@ -102,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
             orbs = orbits_at(model, branches, v)
             out["at"].append({"value": v, "orbits": [
                 {"period": o.period, "peak_to_peak": o.peak_to_peak, "stable": o.stable,
-                 "multipliers": [[float(z.real), float(z.imag)] for z in o.multipliers]} for o in orbs]})
+                 "multipliers": [[float(z.real), float(z.imag)] for z in o.multipliers],
+                 **(_largest_exponent(model, vals, args.vary, v, o, args.lyapunov) if args.lyapunov else {})}
+                for o in orbs]})
     out["wall_time_s"] = time.perf_counter() - t0
     if args.out:
         import matplotlib
