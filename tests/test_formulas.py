@@ -35,9 +35,14 @@ def test_regenerated_formulas_equal_committed(model, fresh_files, tmp_path):
 
 
 def test_single_delay_models_have_crossing_and_delay_formulas(fresh_files):
-    for model in BUILTIN_MODELS:
+    from codegen.models import get_model
+    single = [m for m in BUILTIN_MODELS if len(get_model(m).delays) == 1]
+    assert len(single) >= 6
+    for model in single:
         assert f"{model}/formulas/crossing_polynomial.srepr" in fresh_files
         assert f"{model}/formulas/delay_formula.srepr" in fresh_files
+    # several delays: no single-delay formulas (they would not hold)
+    assert "two_delay_oscillator/formulas/crossing_polynomial.srepr" not in fresh_files
     for model in ("friction_lugre", "friction_lugre_vdamp", "friction_stribeck"):
         assert f"{model}/formulas/hopf_Kc_T.srepr" in fresh_files
 

@@ -23,6 +23,9 @@ from codegen.models import BUILTIN_MODELS, get_model
 
 from .conftest import FRICTION_MODELS, formula, numeric, random_params
 
+# the single-delay formulas below are written for a delay named T
+SINGLE_T = [m for m in BUILTIN_MODELS if tuple(get_model(m).delays) == ("T",)]
+
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
 FD_RTOL = 1e-6
 
@@ -54,7 +57,7 @@ def _fd_jacobians(model: str, vals):
     return J0, J1
 
 
-@pytest.mark.parametrize("model", BUILTIN_MODELS)
+@pytest.mark.parametrize("model", SINGLE_T)
 @settings(max_examples=25, deadline=None)
 @given(seed=SEEDS)
 def test_equilibrium_zeroes_rhs(model, seed):
@@ -64,7 +67,7 @@ def test_equilibrium_zeroes_rhs(model, seed):
     assert np.all(np.abs(res) <= 1e-12 * (1 + np.abs(ue).max() * 1e3))
 
 
-@pytest.mark.parametrize("model", BUILTIN_MODELS)
+@pytest.mark.parametrize("model", SINGLE_T)
 @settings(max_examples=25, deadline=None)
 @given(seed=SEEDS)
 def test_jacobians_match_finite_differences(model, seed):
@@ -77,7 +80,7 @@ def test_jacobians_match_finite_differences(model, seed):
     np.testing.assert_allclose(A1, J1, rtol=FD_RTOL, atol=FD_RTOL * scale)
 
 
-@pytest.mark.parametrize("model", BUILTIN_MODELS)
+@pytest.mark.parametrize("model", SINGLE_T)
 @settings(max_examples=25, deadline=None)
 @given(seed=SEEDS, re=st.floats(-2, 2), im=st.floats(-5, 5))
 def test_char_function_is_det_of_numeric_char_matrix(model, seed, re, im):
@@ -95,7 +98,7 @@ def test_char_function_is_det_of_numeric_char_matrix(model, seed, re, im):
     assert abs(D - det_num) <= 10 * FD_RTOL * cof
 
 
-@pytest.mark.parametrize("model", BUILTIN_MODELS)
+@pytest.mark.parametrize("model", SINGLE_T)
 @settings(max_examples=25, deadline=None)
 @given(seed=SEEDS, w=st.floats(0.01, 10))
 def test_crossing_polynomial_is_modulus_difference(model, seed, w):
@@ -120,7 +123,7 @@ def _crossing_roots(model: str, vals) -> list[float]:
     return sorted(r.real for r in roots if abs(r.imag) < 1e-9 * max(1, abs(r)) and r.real > 1e-9)
 
 
-@pytest.mark.parametrize("model", BUILTIN_MODELS)
+@pytest.mark.parametrize("model", SINGLE_T)
 @settings(max_examples=20, deadline=None)
 @given(seed=SEEDS, k=st.integers(0, 3))
 def test_delay_formula_gives_roots_on_the_imaginary_axis(model, seed, k):

@@ -167,3 +167,11 @@ def test_hopf_cli_on_a_two_delay_user_model_file(tmp_path):
     want = _closed_form_tau1(dict(DEFAULTS, gamma=1.0), 0.05, 10.0)
     assert [h["value"] for h in d["hopf_points"]] == pytest.approx([t for t, _ in want], rel=1e-10)
     assert [h["kind"] for h in d["hopf_points"]] == ["subcritical", "supercritical", "subcritical"]
+
+
+def test_check_model_equilibria():
+    mg = codegen.get_model("mackey_glass")
+    assert codegen.equilibrium(mg, {"beta": 0.3, "gamma": 0.1, "nexp": 4.0})[0] == pytest.approx(2 ** 0.25)
+    with pytest.raises(ValueError, match="beta"):
+        codegen.equilibrium(mg, {"beta": 0.05})
+    np.testing.assert_array_equal(codegen.equilibrium(codegen.get_model(MODEL), None), [0.0, 0.0])

@@ -12,7 +12,7 @@
 
 from __future__ import annotations
 
-from ..model import DDEModel, Param, delayed_symbol, param_symbol, state_symbol
+from ..model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 
 __all__ = ["mackey_glass", "two_delay_oscillator"]
 
@@ -56,5 +56,8 @@ def mackey_glass() -> DDEModel:
         rhs=[beta * yd / (1 + yd**nexp) - gamma * y],
         description="Mackey-Glass equation y' = beta y(t-tau)/(1 + y(t-tau)^nexp) - gamma y.",
         equilibrium_guess={"y": 1.0},
+        constraints=(Constraint("beta", lambda p: p["beta"] > p["gamma"] > 0,
+                                "the equilibrium (beta/gamma - 1)^(1/nexp) needs beta > gamma > 0, "
+                                "got beta={beta:g}, gamma={gamma:g}", scope="equilibrium"),),
         latex_names={"beta": r"\beta", "gamma": r"\gamma", "tau": r"\tau"},
     )
