@@ -139,6 +139,8 @@ static int mackey_glass_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 3 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 0 };
 static const char *const state_names[1] = { "y" };
 static const char *const param_names[4] = { "beta", "gamma", "nexp", "tau" };
 static const double param_defaults[4] = { 0.2, 0.1, 10.0, 17.0 };
@@ -160,5 +162,6 @@ const dde_model dde_model_mackey_glass = {
     mackey_glass_mms,
     mackey_glass_d2,
     mackey_glass_d3,
-    mackey_glass_jac_p
+    mackey_glass_jac_p,
+    delay_gate
 };

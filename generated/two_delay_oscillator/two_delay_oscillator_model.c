@@ -139,6 +139,8 @@ static int two_delay_oscillator_mms(const double *p, double omega, double *out)
 static const int char_powers[6] = { 0, 0, 0, 1, 1, 0 };
 
 static const int delay_index[2] = { 4, 5 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[2] = { 1, 2 };
 static const char *const state_names[2] = { "x", "v" };
 static const char *const param_names[6] = { "zeta", "kp", "kd", "gamma", "tau1", "tau2" };
 static const double param_defaults[6] = { 0.05, 0.6, 0.3, 1.0, 1.0, 0.5 };
@@ -160,5 +162,6 @@ const dde_model dde_model_two_delay_oscillator = {
     two_delay_oscillator_mms,
     two_delay_oscillator_d2,
     two_delay_oscillator_d3,
-    two_delay_oscillator_jac_p
+    two_delay_oscillator_jac_p,
+    delay_gate
 };
