@@ -170,7 +170,7 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
                          (max(0.05, pts[0].value - 0.1), pts[1].value + 0.1)))
     hyst = {}
     branches = {}
-    bar.total = len(_STEPS) + len(diagrams) + 3
+    bar.total = len(_STEPS) + len(diagrams) + 4  # + branches, subcritical branch, danger, Lyapunov
     bar.refresh()
     with _Timer(rep, "periodic-orbit branches (diagrams)", bar):
         for name, _, case, rng in diagrams:
