@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 FIGURES = ["friction_hysteresis", "chart_Kc_T", "chart_vb_Kc", "stability_surface", "time_histories",
-           "bifurcation_uncontrolled", "bifurcation_controlled", "bifurcation_reentrant"]
+           "bifurcation_uncontrolled", "bifurcation_controlled", "bifurcation_reentrant",
+           "lyapunov_stick_slip"]
 
 
 def _run(tmp_path, *extra):
@@ -66,9 +67,13 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     assert nums["findings"] == {"1": True, "2": True, "3": True, "4": True}
     kinds = [k for _, _, k in nums["uncontrolled_hopf"]]
     assert kinds[-1] == "subcritical"
+    ly = nums["lyapunov_stick_slip"]
+    assert ly["chaotic_at"] == [] and len(ly["v_b"]) == 8
+    for (l1, l2), (s1, s2) in zip(ly["exponents"], ly["stderr"]):
+        assert abs(l1) < 4 * s1 + 5e-4 and l2 < -4 * s2  # a stable cycle at every point
     # progress on the terminal: every step counted (6 steps, the orbit branches, 3 diagrams, the
-    # subcritical controlled branch, the danger zone), and the sweeps' own bars
-    assert "reproduce: 100%" in r.stderr and "12/12" in r.stderr
+    # subcritical controlled branch, the danger zone, the Lyapunov exponents), and the sweeps' own bars
+    assert "reproduce: 100%" in r.stderr and "13/13" in r.stderr
     assert "bifurcation sweep in v_b" in r.stderr
 
 

@@ -12,6 +12,7 @@ from ..model import DDEModel
 from ..models import as_model
 from .charfun import HopfCurve, check_range, crossing_rate, pq_coefficients
 from .curves import gain_delay_curves, hopf_curves
+from .hopf import check_engine
 from .spectrum import count_unstable
 
 __all__ = ["StabilityChart", "stability_chart", "stability_surface"]
@@ -80,6 +81,8 @@ def _row_crossings(curves: list[HopfCurve], yv: float) -> list[tuple[float, floa
 
 def _reference_count(ext, m: DDEModel, vals: dict) -> int:
     """Unstable roots at one point: exact polynomial roots when there is no delayed term."""
+    if len(m.delays) != 1:
+        return int(count_unstable(m, vals))
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     P, Q = pq_coefficients(ext, m.name, p)
     if not np.any(Q):
@@ -147,6 +150,9 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
         Passed to :func:`hopf_curves`.
     """
     m = as_model(model)
+    if len(m.delays) != 1:
+        check_engine(engine)
+        engine = "python"  # the chart core is one-delay: labels counted per row
     curves = hopf_curves(m, params, x, y, engine=engine, **kw)
     if not isinstance(labels, int) or labels < 2:
         raise ValueError(f"labels must be an integer >= 2, got {labels!r}")

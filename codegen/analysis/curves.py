@@ -182,6 +182,8 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     if hmax < h:
         raise ValueError(f"hmax must be >= h, got hmax={hmax!r} < h={h!r}")
     check_engine(engine)
+    if len(m.delays) != 1:
+        engine = "python"  # the chart core is one-delay; seeds from the several-delay scan
     vals = resolve_ranges(m, params, {x[0]: (xlo, xhi), y[0]: (ylo, yhi)})
     ext = extension_for_model(m.name)
     if engine == "compiled":

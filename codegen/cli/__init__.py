@@ -19,6 +19,7 @@ _COMMANDS = {
     "surface": "stability surface in (v_b, Kc, T) (--out FILE)",
     "orbits": "branches of periodic orbits from the Hopf points in a range (--vary NAME --range LO HI)",
     "danger": "danger-zone chart: Hopf and fold-of-cycles curves (--x NAME LO HI --y NAME LO HI)",
+    "lyapunov": "Lyapunov exponents from the equilibrium plus a perturbation (--n K --t-end T [--json])",
     "reproduce": "the paper's analyses for P0: figures and report.md ([--quick] [--out DIR])",
 }
 

@@ -22,6 +22,7 @@ from .findings import report_findings
 from .friction_loops import compute_friction_loops, draw_friction_loops, loop_widths, report_friction_loops
 from .histories import compute_histories, draw_histories, late_ptp, report_histories
 from .hopf_tables import compute_hopf_case, report_hopf_cases
+from .lyapunov import compute_lyapunov_scan, draw_lyapunov_scan, report_lyapunov_scan
 from .orbits import (
     SUBCRITICAL_CONTROLLED,
     compute_branches,
@@ -71,7 +72,8 @@ class _Timer:
 
 
 #: the steps of the reproduction before the diagrams, for the progress bar; then come the
-#: orbit branches, one step per bifurcation diagram, the subcritical controlled branch and the danger zone
+#: orbit branches, one step per bifurcation diagram, the subcritical controlled branch, the danger zone
+#: and the Lyapunov exponents
 _STEPS = ("friction loops", "Hopf points and MMS", "stability charts", "stability surface",
           "re-entrant search", "time histories")
 
@@ -104,7 +106,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None, progre
     rep = Report()
     files: list[str] = []
     t_all = time.perf_counter()
-    bar = progress_bar(len(_STEPS) + 6, progress, "reproduce", unit="step")
+    bar = progress_bar(len(_STEPS) + 7, progress, "reproduce", unit="step")
     try:
         _run_steps(m, out, quick, rep, files, bar, progress)
     finally:
@@ -168,7 +170,7 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
                          (max(0.05, pts[0].value - 0.1), pts[1].value + 0.1)))
     hyst = {}
     branches = {}
-    bar.total = len(_STEPS) + len(diagrams) + 3
+    bar.total = len(_STEPS) + len(diagrams) + 4  # + branches, subcritical branch, danger, Lyapunov
     bar.refresh()
     with _Timer(rep, "periodic-orbit branches (diagrams)", bar):
         for name, _, case, rng in diagrams:
@@ -200,5 +202,12 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
         ch = compute_danger(m, quick)
         draw_danger(ch, out, files, model=m)
     report_danger(rep, ch)
+
+    with _Timer(rep, "Lyapunov exponents (stick-slip branch)", bar):
+        iv = bistable.get("uncontrolled")
+        scan = compute_lyapunov_scan(m, (0.55, iv[1] - 0.002 if iv else 0.8), quick,
+                                     branches["bifurcation_uncontrolled"])
+        draw_lyapunov_scan(scan, out, files)
+    report_lyapunov_scan(rep, scan)
 
     report_findings(rep, unc, ctl, sub_frac, reentrant, hyst, bistable.get("uncontrolled"))
