@@ -8,8 +8,18 @@ from __future__ import annotations
 
 import os
 import tempfile
+from pathlib import Path
 
-__all__ = ["check_output_dir", "check_output_file"]
+__all__ = ["LIB_DIR", "check_output_dir", "check_output_file", "lib_dirs"]
+
+#: Where compiled extension modules are written (``codegen/_lib``) unless ``$CODEGEN_LIB_DIR`` is set.
+LIB_DIR = Path(__file__).resolve().parent / "_lib"
+
+
+def lib_dirs() -> list[Path]:
+    """Where compiled modules are written and searched: ``$CODEGEN_LIB_DIR`` first, if set."""
+    env = os.environ.get("CODEGEN_LIB_DIR")
+    return ([Path(env)] if env else []) + [LIB_DIR]
 
 
 def _probe(folder: str, what: str) -> None:

@@ -68,6 +68,9 @@ typedef struct dde_model {
     /* second and third directional derivatives of f: out[n] */
     dde_dkernel d2;
     dde_dkernel d3;
+    /* content hash of the model's equations (codegen/models/identity.py):
+     * the driver compares it with the model it was asked to run */
+    const char *hash;
 } dde_model;
 
 #ifdef __cplusplus

@@ -171,7 +171,8 @@ PyObject *dde_py_info(PyObject *self, PyObject *args)
             PyTuple_SET_ITEM(delays, k, PyLong_FromLong(m->delay_index[k]));
         for (int j = 0; j < m->np; ++j)
             PyTuple_SET_ITEM(defaults, j, PyFloat_FromDouble(m->param_defaults[j]));
-        out = Py_BuildValue("{s:s,s:i,s:i,s:i,s:O,s:O,s:O,s:O,s:i,s:O,s:O}", "name", m->name,
+        out = Py_BuildValue("{s:s,s:s,s:i,s:i,s:i,s:O,s:O,s:O,s:O,s:i,s:O,s:O}", "name", m->name,
+                            "hash", m->hash != NULL ? m->hash : "",
                             "n", m->n, "np", m->np, "nd", m->nd, "states", states, "params", params,
                             "delay_index", delays, "defaults", defaults,
                             "autonomous", m->autonomous,

@@ -107,7 +107,7 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     if not isinstance(labels, int) or labels < 2:
         raise ValueError(f"labels must be an integer >= 2, got {labels!r}")
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     ix = m.param_names.index(x[0])
     iy = m.param_names.index(y[0])
     gx = np.linspace(float(x[1]), float(x[2]), labels)

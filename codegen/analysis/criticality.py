@@ -89,7 +89,7 @@ def mms_coefficients(model: str | DDEModel, params: Mapping[str, float], vary: s
     if vary not in m.param_names:
         raise ValueError(f"vary: model {m.name} has no parameter {vary!r}")
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     _check_hopf(m, ext, p, float(omega))
     out = ext.mms(m.name, p, float(omega))
@@ -114,7 +114,7 @@ def lyapunov_coefficient(model: str | DDEModel, params: Mapping[str, float], ome
 
     m = as_model(model)
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     _check_hopf(m, ext, p, float(omega))
     ue, A0, A, taus = linearization(m, vals)
@@ -183,7 +183,7 @@ def criticality_along(model: str | DDEModel, params: Mapping[str, float] | None,
     """
     m = as_model(model)
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     ix, iy = m.param_names.index(curve.x_name), m.param_names.index(curve.y_name)
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
 

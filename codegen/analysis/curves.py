@@ -53,7 +53,7 @@ def delay_switches(model: str | DDEModel, params: Mapping[str, float] | None = N
     if not (math.isfinite(T_max) and T_max > 0):
         raise ValueError(f"T_max must be > 0, got {T_max}")
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(T_name)
     P, Q = pq_coefficients(ext, m.name, p)
@@ -91,7 +91,7 @@ def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None 
     if not isinstance(branches, int) or branches < 1:
         raise ValueError(f"branches must be a positive integer, got {branches!r}")
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     ig = m.param_names.index(g)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     p[ig] = 0.0
@@ -154,7 +154,7 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     if not isinstance(lines, int) or lines < 2:
         raise ValueError(f"lines must be an integer >= 2, got {lines!r}")
     vals = resolve_ranges(m, params, {x[0]: (xlo, xhi), y[0]: (ylo, yhi)})
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     Lx, Ly = xhi - xlo, yhi - ylo
     seeds: list[tuple[float, float, float]] = []
     for xv in np.linspace(xlo, xhi, lines):

@@ -77,7 +77,7 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     if len(m.delays) != 1:
         raise ValueError("hopf_points needs a model with one delay")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     p0 = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(m.delays[0])
 

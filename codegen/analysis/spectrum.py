@@ -177,7 +177,7 @@ def linearization(model: str | DDEModel, params: Mapping[str, float] | None = No
     u = equilibrium(m, vals)
     n, nd = m.n, len(m.delays)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     ud = np.ascontiguousarray(np.tile(u, nd))
     A0 = np.frombuffer(ext.kernel(m.name, "jac_u", 0.0, u, ud, p), dtype=float).reshape(n, n).copy()
     if nd:

@@ -16,19 +16,12 @@ import sys
 import sysconfig
 from pathlib import Path
 
+from ..outputs import LIB_DIR, lib_dirs
+
 __all__ = ["BuildError", "LIB_DIR", "compile_extension", "input_hash", "lib_dirs"]
 
 PKG = Path(__file__).resolve().parents[1]
 REPO_ROOT = PKG.parent
-LIB_DIR = PKG / "_lib"
-
-
-def lib_dirs() -> list[Path]:
-    """Where compiled modules are written and searched: ``$CODEGEN_LIB_DIR`` first, if set."""
-    import os
-
-    env = os.environ.get("CODEGEN_LIB_DIR")
-    return ([Path(env)] if env else []) + [LIB_DIR]
 
 
 class BuildError(RuntimeError):

@@ -1,7 +1,13 @@
-"""Load the compiled extension(s): the in-place build first, else the installed one.
+"""Load the compiled extension(s) and check that they hold the model asked for.
 
 The built-in models live in ``_dde``; a user's model compiled by
-``python -m codegen build --model FILE`` lives in ``_dde_<name>``.
+``python -m codegen build --model FILE`` (or built here on first use) lives in
+``_dde_<name>``.  Every model table carries the content hash of the equations it
+was emitted from (:func:`codegen.models.identity.model_hash`);
+:func:`extension_for_model` compares it with the model it is given, so that a
+model never runs another model's kernels: a user model with a built-in's name,
+or an edited model whose extension is older, is rebuilt (a model from a file, or
+with ``rebuild=True``) or refused with a ValueError naming what differs.
 """
 
 from __future__ import annotations
@@ -9,27 +15,43 @@ from __future__ import annotations
 import importlib
 import importlib.machinery
 import importlib.util
+import shutil
 import sysconfig
+import tempfile
+import threading
 from functools import lru_cache
+from pathlib import Path
 from types import ModuleType
 
+from ..model import DDEModel
+from ..models import BUILTIN_MODELS, as_model, check_builtin_name, model_hash
+from ..models.identity import hash_difference
+from ..models.user import record_user_model, source_of
 from .compile import lib_dirs
 
-__all__ = ["load_extension", "extension_for_model"]
+__all__ = ["build_model_extension", "load_extension", "extension_for_model"]
+
+_SUFFIX = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+_build_lock = threading.RLock()
+_fresh: dict[str, ModuleType] = {}       # user model name -> extension loaded after a rebuild here
+_verified: set[tuple[int, str, str]] = set()  # (id(extension), model name, hash) already checked
+
+
+def _load_file(module: str, path: Path) -> ModuleType:
+    loader = importlib.machinery.ExtensionFileLoader(module, str(path))
+    spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
+    mod = importlib.util.module_from_spec(spec)
+    loader.exec_module(mod)
+    return mod
 
 
 @lru_cache(maxsize=None)
 def load_extension(module: str = "_dde") -> ModuleType:
     """The compiled module ``module`` (``$CODEGEN_LIB_DIR``, ``codegen/_lib``, then ``codegen.<module>``)."""
-    suffix = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
     for d in lib_dirs():
-        path = d / f"{module}{suffix}"
+        path = d / f"{module}{_SUFFIX}"
         if path.is_file():
-            loader = importlib.machinery.ExtensionFileLoader(module, str(path))
-            spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
-            mod = importlib.util.module_from_spec(spec)
-            loader.exec_module(mod)
-            return mod
+            return _load_file(module, path)
     try:
         return importlib.import_module(f"codegen.{module}")
     except ImportError:
@@ -38,16 +60,119 @@ def load_extension(module: str = "_dde") -> ModuleType:
             + ("" if module == "_dde" else " --model FILE for a user model")) from None
 
 
-def extension_for_model(name: str) -> ModuleType:
-    """The extension that holds model ``name``'s kernels."""
-    ext = load_extension("_dde")
-    if name in ext.models():
-        return ext
+def build_model_extension(model: DDEModel, build_root: Path | None = None, jobs: int = 2) -> Path:
+    """Derive, emit and compile ``model`` into its own extension ``_dde_<name>``.
+
+    Parameters
+    ----------
+    model : DDEModel
+        A user model (not one with a built-in's name).
+    build_root : path, optional
+        Folder for the generated files and CMake's trees (default: ``build/`` in the
+        extension folder, the first of :func:`codegen.outputs.lib_dirs`).
+    jobs : int
+        Compiler processes.
+
+    Returns
+    -------
+    Path
+        The compiled module; the file the model came from, if any, is recorded beside
+        it so that the model's name finds it afterwards.
+    """
+    from .compile import compile_extension
+    from .pipeline import derive_and_emit
+
+    check_builtin_name(model)
+    if model.name in BUILTIN_MODELS:
+        raise ValueError(f"model {model.name!r} is built-in: run `python -m codegen build`")
+    lib = lib_dirs()[0]
+    root = Path(build_root) if build_root is not None else lib / "build"
+    gen = root / "models" / model.name
+    with _build_lock:
+        derive_and_emit(gen, [model], jobs=1)
+        path, _ = compile_extension(gen, f"_dde_{model.name}", build_root=root, jobs=jobs)
+        record_user_model(model, lib)
+    return path
+
+
+def _holds(ext: ModuleType | None, name: str, digest: str) -> str | None:
+    """None when ``ext`` holds ``name`` with hash ``digest``; else what is wrong."""
+    if ext is None:
+        return "not compiled"
+    if name not in ext.models():
+        return "not in the extension"
+    key = (id(ext), name, digest)
+    if key in _verified:
+        return None
+    found = ext.info(name).get("hash", "")
+    if found == digest:
+        _verified.add(key)
+        return None
+    return f"{', '.join(hash_difference(digest, found))} differ from the compiled kernels"
+
+
+def _user_extension(name: str) -> ModuleType | None:
+    if name in _fresh:
+        return _fresh[name]
     try:
-        user = load_extension(f"_dde_{name}")
+        return load_extension(f"_dde_{name}")
     except ImportError:
-        raise ValueError(
-            f"model {name!r} is not compiled; run `python -m codegen build --model FILE`") from None
-    if name not in user.models():
-        raise ValueError(f"extension _dde_{name} does not hold model {name!r}")
-    return user
+        return None
+
+
+def extension_for_model(model: str | DDEModel, *, rebuild: bool | None = None) -> ModuleType:
+    """The extension that holds ``model``'s kernels, checked against the model's content hash.
+
+    Parameters
+    ----------
+    model : DDEModel, str or path
+        A model, a model name (built-in, registered, or built with ``build --model``) or a
+        file defining one (see :func:`codegen.models.as_model`).
+    rebuild : bool, optional
+        What to do when a user model's extension is missing or was compiled from other
+        equations: ``True`` builds it, ``False`` raises.  Default: build when it is missing
+        or the model comes from a file, raise otherwise.
+
+    Raises
+    ------
+    ValueError
+        Naming the model and what differs (states, params, delays, rhs, equilibrium): a
+        user model with a built-in's name; a built-in whose compiled kernels are stale
+        (run ``python -m codegen build``); a stale user model that is not rebuilt.
+    """
+    m = as_model(model)
+    check_builtin_name(m)
+    name, digest = m.name, model_hash(m)
+    if name in BUILTIN_MODELS:
+        ext = load_extension("_dde")
+        why = _holds(ext, name, digest)
+        if why is not None:
+            raise ValueError(f"built-in model {name!r}: {why}; run `python -m codegen build`")
+        return ext
+    ext = _user_extension(name)
+    why = _holds(ext, name, digest)
+    if why is None:
+        return ext
+    auto = rebuild if rebuild is not None else (ext is None or source_of(m) is not None)
+    if not auto:
+        raise ValueError(f"model {name!r}: {why}; rebuild it (`python -m codegen build --model FILE`, "
+                         "or rebuild=True)")
+    with _build_lock:
+        ext = _user_extension(name)
+        if _holds(ext, name, digest) is None:
+            return ext
+        path = build_model_extension(m)
+        module = f"_dde_{name}"
+        if ext is None and name not in _fresh:
+            load_extension.cache_clear()
+            fresh = _load_file(module, path)
+        else:
+            # a module already loaded under this file is cached by the interpreter: load a copy
+            tmp = Path(tempfile.mkdtemp(prefix="codegen-ext-")) / f"{module}{_SUFFIX}"
+            shutil.copy2(path, tmp)
+            fresh = _load_file(module, tmp)
+        _fresh[name] = fresh
+        why = _holds(fresh, name, digest)
+        if why is not None:
+            raise ValueError(f"model {name!r}: {why} even after a rebuild")
+        return fresh

@@ -6,8 +6,8 @@ import sys
 from pathlib import Path
 
 from ..build.pipeline import GENERATED, REPO_ROOT, derive_and_emit, generate_files, stale_files
-from ..models import BUILTIN_MODELS, get_model
-from ..models.user import load_user_model
+from ..models import BUILTIN_MODELS, check_builtin_name, get_model
+from ..models.user import load_user_model, record_user_model
 
 __all__ = ["main"]
 
@@ -37,6 +37,10 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     if args.model is not None:
         user = load_user_model(args.model)
+        check_builtin_name(user)
+        if user.name in BUILTIN_MODELS:
+            raise ValueError(f"--model {args.model} defines built-in model {user.name!r}; "
+                             "`python -m codegen build` builds the built-in models")
         models: list = [user]
         out = args.out or REPO_ROOT / "build" / "models" / user.name
         module = f"_dde_{user.name}"
@@ -69,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     except BuildError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    if args.model is not None:
+        record_user_model(user, path.parent)
     shown = path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path
     print(f"{'compiled' if compiled else 'up to date:'} {shown} in {time.perf_counter() - t1:.1f} s")
     return 0

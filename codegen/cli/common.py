@@ -17,7 +17,9 @@ __all__ = ["add_model_options", "check_output_dir", "check_output_file", "has_mm
 
 def add_model_options(ap: argparse.ArgumentParser) -> None:
     """``--model NAME`` and repeatable ``--set NAME=VALUE``."""
-    ap.add_argument("--model", default="friction_lugre", help="model name (default friction_lugre)")
+    ap.add_argument("--model", default="friction_lugre",
+                    help="a built-in model, a model built with `build --model`, or a file FILE.py defining "
+                         "MODEL or model() (compiled on first use); default friction_lugre")
     ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
 
 
@@ -36,8 +38,15 @@ def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
 
 
 def model_from_args(args: argparse.Namespace) -> tuple[DDEModel, dict[str, float]]:
-    """The model named by ``--model`` and the ``--set`` overrides."""
+    """The model named by ``--model`` (name or FILE.py) and the ``--set`` overrides.
+
+    The model's extension is found (or, for a file, built when missing or stale) here,
+    before any work, so a clash or a stale build is reported up front.
+    """
+    from ..build.extension import extension_for_model
+
     model = get_model(args.model)
+    extension_for_model(model)
     return model, parse_assignments(args.set, "--set")
 
 
@@ -49,4 +58,4 @@ def perturbation(model: DDEModel, items: list[str] | None) -> np.ndarray:
 def has_mms(model: DDEModel) -> bool:
     """Whether the compiled model carries the MMS kernel (needs a closed-form equilibrium)."""
     from ..build.extension import extension_for_model
-    return bool(extension_for_model(model.name).info(model.name)["has_mms"])
+    return bool(extension_for_model(model).info(model.name)["has_mms"])

@@ -24,7 +24,7 @@ def compute_surface(m, n_vb: int, n_w: int, bounds: tuple = BOUNDS) -> dict:
     ``re_beta`` (n_vb, n_w; NaN off the box) and ``criticality_curve`` (three
     lists: where Re beta changes sign along omega, linearly interpolated).
     """
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     w = np.linspace(0.3, 4.0, n_w)
     surf = stability_surface(m, None, *bounds, n_vb=n_vb, branches=1, omega=w)
     vbs, K, T = surf["v_b"], surf["Kc"][0], surf["T"][0]

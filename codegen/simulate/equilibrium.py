@@ -30,7 +30,7 @@ def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
     """
     vals = model.resolve(params, scope="equilibrium")
     p = np.ascontiguousarray(model.param_vector(vals), dtype=float)
-    ext = extension_for_model(model.name)
+    ext = extension_for_model(model)
     n, nd = model.n, len(model.delays)
     if guess is None:
         g = model.equilibrium_guess or {}

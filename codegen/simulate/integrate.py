@@ -140,7 +140,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
             raise ValueError(f"t_eval must lie in t_span [{t0}, {t1}]")
     max_delay = max((vals[d] for d in m.delays), default=0.0)
     hist = convert_history(history, n, t0, max_delay)
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     if method == "auto":
         u0 = hist[1] if hist[0] == "constant" else (
             hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))

@@ -145,5 +145,6 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_char_coef_dp,
     delayed_duffing_mms,
     delayed_duffing_d2,
-    delayed_duffing_d3
+    delayed_duffing_d3,
+    "v1:ebf2e1788dd74e10:states=94fe4e10:params=5a50c14c:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442"
 };

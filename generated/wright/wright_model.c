@@ -145,5 +145,6 @@ const dde_model dde_model_wright = {
     wright_char_coef_dp,
     wright_mms,
     wright_d2,
-    wright_d3
+    wright_d3,
+    "v1:45f6897c08b301f4:states=a1fce436:params=c18eb454:delays=e632b709:rhs=93b28629:equilibrium=e3b0c442"
 };
