@@ -6,7 +6,7 @@ from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor
 from concurrent.futures import wait as _futures_wait
 
-__all__ = ["DaskBackend", "LocalBackend", "connect", "run_chunk"]
+__all__ = ["DaskBackend", "LocalBackend", "connect", "is_cluster", "run_chunk"]
 
 
 def run_chunk(task: Callable, points: list[dict]) -> list[dict]:
@@ -46,8 +46,10 @@ class DaskBackend:
         return self.client.submit(run_chunk, task, pts, pure=False)
 
     def wait_first(self, futures):
-        from dask.distributed import wait
-        return wait(futures, return_when="FIRST_COMPLETED").done
+        """The futures that are done, once at least one is (on this client's loop: no default client)."""
+        from dask.distributed import as_completed
+        first = next(as_completed(futures, loop=self.client.loop))
+        return {first} | {f for f in futures if f.done()}
 
     def abort(self, futures):
         for f in futures:
@@ -59,16 +61,25 @@ class DaskBackend:
             self.client.close()
 
 
+def is_cluster(obj) -> bool:
+    """Whether ``obj`` is a Dask cluster object (``LocalCluster``, ``SpecCluster``, ...)."""
+    return hasattr(obj, "scheduler_address") and not hasattr(obj, "submit")
+
+
 def connect(scheduler, timeout: float):
+    """A client for ``scheduler`` (a Client, a cluster or an address) and whether it is ours to close.
+
+    The client is never made the default one: the sweep uses it explicitly.
+    """
     try:
         from dask.distributed import Client
     except ImportError:
         raise ImportError("a Dask scheduler needs dask.distributed: pip install 'codegen[dask]'") from None
     if isinstance(scheduler, Client):
         return scheduler, False
-    if not isinstance(scheduler, str):
-        raise ValueError("scheduler must be None, a dask.distributed.Client or an address "
-                         f"'tcp://HOST:PORT', got {type(scheduler).__name__}")
+    if not isinstance(scheduler, str) and not is_cluster(scheduler):
+        raise ValueError("scheduler must be None, a dask.distributed.Client, a cluster (LocalCluster, ...) "
+                         f"or an address 'tcp://HOST:PORT', got {type(scheduler).__name__}")
     try:
         client = Client(scheduler, timeout=timeout, set_as_default=False)
     except Exception as e:  # any failure to connect is reported the same way

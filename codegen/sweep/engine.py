@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..simulate.validate import positive
-from .backends import DaskBackend, LocalBackend, connect
+from .backends import DaskBackend, LocalBackend, connect, is_cluster
 from .dataset import build_dataset, check_result
 from .describe import canonical, describe_task, import_xarray, package_version, real_number, task_model
 from .journal import JOURNAL_FORMAT, Journal, check_out, fsync_dir, journal_path
@@ -48,9 +48,10 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
         :func:`journal_path` as they complete; a rerun with the same ``out``
         reuses them (and returns an existing complete file without computing).
         The file is written atomically at the end and the journal removed.
-    scheduler : None, dask.distributed.Client or str
-        None: local threads.  A client, or a scheduler address
-        ``"tcp://HOST:PORT"`` (a client is created, and closed at the end).
+    scheduler : None, dask.distributed.Client, a Dask cluster or str
+        None: local threads.  A client, a cluster (``LocalCluster``, ...) or a
+        scheduler address ``"tcp://HOST:PORT"`` (for the last two a client is
+        created, never made the default one, and closed at the end).
     workers : int, optional
         Local threads (default ``os.cpu_count()``); with a scheduler the
         cluster's workers are used and ``workers`` must be None.
@@ -116,8 +117,9 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer))
                               or chunk < 1):
         raise ValueError(f"chunk must be a positive integer, got {chunk!r}")
-    if scheduler is not None and not isinstance(scheduler, str) and not hasattr(scheduler, "submit"):
-        raise ValueError("scheduler must be None, a dask.distributed.Client or an address "
+    if scheduler is not None and not isinstance(scheduler, str) and not hasattr(scheduler, "submit") \
+            and not is_cluster(scheduler):
+        raise ValueError("scheduler must be None, a dask.distributed.Client, a cluster or an address "
                          f"'tcp://HOST:PORT', got {type(scheduler).__name__}")
     if scheduler is not None and workers is not None:
         raise ValueError("workers applies to local runs; with a scheduler the cluster's workers are used")
