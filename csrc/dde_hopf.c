@@ -183,13 +183,31 @@ int dde_hopf_continue(const dde_model *m, const double *p, const dde_cont_option
                       char *msg, size_t msglen)
 {
     *npts = 0;
-    if (m == NULL || p == NULL || o == NULL || work == NULL || maxpts < 2 || o->ix < 0 || o->iy < 0
-        || o->ix >= m->np || o->iy >= m->np || o->ix == o->iy || !(o->xhi > o->xlo)
-        || !(o->yhi > o->ylo) || !(o->h0 > 0) || !(o->hmin > 0) || !(o->hmax >= o->hmin)
-        || !(omega0 > 0) || !(o->tol > 0) || o->maxit < 1) {
-        snprintf(msg, msglen, "invalid argument to dde_hopf_continue");
+    if (m == NULL || p == NULL || o == NULL || work == NULL || omega_out == NULL || x_out == NULL
+        || y_out == NULL || msg == NULL) {
+        if (msg != NULL)
+            snprintf(msg, msglen, "dde_hopf_continue: a NULL pointer argument");
         return DDE_HOPF_ERR_INPUT;
     }
+    /* every loop below is bounded: at most maxpts accepted steps, and between
+     * two of them at most log2(hmax/hmin) + 1 halvings, since all steps are finite */
+#define CHECK(cond, ...) do { if (!(cond)) { snprintf(msg, msglen, __VA_ARGS__); \
+        return DDE_HOPF_ERR_INPUT; } } while (0)
+    CHECK(maxpts >= 2, "maxpts=%ld must be >= 2", maxpts);
+    CHECK(o->ix >= 0 && o->ix < m->np, "ix=%d is not a parameter index", o->ix);
+    CHECK(o->iy >= 0 && o->iy < m->np && o->iy != o->ix, "iy=%d is not a second parameter index", o->iy);
+    CHECK(isfinite(o->xlo) && isfinite(o->xhi) && o->xhi > o->xlo, "x range [%g, %g] is not finite and increasing",
+          o->xlo, o->xhi);
+    CHECK(isfinite(o->ylo) && isfinite(o->yhi) && o->yhi > o->ylo, "y range [%g, %g] is not finite and increasing",
+          o->ylo, o->yhi);
+    CHECK(isfinite(o->hmin) && o->hmin > 0, "hmin=%g must be finite and > 0", o->hmin);
+    CHECK(isfinite(o->hmax) && o->hmax >= o->hmin, "hmax=%g must be finite and >= hmin=%g", o->hmax, o->hmin);
+    CHECK(isfinite(o->h0) && o->h0 >= o->hmin && o->h0 <= o->hmax, "h0=%g must be finite, in [hmin, hmax]",
+          o->h0);
+    CHECK(isfinite(omega0) && omega0 > 0, "omega0=%g must be finite and > 0", omega0);
+    CHECK(isfinite(o->tol) && o->tol > 0, "tol=%g must be finite and > 0", o->tol);
+    CHECK(o->maxit >= 1 && o->maxit <= 1000, "maxit=%d must be in [1, 1000]", o->maxit);
+#undef CHECK
     size_t off = dde_char_work_size(m);
     cont_ctx c;
     c.m = m; c.o = o;
@@ -223,6 +241,10 @@ int dde_hopf_continue(const dde_model *m, const double *p, const dde_cont_option
     double h = o->h0;
     while (*npts < maxpts) {
         double Zp[3], Zn[3];
+        if (o->interrupt != NULL && o->interrupt(o->interrupt_ctx) != 0) {
+            snprintf(msg, msglen, "interrupted after %ld points", *npts);
+            return DDE_HOPF_INTERRUPTED;
+        }
         for (int j = 0; j < 3; ++j)
             Zp[j] = Z[j] + h * t[j];
         int it = correct(&c, Zp, t, Zn);

@@ -26,6 +26,7 @@ extern "C" {
 #define DDE_HOPF_ERR_NOCONV (-30)  /* Newton / corrector did not converge */
 #define DDE_HOPF_ERR_EVAL (-31)    /* D could not be evaluated (non-finite, no kernels) */
 #define DDE_HOPF_ERR_INPUT (-32)   /* invalid argument */
+#define DDE_HOPF_INTERRUPTED (-33) /* the interrupt callback asked to stop */
 
 /* doubles of work memory for both functions */
 size_t dde_hopf_work_size(const dde_model *m);
@@ -42,6 +43,8 @@ typedef struct {
     double h0, hmin, hmax;        /* arclength steps, box scaled to [0,1]^2 */
     double tol;                   /* corrector tolerance (scaled units) */
     int maxit;                    /* corrector iterations */
+    int (*interrupt)(void *ctx);  /* optional: polled every step, non-zero stops */
+    void *interrupt_ctx;
 } dde_cont_options;
 
 /* Continue the Hopf curve through (omega0, p[ix], p[iy]) in direction dir

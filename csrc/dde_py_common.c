@@ -182,3 +182,38 @@ PyObject *dde_py_info(PyObject *self, PyObject *args)
     Py_XDECREF(states); Py_XDECREF(params); Py_XDECREF(delays); Py_XDECREF(defaults);
     return out;
 }
+
+int dde_py_interrupt_poll(void *ctx)
+{
+    dde_py_pending *pend = (dde_py_pending *)ctx;
+    if (pend->type != NULL)
+        return 1;
+    PyGILState_STATE g = PyGILState_Ensure();
+    int stop = 0;
+    if (PyErr_CheckSignals() != 0) {
+        dde_py_pending_keep(pend);
+        stop = 1;
+    }
+    PyGILState_Release(g);
+    return stop;
+}
+
+void dde_py_pending_keep(dde_py_pending *pend)
+{
+    if (pend->type == NULL) {
+        PyErr_Fetch(&pend->type, &pend->value, &pend->tb);
+        if (pend->type == NULL)  /* a failure without an exception: never silent */
+            pend->type = Py_NewRef(PyExc_SystemError), pend->value = PyUnicode_FromString(
+                "a callback failed without setting an exception");
+    }
+    PyErr_Clear();
+}
+
+int dde_py_pending_raise(dde_py_pending *pend)
+{
+    if (pend->type == NULL)
+        return 0;
+    PyErr_Restore(pend->type, pend->value, pend->tb);
+    pend->type = pend->value = pend->tb = NULL;
+    return -1;
+}

@@ -51,6 +51,19 @@ int dde_py_char_call_begin(const char *name, PyObject *op, dde_py_work_size work
                            dde_py_char_call *c);
 void dde_py_char_call_end(dde_py_char_call *c);
 
+/* Signals during long calls: the C core polls dde_py_interrupt_poll (with the
+ * GIL released); it takes the GIL briefly and runs PyErr_CheckSignals.  When a
+ * handler raised (KeyboardInterrupt for SIGINT), the exception is kept in the
+ * context and the core is told to stop; after the call, with the GIL held,
+ * dde_py_interrupt_raise restores it (returns -1) or returns 0.  The same
+ * context keeps the first exception raised by a Python callback. */
+typedef struct {
+    PyObject *type, *value, *tb;
+} dde_py_pending;
+int dde_py_interrupt_poll(void *ctx);
+void dde_py_pending_keep(dde_py_pending *pend);  /* GIL held, exception set */
+int dde_py_pending_raise(dde_py_pending *pend);
+
 /* methods, one per entry of the table in dde_pymodule.c */
 PyObject *dde_py_models(PyObject *self, PyObject *noargs);
 PyObject *dde_py_info(PyObject *self, PyObject *args);

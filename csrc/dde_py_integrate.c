@@ -58,6 +58,7 @@ typedef struct {
     PyObject *fn;
     int n;
     char error[160];
+    dde_py_pending *pend;  /* the callback's exception, raised after the call */
 } py_history_ctx;
 
 static int history_call(void *vctx, double t, double *u_out)
@@ -84,13 +85,10 @@ static int history_call(void *vctx, double t, double *u_out)
         }
         Py_DECREF(r);
     }
-    if (rc != 0 && ctx->error[0] == '\0') {
-        PyObject *type, *value, *tb;
-        PyErr_Fetch(&type, &value, &tb);
-        PyObject *s = value ? PyObject_Str(value) : NULL;
-        const char *msg = s ? PyUnicode_AsUTF8(s) : NULL;
-        snprintf(ctx->error, sizeof ctx->error, "%s", msg ? msg : "history callable failed");
-        Py_XDECREF(s); Py_XDECREF(type); Py_XDECREF(value); Py_XDECREF(tb);
+    if (rc != 0) {
+        /* the exception propagates as itself once the integration has stopped */
+        snprintf(ctx->error, sizeof ctx->error, "history callable raised");
+        dde_py_pending_keep(ctx->pend);
     }
     PyErr_Clear();
     PyGILState_Release(g);
@@ -132,9 +130,10 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     double t0, t1, rtol, first_step, max_step;
     long max_steps;
     int dense, disc_order;
-    if (!PyArg_ParseTuple(args, "sOddOdOddlsiiO", &name, &op, &t0, &t1, &ohist, &rtol, &oatol,
+    double max_output_bytes = 0.0;
+    if (!PyArg_ParseTuple(args, "sOddOdOddlsiiO|d", &name, &op, &t0, &t1, &ohist, &rtol, &oatol,
                           &first_step, &max_step, &max_steps, &method_name, &dense, &disc_order,
-                          &oteval))
+                          &oteval, &max_output_bytes))
         return NULL;
     const dde_model *m = dde_py_model_or_raise(name);
     if (m == NULL)
@@ -156,8 +155,10 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     int have_h0 = 0, have_h1 = 0, have_h2 = 0, have_teval = 0;
     PyObject *out = NULL;
     py_history_ctx hctx;
+    dde_py_pending pend = {NULL, NULL, NULL};
     memset(&hctx, 0, sizeof hctx);
     hctx.n = m->n;
+    hctx.pend = &pend;
     dde_history_spec hs;
     memset(&hs, 0, sizeof hs);
 
@@ -224,6 +225,9 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     opt.disc_order = disc_order;
     opt.n_eval = have_teval ? (long)(bteval.len / (Py_ssize_t)sizeof(double)) : 0;
     opt.t_eval = have_teval ? (const double *)bteval.buf : NULL;
+    opt.interrupt = dde_py_interrupt_poll;
+    opt.interrupt_ctx = &pend;
+    opt.max_output_bytes = max_output_bytes;
     if (have_teval && opt.n_eval == 0) {
         PyErr_SetString(PyExc_ValueError, "t_eval must not be empty");
         goto done_hist;
@@ -235,7 +239,9 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     Py_BEGIN_ALLOW_THREADS
     status = dde_solve(m, (const double *)bp.buf, t0, t1, &hs, &opt, &res);
     Py_END_ALLOW_THREADS
-    if (status == DDE_ERR_BAD_INPUT) {
+    if (dde_py_pending_raise(&pend) != 0) {
+        /* KeyboardInterrupt from a signal, or the history callable's own exception */
+    } else if (status == DDE_ERR_BAD_INPUT) {
         PyErr_Format(PyExc_ValueError, "%s", res.message);
     } else if (status == DDE_ERR_MEMORY) {
         PyErr_Format(PyExc_MemoryError, "%s", res.message);

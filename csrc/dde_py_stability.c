@@ -130,6 +130,7 @@ PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args)
     const char *name;
     PyObject *op;
     dde_cont_options o;
+    memset(&o, 0, sizeof o);
     double omega0;
     int dir;
     long maxpts;
@@ -153,11 +154,16 @@ PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args)
         char msg[256] = "";
         long npts = 0;
         int rc;
+        dde_py_pending pend = {NULL, NULL, NULL};
+        o.interrupt = dde_py_interrupt_poll;
+        o.interrupt_ctx = &pend;
         Py_BEGIN_ALLOW_THREADS
         rc = dde_hopf_continue(m, (const double *)c.p.buf, &o, omega0, dir, maxpts, buf,
                                buf + maxpts, buf + 2 * maxpts, &npts, c.work, msg, sizeof msg);
         Py_END_ALLOW_THREADS
-        if (rc == DDE_HOPF_ERR_INPUT) {
+        if (dde_py_pending_raise(&pend) != 0) {
+            /* KeyboardInterrupt (or another signal handler's exception) */
+        } else if (rc == DDE_HOPF_ERR_INPUT) {
             PyErr_Format(PyExc_ValueError, "%s", msg);
         } else {
             PyObject *w = dde_py_bytes_of(buf, npts), *x = dde_py_bytes_of(buf + maxpts, npts),

@@ -207,6 +207,8 @@ static int validate(const dde_model *model, const double *p, double t0,
         BAD("opt->first_step=%g must be finite and >= 0", opt->first_step);
     if (opt->max_steps <= 0)
         BAD("opt->max_steps=%ld must be > 0", opt->max_steps);
+    if (!(opt->max_output_bytes >= 0))
+        BAD("opt->max_output_bytes=%g must be >= 0", opt->max_output_bytes);
     if (opt->n_eval < 0)
         BAD("opt->n_eval=%ld must be >= 0", opt->n_eval);
     if (opt->n_eval > 0) {
@@ -572,7 +574,11 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
 
     /* ---- step loop */
     {
-        long ibp = 0;
+        long ibp = 0, polls = 0;
+        const double out_bytes = sizeof(double) * (1.0 + n)
+            * (opt->n_eval == 0 ? 1.0 : 0.0);
+        const double piece_bytes = opt->dense ? sizeof(double) * (2.0 + (double)NC * n) : 0.0;
+        double stored = res->nout * sizeof(double) * (1.0 + n);
         while (t < t1) {
             double hmin = 10.0 * DBL_EPSILON * fabs(t), tnew = t, target;
             double factor = 1.0, hprop;
@@ -595,6 +601,13 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
 
             for (;;) { /* attempts at this t */
                 double norm;
+                if (opt->interrupt != NULL && ++polls % DDE_POLL_EVERY == 0
+                    && opt->interrupt(opt->interrupt_ctx) != 0) {
+                    rc = DDE_ERR_INTERRUPTED;
+                    snprintf(res->message, sizeof(res->message),
+                             "interrupted at t=%.6e", t);
+                    goto done;
+                }
                 target = ibp < bp.n ? bp.v[ibp] : t1;
                 landed = 0;
                 if (t + h >= target) {
@@ -653,6 +666,21 @@ int dde_solve(const dde_model *model, const double *p, double t0, double t1,
             }
 
             /* ---- accept */
+            if (opt->max_output_bytes > 0
+                && stored + out_bytes + piece_bytes > opt->max_output_bytes) {
+                rc = DDE_ERR_OUTPUT_FULL;
+                snprintf(res->message, sizeof(res->message),
+                         "stored output reached max_output_bytes=%.0f at t=%.6e;"
+                         " raise it, or give t_eval", opt->max_output_bytes, t);
+                goto done;
+            }
+            if (!all_finite(NC * n, coef)) {
+                rc = DDE_ERR_NONFINITE;
+                snprintf(res->message, sizeof(res->message),
+                         "non-finite continuous extension at t=%.6e (h=%.3e)", t, h);
+                goto done;
+            }
+            stored += out_bytes + piece_bytes;
             if ((rc = dde_history_push(&hh, t, h, coef)) != 0)
                 goto nomem;
             if (opt->dense && (rc = dense_push(res, &densecap, t, h, coef)) != 0)

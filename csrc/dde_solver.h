@@ -36,6 +36,14 @@ extern "C" {
 #define DDE_ERR_HISTORY (-6)        /* history callback failed / not covered */
 #define DDE_ERR_BAD_INPUT (-7)      /* invalid argument reached the core */
 #define DDE_ERR_LINSOLVE (-8)       /* singular iteration matrix (implicit) */
+#define DDE_ERR_INTERRUPTED (-9)    /* opt->interrupt asked to stop */
+#define DDE_ERR_OUTPUT_FULL (-10)   /* stored output reached opt->max_output_bytes */
+
+/* Polled by long loops every DDE_POLL_EVERY attempts; non-zero stops the
+ * loop with DDE_ERR_INTERRUPTED (the caller decides what it means, e.g. a
+ * pending signal).  NULL: never polled. */
+typedef int (*dde_interrupt_fn)(void *ctx);
+#define DDE_POLL_EVERY 64
 
 /* initial history kinds */
 #define DDE_HIST_CONSTANT 0
@@ -68,6 +76,11 @@ typedef struct {
                                     < 0: use the method's order */
     long n_eval;                 /* 0: output at every accepted step */
     const double *t_eval;        /* n_eval increasing values in [t0, t1] */
+    dde_interrupt_fn interrupt;  /* optional, see DDE_POLL_EVERY */
+    void *interrupt_ctx;
+    double max_output_bytes;     /* > 0: cap on stored output (samples + dense
+                                    pieces), DDE_ERR_OUTPUT_FULL when reached;
+                                    0: no cap */
 } dde_options;
 
 typedef struct {

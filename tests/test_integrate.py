@@ -252,10 +252,10 @@ def test_unknown_model():
         codegen.integrate("nope", None, (0, 1), [1.0])
 
 
-def test_history_callback_exception_is_a_status_not_a_crash():
+def test_history_callback_exception_propagates_as_itself():
     def bad(t):
         if t < -0.5:
             raise RuntimeError("boom")
         return [1.0]
-    r = codegen.integrate("linear_dde", None, (0, 3), bad, method="dopri5")
-    assert r.status == -6 and "boom" in r.message and r.t_final < 3
+    with pytest.raises(RuntimeError, match="boom"):
+        codegen.integrate("linear_dde", None, (0, 3), bad, method="dopri5")

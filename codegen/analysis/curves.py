@@ -21,6 +21,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from ..simulate.validate import positive
 from .charfun import (
     HopfCurve,
     HopfPoint,
@@ -114,11 +115,28 @@ def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None 
     return curves
 
 
-def _near(curves: list[HopfCurve], x: float, y: float, Lx: float, Ly: float, tol: float) -> bool:
+def _near(curves: list[HopfCurve], x: float, y: float, w: float, Lx: float, Ly: float, tol: float) -> bool:
+    """Whether the seed ``(x, y, w)`` lies on a traced curve: within ``tol`` (box-scaled) of one of
+    its segments, at a matching frequency (two curves can cross, or pass close, at other frequencies)."""
     for c in curves:
-        dx = (c.x - x) / Lx
-        dy = (c.y - y) / Ly
-        if len(dx) and np.nanmin(dx * dx + dy * dy) < tol * tol:
+        if len(c.x) < 1:
+            continue
+        px, py = (c.x - x) / Lx, (c.y - y) / Ly
+        if len(px) == 1:
+            d2, wn = px[0] ** 2 + py[0] ** 2, c.omega[0]
+        else:
+            ax, ay, bx, by = px[:-1], py[:-1], px[1:], py[1:]
+            ex, ey = bx - ax, by - ay
+            ll = ex * ex + ey * ey
+            with np.errstate(invalid="ignore", divide="ignore"):
+                s = np.clip(np.where(ll > 0, -(ax * ex + ay * ey) / ll, 0.0), 0.0, 1.0)
+            dx, dy = ax + s * ex, ay + s * ey
+            dd = dx * dx + dy * dy
+            if not np.any(np.isfinite(dd)):
+                continue
+            k = int(np.nanargmin(dd))
+            d2, wn = dd[k], c.omega[k] + s[k] * (c.omega[k + 1] - c.omega[k])
+        if d2 < tol * tol and abs(wn - w) <= 1e-2 * max(abs(w), 1e-12):
             return True
     return False
 
@@ -136,13 +154,39 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     found again from the seeds where it re-enters.  Curves lying wholly between
     two seed lines (small closed loops) can be missed; raise ``lines``.
 
+    Parameters
+    ----------
+    h, hmax : float
+        First and largest arclength step in box-scaled units, ``0 < h <= hmax <= 0.25``.
+    tol : float
+        Corrector tolerance (box-scaled), ``0 < tol < 1e-3``.
+    maxpts : int
+        Points per traced direction, in ``[2, 10**7]``.
+
     Returns
     -------
     list of HopfCurve
         Points are Newton-accurate (``tol`` in box-scaled units); the end
         points on the box edge are interpolated.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: unknown parameters, bad ranges, non-finite or out-of-range
+        ``h``, ``hmax``, ``tol``, ``lines``, ``maxpts``.
     """
     m = as_model(model)
+    hmax = positive(hmax, "hmax")
+    h = positive(h, "h")
+    tol = positive(tol, "tol")
+    if hmax > 0.25:
+        raise ValueError(f"hmax must be <= 0.25 (box-scaled units), got {hmax!r}")
+    if h > hmax:
+        raise ValueError(f"h must be <= hmax={hmax!r}, got {h!r}")
+    if tol >= 1e-3:
+        raise ValueError(f"tol must be < 1e-3 (box-scaled units), got {tol!r}")
+    if isinstance(maxpts, bool) or not isinstance(maxpts, (int, np.integer)) or not 2 <= maxpts <= 10**7:
+        raise ValueError(f"maxpts must be an integer in [2, 10**7], got {maxpts!r}")
     if not (isinstance(x, tuple) and isinstance(y, tuple) and len(x) == 3 and len(y) == 3):
         raise ValueError("x and y must be (name, lo, hi) tuples")
     ix = check_name(m, x[0], "x")
@@ -166,14 +210,15 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     curves: list[HopfCurve] = []
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     for xs, ys, ws in seeds:
-        if _near(curves, xs, ys, Lx, Ly, 3 * hmax):
+        # a seed on a traced curve is within the chord error (~ curvature hmax^2 / 8) of a segment
+        if _near(curves, xs, ys, ws, Lx, Ly, max(1e-3, hmax * hmax)):
             continue
         p = base.copy()
         p[ix], p[iy] = xs, ys
         halves = []
         for direction in (1, -1):
             r = ext.hopf_continue(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), ws, direction,
-                                  (h, 1e-7, hmax), tol, 8, maxpts)
+                                  (h, min(1e-7, h), hmax), tol, 8, int(maxpts))
             halves.append((np.frombuffer(r["omega"]), np.frombuffer(r["x"]), np.frombuffer(r["y"]),
                            r["message"]))
             if r["status"] == 1:  # closed: one direction is the whole curve

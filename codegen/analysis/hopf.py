@@ -32,6 +32,10 @@ __all__ = ["hopf_points"]
 
 # -- Hopf points along one parameter -----------------------------------------
 
+#: Largest initial grid of :func:`hopf_points` (a bound on its work).
+MAX_GRID = 10**6
+
+
 def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None,
                 vary: str = "v_b", bounds: Sequence[float] = (0.05, 3.0), *,
                 grid: int = 400, tol: float = 1e-13) -> list[HopfPoint]:
@@ -62,7 +66,9 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         The parameter to vary.
     bounds : (lo, hi)
     grid : int
-        Initial number of grid points (>= 8).
+        Initial number of grid points, in ``[8, MAX_GRID]`` (``MAX_GRID = 10**6``: each
+        point costs a characteristic-function evaluation, and the bisection up to 12
+        levels deep multiplies that; larger grids would run for hours).
 
     Returns
     -------
@@ -72,8 +78,9 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     m = as_model(model)
     iv = check_name(m, vary, "vary")
     lo, hi = check_range(*bounds, argname="bounds")
-    if not isinstance(grid, int) or grid < 8:
-        raise ValueError(f"grid must be an integer >= 8, got {grid!r}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 8 <= grid <= MAX_GRID:
+        raise ValueError(f"grid must be an integer in [8, {MAX_GRID}], got {grid!r}")
+    grid = int(grid)
     if len(m.delays) != 1:
         raise ValueError("hopf_points needs a model with one delay")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})

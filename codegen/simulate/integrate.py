@@ -20,7 +20,21 @@ from .history import convert_history
 from .result import STATUS, DDEResult, DenseSolution
 from .validate import finite_array, positive
 
-__all__ = ["DDEResult", "DenseSolution", "STATUS", "integrate", "METHODS"]
+__all__ = ["DDEResult", "DenseSolution", "DEFAULT_MAX_OUTPUT_BYTES", "STATUS", "integrate", "METHODS"]
+
+#: Default cap on the stored output of :func:`integrate` (bytes).
+DEFAULT_MAX_OUTPUT_BYTES = float(2**30)
+#: Largest ``max_steps`` (a C ``long`` of 64 bits holds it with room to spare).
+MAX_STEPS_LIMIT = 2**62
+
+
+def physical_memory() -> float | None:
+    """Bytes of physical memory of this machine (None where the OS does not say)."""
+    import os
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE")) * float(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
 
 
 #: Methods: explicit Dormand–Prince 5(4) and the L-stable Rosenbrock RODAS4.
@@ -45,7 +59,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               method: str = "auto", rtol: float = 1e-6, atol: float | Sequence[float] = 1e-9,
               t_eval: Sequence[float] | None = None, max_step: float = math.inf,
               first_step: float | None = None, max_steps: int = 10_000_000,
-              dense_output: bool = False, disc_order: int | None = None) -> DDEResult:
+              dense_output: bool = False, disc_order: int | None = None,
+              max_output_bytes: float = DEFAULT_MAX_OUTPUT_BYTES) -> DDEResult:
     """Integrate a compiled DDE model.
 
     Parameters
@@ -80,9 +95,17 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     first_step : float, optional
         Initial step; default automatic.
     max_steps : int
-        Work limit; exceeding it returns ``status=-1`` with the partial result.
+        Work limit, in ``[1, 2**62]``; exceeding it returns ``status=-1`` with the
+        partial result.
     dense_output : bool
-        Keep every step's polynomial and return ``sol``.
+        Keep every step's polynomial and return ``sol`` (``8 (2 + 6 n)`` bytes per
+        step, 160 B for the friction oscillator, besides ``8 (1 + n)`` per output sample).
+    max_output_bytes : float
+        Cap on the stored output (samples at every step or at ``t_eval``, plus the
+        dense pieces); default :data:`DEFAULT_MAX_OUTPUT_BYTES` (1 GiB).  When a step
+        would exceed it, the integration stops with ``status=-10`` (``output_full``)
+        and the partial result.  ``t_eval`` that cannot fit, or a cap larger than the
+        machine's memory, is refused up front.  ``math.inf``: no cap.
     disc_order : int, optional
         Track the initial discontinuity at ``t0 + sum m_k T_k`` for
         ``sum m_k <= disc_order`` (default: the method's order).
@@ -119,8 +142,13 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         raise ValueError(f"atol must be > 0, got {atol}")
     max_step = positive(max_step, "max_step", allow_inf=True)
     fs = 0.0 if first_step is None else positive(first_step, "first_step")
-    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-        raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) \
+            or not 1 <= max_steps <= MAX_STEPS_LIMIT:
+        raise ValueError(f"max_steps must be a positive integer <= 2**62, got {max_steps!r}")
+    cap = positive(max_output_bytes, "max_output_bytes", allow_inf=True)
+    mem = physical_memory()
+    if math.isfinite(cap) and mem is not None and cap > mem:
+        raise ValueError(f"max_output_bytes={cap:.3g} exceeds the machine's memory ({mem:.3g} bytes)")
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
     if disc_order is None:
@@ -138,6 +166,9 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
             raise ValueError("t_eval must be strictly increasing")
         if te[0] < t0 or te[-1] > t1:
             raise ValueError(f"t_eval must lie in t_span [{t0}, {t1}]")
+        need = 8.0 * (1 + n) * len(te)
+        if need > cap:
+            raise ValueError(f"t_eval needs {need:.3g} bytes of output, above max_output_bytes={cap:.3g}")
     max_delay = max((vals[d] for d in m.delays), default=0.0)
     hist = convert_history(history, n, t0, max_delay)
     ext = extension_for_model(m)
@@ -146,7 +177,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
             hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
         method = _auto_method(ext, m.name, p, np.ascontiguousarray(u0, dtype=float), len(m.delays), n)
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
-                  int(bool(dense_output)), disc, te)
+                  int(bool(dense_output)), disc, te, 0.0 if math.isinf(cap) else cap)
     tout = np.frombuffer(r["t"], dtype=float).copy()
     yout = np.frombuffer(r["y"], dtype=float).reshape(len(tout), n).T.copy()
     sol = None

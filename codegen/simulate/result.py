@@ -20,6 +20,8 @@ STATUS = {
     -6: "history_error",
     -7: "bad_input",
     -8: "singular_matrix",
+    -9: "interrupted",
+    -10: "output_full",
 }
 
 

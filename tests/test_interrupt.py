@@ -1,0 +1,167 @@
+"""Work that can be stopped, and loops with bounds.
+
+Before: Ctrl-C during a long ``integrate`` had no effect (still running 16 s after
+SIGINT); a KeyboardInterrupt raised in a history callable was swallowed into
+status -6; ``hopf_curves(..., h=inf)`` and ``hopf_continue(h0=inf)`` never
+returned; ``hopf_points(grid=10**9)`` ran for minutes.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import codegen
+from codegen.build.extension import load_extension
+
+LONG_INTEGRATION = """
+import sys, time, codegen
+m = codegen.get_model("friction_lugre")
+u0 = codegen.equilibrium(m, {"v_b": 0.76}) + [1.0, 0.0, 0.0]
+print("start", flush=True)
+t0 = time.perf_counter()
+try:
+    codegen.integrate(m, {"v_b": 0.76}, (0, 1e9), u0, t_eval=[0.0, 1e9], max_steps=2**40)
+except KeyboardInterrupt:
+    print(f"interrupted after {time.perf_counter() - t0:.2f} s", flush=True)
+    sys.exit(3)
+print("finished", flush=True)
+"""
+
+LONG_CONTINUATION = """
+import sys, time, numpy as np
+from codegen.build.extension import load_extension
+import codegen
+m = codegen.get_model("friction_lugre")
+ext = load_extension("_dde")
+pts = codegen.hopf_points(m, {"Kc": 0.5, "T": 1.0}, "v_b", (0.05, 3))
+p = np.asarray(m.param_vector(m.resolve(pts[0].params)), float)
+ix, iy = m.param_names.index("v_b"), m.param_names.index("Kc")
+print("start", flush=True)
+try:
+    # tiny steps, huge buffer: runs for minutes unless stopped
+    ext.hopf_continue(m.name, p, ix, iy, (0.05, 3.0, 0.0, 3.0), pts[0].omega, 1, (1e-9, 1e-9, 1e-9),
+                      1e-12, 8, 10**7)
+except KeyboardInterrupt:
+    sys.exit(3)
+print("finished", flush=True)
+"""
+
+
+def _interrupt(script: str, tmp_path, wait: float = 1.0):
+    proc = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "start"
+        time.sleep(wait)
+        assert proc.poll() is None, "the work ended before it could be interrupted"
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+        return proc.returncode, time.monotonic() - sent, out, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+def test_sigint_stops_a_long_integration(tmp_path):
+    rc, delay, out, err = _interrupt(LONG_INTEGRATION, tmp_path)
+    assert rc == 3, (out, err)
+    assert "interrupted" in out
+    assert delay < 5.0   # polled every 64 step attempts: milliseconds, plus process teardown
+
+
+def test_sigint_stops_a_long_continuation(tmp_path):
+    rc, delay, out, err = _interrupt(LONG_CONTINUATION, tmp_path)
+    assert rc == 3, (out, err)
+    assert delay < 5.0
+
+
+@pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError, ZeroDivisionError])
+def test_history_callable_exceptions_propagate_as_themselves(exc):
+    def hist(t):
+        if t < -0.25:
+            raise exc("from the history")
+        return [1.0]
+    with pytest.raises(exc):
+        codegen.integrate("linear_dde", None, (0, 3), hist, method="dopri5")
+
+
+def test_continuation_with_infinite_steps_is_refused():
+    m = codegen.get_model("friction_lugre")
+    with pytest.raises(ValueError, match=r"\bh must be > 0 and finite"):
+        codegen.hopf_curves(m, {"v_b": 0.4}, x=("Kc", 0, 3), y=("T", 0.05, 10), h=math.inf)
+    with pytest.raises(ValueError, match=r"\bhmax must be"):
+        codegen.hopf_curves(m, {"v_b": 0.4}, x=("Kc", 0, 3), y=("T", 0.05, 10), hmax=math.nan)
+    with pytest.raises(ValueError, match=r"\btol must be"):
+        codegen.hopf_curves(m, {"v_b": 0.4}, x=("Kc", 0, 3), y=("T", 0.05, 10), tol=-1.0)
+    ext = load_extension("_dde")
+    p = np.asarray(m.param_vector(m.resolve({"v_b": 0.4})), float)
+    ix, iy = m.param_names.index("Kc"), m.param_names.index("T")
+    for steps, word in [((math.inf, 1e-7, 0.03), "h0"), ((0.01, 1e-7, math.inf), "hmax"),
+                        ((0.01, 0.0, 0.03), "hmin")]:
+        with pytest.raises(ValueError, match=word):
+            ext.hopf_continue(m.name, p, ix, iy, (0.0, 3.0, 0.05, 10.0), 1.0, 1, steps, 1e-12, 8, 100)
+
+
+def test_hopf_points_grid_is_bounded():
+    with pytest.raises(ValueError, match=r"grid must be an integer in \[8, 1000000\]"):
+        codegen.hopf_points("friction_lugre", {"Kc": 0.5}, "v_b", (0.05, 3), grid=10**9)
+
+
+def test_hopf_curves_large_steps_find_every_curve():
+    """hmax=0.3 used to merge seeds of three curves into one (the dedup radius was 3 hmax)."""
+    args = ("friction_lugre", {"v_b": 0.4}, ("Kc", 0, 3), ("T", 0.05, 10))
+    fine = codegen.hopf_curves(*args)
+    coarse = codegen.hopf_curves(*args, hmax=0.25)
+    assert len(fine) == 3 and len(coarse) == len(fine)
+    with pytest.raises(ValueError, match="hmax must be <= 0.25"):
+        codegen.hopf_curves(*args, hmax=0.3)
+
+
+# -- bounds on memory and integer arguments -------------------------------------------------
+
+def test_max_steps_beyond_a_c_long_is_a_value_error():
+    """It used to raise OverflowError from the argument conversion."""
+    for bad in (2**63, 0, -1, 1.5, True):
+        with pytest.raises(ValueError, match="max_steps"):
+            codegen.integrate("linear_dde", None, (0, 3), [1.0], max_steps=bad)
+
+
+def test_stored_output_is_capped_with_a_status():
+    m = codegen.get_model("friction_lugre")
+    u0 = codegen.equilibrium(m, {"v_b": 0.76}) + [1.0, 0.0, 0.0]
+    for dense in (False, True):
+        r = codegen.integrate(m, {"v_b": 0.76}, (0, 1e4), u0, max_output_bytes=1e5, dense_output=dense)
+        stored = r.t.nbytes + r.y.nbytes + (r.sol.c.nbytes + r.sol.t.nbytes + r.sol.h.nbytes if dense else 0)
+        assert r.status == -10 and r.status_name == "output_full" and not r.success
+        assert "max_output_bytes" in r.message and 0 < r.t_final < 1e4
+        assert 0.9e5 < stored <= 1e5          # filled up to the cap, never beyond
+    with pytest.raises(ValueError, match="t_eval needs"):
+        codegen.integrate(m, {"v_b": 0.76}, (0, 1e4), u0, t_eval=np.linspace(0, 1e4, 10**5),
+                          max_output_bytes=1e5)
+    with pytest.raises(ValueError, match="exceeds the machine's memory"):
+        codegen.integrate(m, {"v_b": 0.76}, (0, 1), u0, max_output_bytes=1e30)
+    # t_eval thins the output: a long run within a small cap
+    r = codegen.integrate(m, {"v_b": 0.76}, (0, 1e4), u0, t_eval=np.linspace(0, 1e4, 101),
+                          max_output_bytes=1e5)
+    assert r.success and r.y.shape == (3, 101)
+
+
+@pytest.mark.parametrize("value", [1e308, -1e308, 1e200])
+def test_huge_history_never_gives_a_non_finite_success(value):
+    for name, n in (("wright", 1), ("delayed_duffing", 2), ("friction_lugre", 3)):
+        for method in ("dopri5", "rodas4"):
+            r = codegen.integrate(name, None, (0, 3), [value] * n, dense_output=True, method=method)
+            if r.success:
+                assert np.all(np.isfinite(r.y))
+                assert np.all(np.isfinite(r.sol(np.linspace(r.sol.t_min, r.sol.t_max, 200))))
+            else:
+                assert r.status < 0 and r.message
