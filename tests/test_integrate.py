@@ -259,3 +259,47 @@ def test_history_callback_exception_propagates_as_itself():
         return [1.0]
     with pytest.raises(RuntimeError, match="boom"):
         codegen.integrate("linear_dde", None, (0, 3), bad, method="dopri5")
+
+
+# -- honest stiff accuracy ------------------------------------------------------------------
+
+def _stiff_stick_slip(sigma0: float, v_b: float = 0.76):
+    m = codegen.get_model("friction_lugre")
+    pars = {"v_b": v_b, "sigma0": sigma0, "sigma1": math.sqrt(sigma0)}
+    ue = codegen.equilibrium(m, pars)
+    return m, pars, ue, ue + np.array([1.0, 0.0, 0.0])
+
+
+def test_default_atol_follows_each_state_scale():
+    """Old default atol = 1e-9 for every state: at sigma0 = 1e8 (z ~ 2.6e-9) z had no error control."""
+    m, pars, ue, u0 = _stiff_stick_slip(1e8)
+    r = codegen.integrate(m, pars, (0, 0.5), u0, t_eval=[0.5])
+    scaled = 1e-3 * 1e-6 * np.array([ue[0], 1.0, ue[2]])
+    fixed = codegen.integrate(m, pars, (0, 0.5), u0, t_eval=[0.5], atol=scaled)
+    assert np.array_equal(r.y, fixed.y) and r.nsteps == fixed.nsteps
+
+
+@pytest.mark.parametrize("sigma0", [1e5, 1e8])
+def test_default_tolerances_converge_for_stiff_lugre(sigma0):
+    """x(20) of a stick-slip run against a reference at rtol = 1e-11.
+
+    The stated accuracy: with the defaults the global error is within 10 rtol (a
+    tolerance-proportional method gives an error of order rtol; the factor 10 allows
+    the error growth over a few stick-slip cycles), else check_accuracy says so.  At
+    sigma0 = 1e5 the defaults meet it; at 1e8 the stick phases need rtol = 1e-7
+    (measured: 7.5e-5 relative at rtol = 1e-6, 7e-8 at 1e-7), and the check flags the
+    default run instead of reporting success.
+    """
+    m, pars, ue, u0 = _stiff_stick_slip(sigma0)
+    sc = np.where(np.abs(ue) > 0, np.abs(ue), 1.0)
+    ref = codegen.integrate(m, pars, (0, 20), u0, rtol=1e-11, atol=1e-14 * sc, t_eval=[20.0],
+                            max_steps=10**8).y[0, -1]
+    r = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], check_accuracy=True)
+    err = abs(r.y[0, -1] - ref) / abs(ref)
+    if sigma0 == 1e5:
+        assert r.status == 0 and err < 10 * 1e-6
+    else:
+        assert err > 10 * 1e-6                      # the default cannot meet it here ...
+        assert r.status == 1 and r.status_name == "accuracy_not_met" and "lower rtol" in r.message
+        tight = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], rtol=1e-7, check_accuracy=True)
+        assert tight.status == 0 and abs(tight.y[0, -1] - ref) / abs(ref) < 10 * 1e-7

@@ -15,7 +15,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 
-__all__ = ["equilibrium", "state_offsets"]
+__all__ = ["state_scales", "equilibrium", "state_offsets"]
 
 
 def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
@@ -56,6 +56,22 @@ def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
         if np.max(np.abs(du)) <= tol * max(1.0, np.max(np.abs(u))):
             return u
     raise ValueError(f"no equilibrium of model {model.name} found by Newton from {list(u)}")
+
+
+def state_scales(model: DDEModel, params: Mapping[str, float], u0: np.ndarray) -> np.ndarray:
+    """Typical magnitude of each state, shape (n,): for the default absolute tolerances.
+
+    ``|u*_i|`` at the equilibrium where it is non-zero (the LuGre bristle deflection
+    ``z* = g(v_b)/sigma0``, however large sigma0), else ``|u0_i|`` of the initial state,
+    else 1.  A model without a computable equilibrium uses the initial state.
+    """
+    u0 = np.abs(np.asarray(u0, dtype=float))
+    try:
+        ue = np.abs(equilibrium(model, params))
+    except ValueError:
+        ue = np.zeros(model.n)
+    ue = np.where(np.isfinite(ue), ue, 0.0)
+    return np.where(ue > 0, ue, np.where((u0 > 0) & np.isfinite(u0), u0, 1.0))
 
 
 def state_offsets(model: DDEModel, perturb: Mapping[str, float] | None, name: str) -> np.ndarray:

@@ -16,6 +16,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from .equilibrium import state_scales
 from .history import convert_history
 from .result import STATUS, DDEResult, DenseSolution
 from .validate import finite_array, positive
@@ -56,11 +57,12 @@ def _auto_method(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int)
 def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               t_span: Sequence[float] = (0.0, 100.0),
               history: np.ndarray | Sequence[float] | tuple | Callable | None = None, *,
-              method: str = "auto", rtol: float = 1e-6, atol: float | Sequence[float] = 1e-9,
+              method: str = "auto", rtol: float = 1e-6, atol: float | Sequence[float] | None = None,
               t_eval: Sequence[float] | None = None, max_step: float = math.inf,
               first_step: float | None = None, max_steps: int = 10_000_000,
               dense_output: bool = False, disc_order: int | None = None,
-              max_output_bytes: float = DEFAULT_MAX_OUTPUT_BYTES) -> DDEResult:
+              max_output_bytes: float = DEFAULT_MAX_OUTPUT_BYTES,
+              check_accuracy: bool = False) -> DDEResult:
     """Integrate a compiled DDE model.
 
     Parameters
@@ -84,9 +86,16 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         when the Jacobian at the start has modes 50x faster than the others.
     rtol, atol : float or array (n,)
         Tolerances, as in SciPy (error norm RMS of err/(atol + rtol |y|)).
-        Keep ``atol`` well below the scale of the smallest state: the LuGre
-        bristle deflection is ``z ~ g(v_b)/sigma0`` (3e-6 at sigma0 = 1e5), and
-        an ``atol`` above it leaves ``z`` without error control.
+        Default ``atol`` (None): per component, ``1e-3 rtol s_i`` with ``s_i`` the
+        scale of state ``i`` (:func:`~codegen.simulate.equilibrium.state_scales`:
+        ``|u*_i|`` at the equilibrium, else ``|u0_i|``, else 1), so that every state
+        is controlled to about ``1e-3 rtol`` of its own size -- the LuGre bristle
+        deflection ``z ~ g(v_b)/sigma0`` (3e-6 at sigma0 = 1e5, 3e-9 at 1e8) included.
+        A fixed ``atol`` above a state's scale leaves that state without error control.
+        Measured (``tests/test_integrate.py::test_default_tolerances_converge_for_stiff_lugre``):
+        with the defaults, ``x(20)`` of stick-slip LuGre is within ``10 rtol`` of the
+        converged value at sigma0 = 1e5; at sigma0 = 1e8 stick phases need
+        ``rtol <= 1e-7``, and ``check_accuracy=True`` says so.
     t_eval : array, optional
         Output times in ``[t0, t1]``, increasing; default: every accepted step.
     max_step : float
@@ -109,6 +118,11 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     disc_order : int, optional
         Track the initial discontinuity at ``t0 + sum m_k T_k`` for
         ``sum m_k <= disc_order`` (default: the method's order).
+    check_accuracy : bool
+        Integrate again with tolerances ten times tighter and compare at the output
+        times; when the difference exceeds ``10 (atol + rtol |y|)`` (the requested
+        accuracy is not met), the result has ``status=1`` (``accuracy_not_met``) and the
+        message gives the estimated error.  Doubles (or more) the cost.
 
     Returns
     -------
@@ -136,10 +150,11 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         raise ValueError(f"t_span must have t1 > t0, got t0={t0}, t1={t1}")
     rtol = positive(rtol, "rtol")
     n = m.n
-    atol_arr = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (n,))
-                             if np.ndim(atol) == 0 else atol, "atol", (n,))
-    if np.any(atol_arr <= 0):
-        raise ValueError(f"atol must be > 0, got {atol}")
+    if atol is not None:
+        atol_arr = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (n,))
+                                if np.ndim(atol) == 0 else atol, "atol", (n,))
+        if np.any(atol_arr <= 0):
+            raise ValueError(f"atol must be > 0, got {atol}")
     max_step = positive(max_step, "max_step", allow_inf=True)
     fs = 0.0 if first_step is None else positive(first_step, "first_step")
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) \
@@ -172,10 +187,16 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     max_delay = max((vals[d] for d in m.delays), default=0.0)
     hist = convert_history(history, n, t0, max_delay)
     ext = extension_for_model(m)
-    if method == "auto":
+    if method == "auto" or atol is None:
         u0 = hist[1] if hist[0] == "constant" else (
             hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
-        method = _auto_method(ext, m.name, p, np.ascontiguousarray(u0, dtype=float), len(m.delays), n)
+        u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
+                                  if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
+    if atol is None:
+        atol_arr = np.ascontiguousarray(1e-3 * rtol * state_scales(m, vals, u0), dtype=float)
+        atol_arr = np.maximum(atol_arr, 1e-300)
+    if method == "auto":
+        method = _auto_method(ext, m.name, p, u0, len(m.delays), n)
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
                   int(bool(dense_output)), disc, te, 0.0 if math.isinf(cap) else cap)
     tout = np.frombuffer(r["t"], dtype=float).copy()
@@ -187,7 +208,23 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         pc = np.frombuffer(r["piece_c"], dtype=float).reshape(len(pt), r["ncoef"], n).copy()
         sol = DenseSolution(pt, ph, pc)
     yf = np.frombuffer(r["y_final"], dtype=float).copy()
-    return DDEResult(t=tout, y=yout, status=r["status"], message=r["message"], nfev=r["nfev"],
+    status, message = r["status"], r["message"]
+    if check_accuracy and status == 0:
+        fine = ext.solve(m.name, p, t0, t1, hist, rtol / 10, atol_arr / 10, fs, max_step, int(max_steps),
+                         method, 0, disc, np.ascontiguousarray(tout), 0.0 if math.isinf(cap) else cap)
+        if fine["status"] != 0:
+            status, message = 1, f"{message}; accuracy check at rtol/10 failed: {fine['message']}"
+        else:
+            yref = np.frombuffer(fine["y"], dtype=float).reshape(len(tout), n).T
+            ratio = float(np.max(np.abs(yout - yref) / (atol_arr[:, None] + rtol * np.abs(yref)),
+                                 initial=0.0))
+            if not ratio <= 10.0:
+                k = int(np.argmax(np.max(np.abs(yout - yref) / (atol_arr[:, None] + rtol * np.abs(yref)),
+                                         axis=1)))
+                status = 1
+                message = (f"{message}; accuracy not met: the solution differs from one at rtol/10 by "
+                           f"{ratio:.3g} times the tolerance (state {m.states[k]}); lower rtol")
+    return DDEResult(t=tout, y=yout, status=status, message=message, nfev=r["nfev"],
                      njev=r["njev"], nlu=r["nlu"], nsteps=r["nsteps"], nreject=r["nreject"],
                      t_final=r["t_final"], y_final=yf, method=method, hist_peak=r["hist_peak"],
                      states=tuple(m.states), sol=sol)

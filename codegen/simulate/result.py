@@ -11,6 +11,7 @@ __all__ = ["STATUS", "DDEResult", "DenseSolution"]
 
 #: Status codes of the core (``dde_solver.h``) and their names.
 STATUS = {
+    1: "accuracy_not_met",
     0: "success",
     -1: "max_steps",
     -2: "step_underflow",
