@@ -41,6 +41,9 @@ def check_output_file(path, argname: str) -> str:
     folder = os.path.dirname(full)
     if os.path.isdir(full):
         raise ValueError(f"{argname} {name!r} is a directory; give a file path")
+    if os.path.exists(full) and not os.path.isfile(full) and full != os.path.abspath(os.devnull):
+        # a device or a pipe (e.g. /dev/full): writing would fail, or block, after the work
+        raise ValueError(f"{argname} {name!r} exists and is not a regular file")
     if not os.path.isdir(folder):
         raise ValueError(f"{argname} {name!r}: the folder {folder!r} does not exist or is not a directory")
     _probe(folder, f"{argname} {name!r}")

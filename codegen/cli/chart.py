@@ -38,12 +38,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--labels", type=int, default=20, help="grid of region labels per axis")
     ap.add_argument("--out", default="chart.png", help="figure (PNG/PDF); the JSON goes beside it")
     args = ap.parse_args(argv)
-    model, params = model_from_args(args)
+    check_output_file(args.out, "--out")
+    if not 2 <= args.labels <= 1000:
+        raise ValueError(f"--labels must be an integer in [2, 1000], got {args.labels}")
     x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
+    model, params = model_from_args(args)
     t0 = time.perf_counter()
     ch = stability_chart(model, params, x, y, labels=args.labels)
     wall = time.perf_counter() - t0
-    check_output_file(args.out, "--out")
     fig, ax = plt.subplots(figsize=(6.5, 5))
     fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
     ch.plot(ax, title=f"{model.name}" + (f" ({fixed})" if fixed else "")

@@ -40,11 +40,14 @@ def main(argv: list[str] | None = None) -> int:
         raise ValueError(f"--t-end must be > 0, got {args.t_end}")
     if not (math.isfinite(args.window) and args.window > 0):
         raise ValueError(f"--window must be > 0, got {args.window}")
-    model, params = model_from_args(args)
-    offsets = perturbation(model, args.perturb)
     for flag in ("out", "plot"):
         if getattr(args, flag):
             check_output_file(getattr(args, flag), f"--{flag}")
+    if args.out and args.plot and \
+            check_output_file(args.out, "--out") == check_output_file(args.plot, "--plot"):
+        raise ValueError("--out and --plot name the same file")
+    model, params = model_from_args(args)
+    offsets = perturbation(model, args.perturb)
     vals = model.resolve(params)
     ue = equilibrium(model, vals)
     u0 = ue + offsets
@@ -54,11 +57,14 @@ def main(argv: list[str] | None = None) -> int:
     wall = time.perf_counter() - t0
     ptp = late_peak_to_peak(r.sol, r.t_final, args.window, model.states) if r.sol is not None \
         and len(r.sol.t) else {}
-    if args.out:
-        header = ",".join(["t", *model.states])
-        np.savetxt(args.out, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
-    if args.plot:
-        _plot(args.plot, r, model, ptp)
+    try:  # checked up front; a disk that fills meanwhile is still reported, not a traceback
+        if args.out:
+            header = ",".join(["t", *model.states])
+            np.savetxt(args.out, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
+        if args.plot:
+            _plot(args.plot, r, model, ptp)
+    except OSError as e:
+        raise ValueError(f"cannot write the output: {e}") from None
     summary = {"model": model.name, "params": vals, "method": r.method, "status": r.status,
                "status_name": r.status_name, "message": r.message, "success": r.success,
                "nsteps": r.nsteps, "nreject": r.nreject, "nfev": r.nfev, "njev": r.njev, "nlu": r.nlu,

@@ -30,8 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--branches", type=int, default=4)
     ap.add_argument("--out", default="surface.png")
     args = ap.parse_args(argv)
-    model, params = model_from_args(args)
     check_output_file(args.out, "--out")
+    if not 1 <= args.branches <= 100:
+        raise ValueError(f"--branches must be an integer in [1, 100], got {args.branches}")
+    model, params = model_from_args(args)
     t0 = time.perf_counter()
     if has_mms(model) and model.control_gain == "Kc":
         # the surface coloured by the sign of Re beta, with the criticality curve

@@ -1,0 +1,68 @@
+"""Bad input on the command line: a clear ``error:`` naming the argument, exit 2, before any work.
+
+Before, ``simulate --out /nonexistent/dir/traj.csv`` (an existing directory, ``/dev/full``,
+``--plot`` likewise) raised a traceback after the whole integration had run.  Every case
+here asks for work that would take far longer than the test's timeout (``--t-end 1e9``,
+huge grids), so a pass shows the refusal came first.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+LONG = ["--t-end", "1e9", "--perturb", "x=1"]
+
+
+def _cases(tmp):
+    d = str(tmp)
+    cases = [
+        (["simulate", *LONG, "--out", "/nonexistent/dir/traj.csv"], "--out"),
+        (["simulate", *LONG, "--out", d], "--out"),
+        (["simulate", *LONG, "--plot", "/nonexistent/dir/fig.png"], "--plot"),
+        (["simulate", *LONG, "--plot", d], "--plot"),
+        (["simulate", *LONG, "--out", os.path.join(d, "a.csv"), "--plot", os.path.join(d, "a.csv")],
+         "same file"),
+        (["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--labels", "1000",
+          "--out", "/nonexistent/c.png"], "--out"),
+        (["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--labels", "10**9"], "--labels"),
+        (["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--labels", "100000"], "--labels"),
+        (["surface", "--out", d], "--out"),
+        (["surface", "--branches", "1000000"], "--branches"),
+        (["simulate", "--model", os.path.join(d, "missing.py")], "does not exist"),
+        (["build", "--jobs", "0"], "--jobs"),
+    ]
+    if os.path.exists("/dev/full"):
+        cases.append((["simulate", *LONG, "--out", "/dev/full"], "not a regular file"))
+    return cases
+
+
+def test_bad_command_lines_fail_fast_and_clearly(tmp_path):
+    cases = _cases(tmp_path)
+    procs = [subprocess.Popen([sys.executable, "-m", "codegen", *argv], cwd=tmp_path, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for argv, _ in cases]
+    try:
+        for (argv, word), proc in zip(cases, procs):
+            _, err = proc.communicate(timeout=90)
+            assert proc.returncode == 2, (argv, err[-1500:])
+            assert "Traceback" not in err, argv
+            assert word in err, (argv, err[-500:])
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    assert sorted(os.listdir(tmp_path)) == []      # nothing written
+
+
+def test_output_rule_refuses_devices_but_not_devnull(tmp_path):
+    from codegen.outputs import check_output_file
+    assert check_output_file(os.devnull, "--out") == os.devnull
+    if os.path.exists("/dev/full"):
+        with pytest.raises(ValueError, match="--out '/dev/full' exists and is not a regular file"):
+            check_output_file("/dev/full", "--out")
+    with pytest.raises(ValueError, match="is a directory"):
+        check_output_file(tmp_path, "--out")
