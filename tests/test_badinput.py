@@ -40,22 +40,25 @@ def _cases(tmp):
     return cases
 
 
-def test_bad_command_lines_fail_fast_and_clearly(tmp_path):
-    cases = _cases(tmp_path)
-    procs = [subprocess.Popen([sys.executable, "-m", "codegen", *argv], cwd=tmp_path, stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for argv, _ in cases]
-    try:
-        for (argv, word), proc in zip(cases, procs):
-            _, err = proc.communicate(timeout=90)
-            assert proc.returncode == 2, (argv, err[-1500:])
-            assert "Traceback" not in err, argv
-            assert word in err, (argv, err[-500:])
-    finally:
-        for proc in procs:
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
+def test_bad_command_lines_fail_fast_and_clearly(tmp_path, capsys, monkeypatch):
+    from codegen.cli import main
+    monkeypatch.chdir(tmp_path)
+    for argv, word in _cases(tmp_path):
+        try:
+            rc = main(argv)
+        except SystemExit as e:  # argparse's own errors
+            rc = e.code
+        err = capsys.readouterr().err
+        assert rc == 2, (argv, err[-1500:])
+        assert word in err, (argv, err[-500:])
     assert sorted(os.listdir(tmp_path)) == []      # nothing written
+
+
+def test_bad_output_path_as_a_process(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "codegen", "simulate", *LONG, "--out", str(tmp_path)],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert r.stderr.startswith("error: --out")
 
 
 def test_output_rule_refuses_devices_but_not_devnull(tmp_path):
