@@ -296,3 +296,83 @@ def test_bifurcation_sweep_shows_hysteresis_around_subcritical_hopf():
     assert abs(up["ptp_x"].sel(v_b=0.68) - down["ptp_x"].sel(v_b=0.68)) < 1e-2
     assert np.all(ds["t_used"].values <= 400.0)
     assert ds.attrs["model"] == "friction_lugre" and ds.attrs["vary"] == "v_b"
+
+
+# -- (5) a journal that went wrong, and two runs on one out ------------------------------
+
+def _interrupted_journal(out):
+    with pytest.raises(Interrupted):
+        run_sweep(CountingTask(TASK, fail_at=6), GRID, out=out, workers=1, progress=False)
+    return _journal_lines(out)
+
+
+def test_corrupt_middle_line_costs_only_its_point(tmp_path):
+    """Before: 'line 6 is corrupt; remove the journal to recompute' and every point was lost."""
+    reference = run_sweep(TASK, GRID, workers=2, progress=False)
+    out = tmp_path / "sweep.nc"
+    lines = _interrupted_journal(out)
+    assert len(lines) == 6                         # header + five finished points
+    raw = open(journal_path(out)).read().split("\n")
+    lost = json.loads(raw[3])["i"]
+    raw[3] = raw[3][:10] + "#garbage#" + raw[3][10:]
+    open(journal_path(out), "w").write("\n".join(raw))
+    again = CountingTask(TASK)
+    with pytest.warns(RuntimeWarning, match=r"1 corrupt line\(s\) skipped \(line 4\)"):
+        ds = run_sweep(again, GRID, out=out, workers=1, progress=False)
+    assert ds.identical(reference)
+    # only the corrupt point and those never finished were computed again
+    assert again.calls == len(_grid_points(GRID)) - 4
+    assert dict(_grid_points(GRID)[lost]) in [dict(p) for p in again.finished]
+
+
+def test_duplicate_records_keep_the_first(tmp_path):
+    reference = run_sweep(TASK, GRID, workers=2, progress=False)
+    out = tmp_path / "sweep.nc"
+    lines = _interrupted_journal(out)
+    dup = dict(lines[1])
+    forged = {"i": dup["i"], "result": {k: 12345.0 for k in dup["result"]}}
+    with open(journal_path(out), "a") as fh:
+        fh.write(json.dumps(dup) + "\n" + json.dumps(forged) + "\n")
+    with pytest.warns(RuntimeWarning, match=r"2 duplicate record\(s\) dropped.*1 differed"):
+        ds = run_sweep(TASK, GRID, out=out, workers=1, progress=False)
+    assert ds.identical(reference)
+
+
+def test_second_run_on_the_same_out_is_refused_while_the_first_runs(tmp_path):
+    out = tmp_path / "sweep.nc"
+    started, release = threading.Event(), threading.Event()
+
+    class Slow(CountingTask):
+        def __call__(self, point):
+            started.set()
+            release.wait(30)
+            return super().__call__(point)
+
+    box = {}
+    th = threading.Thread(target=lambda: box.setdefault(
+        "ds", run_sweep(Slow(TASK), GRID, out=out, workers=1, progress=False)))
+    th.start()
+    try:
+        assert started.wait(30)
+        second = CountingTask(TASK)
+        with pytest.raises(ValueError, match=r"is being written by process \d+ .*lock file"):
+            run_sweep(second, GRID, out=out, workers=1, progress=False)
+        assert second.calls == 0
+    finally:
+        release.set()
+        th.join(60)
+    assert box["ds"].identical(run_sweep(TASK, GRID, workers=2, progress=False))
+    assert not os.path.exists(str(out) + ".lock")
+
+
+def test_lock_left_by_a_killed_run_is_taken_over(tmp_path):
+    import socket
+    import subprocess
+    import sys
+    out = tmp_path / "sweep.nc"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    (tmp_path / "sweep.nc.lock").write_text(f"{socket.gethostname()} {dead}\n")
+    grid = {"v_b": [0.6], "Kc": [0.0]}
+    assert run_sweep(TASK, grid, out=out, progress=False)["status"].size == 1
+    assert not (tmp_path / "sweep.nc.lock").exists()

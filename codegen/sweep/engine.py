@@ -16,7 +16,7 @@ from ..simulate.validate import positive
 from .backends import DaskBackend, LocalBackend, connect, is_cluster
 from .dataset import build_dataset, check_result
 from .describe import canonical, describe_task, import_xarray, package_version, real_number, task_model
-from .journal import JOURNAL_FORMAT, Journal, check_out, fsync_dir, journal_path
+from .journal import JOURNAL_FORMAT, Journal, SweepLock, check_out, fsync_dir, journal_path
 from .plan import make_plan
 from .progress import Progress
 
@@ -48,6 +48,10 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
         :func:`journal_path` as they complete; a rerun with the same ``out``
         reuses them (and returns an existing complete file without computing).
         The file is written atomically at the end and the journal removed.
+        Corrupt journal lines are skipped (a warning names them) and their points
+        recomputed; a point recorded twice keeps its first record.  A lock file
+        (``out + ".lock"``, created exclusively) refuses a second concurrent run
+        on the same ``out``; one left by a killed run is taken over.
     scheduler : None, dask.distributed.Client, a Dask cluster or str
         None: local threads.  A client, a cluster (``LocalCluster``, ...) or a
         scheduler address ``"tcp://HOST:PORT"`` (for the last two a client is
@@ -91,6 +95,13 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
         Whatever the task raises: the sweep stops, finished points stay in the
         journal, and a rerun continues from them.
     """
+    lock = SweepLock(check_out(out)) if out is not None else contextlib.nullcontext()
+    with lock:
+        return _run_sweep(task, points, out=out, scheduler=scheduler, workers=workers, progress=progress,
+                          chunk=chunk, connect_timeout=connect_timeout)
+
+
+def _run_sweep(task, points, *, out, scheduler, workers, progress, chunk, connect_timeout):
     if not callable(task):
         raise ValueError(f"task must be callable, got {type(task).__name__}")
     plan = make_plan(points)
