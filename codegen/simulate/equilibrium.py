@@ -14,11 +14,12 @@ import numpy as np
 
 from ..build.extension import extension_for_model
 from ..model import DDEModel
+from ..models import as_model
 
 __all__ = ["state_scales", "equilibrium", "state_offsets"]
 
 
-def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
+def equilibrium(model: str | DDEModel, params: Mapping[str, float] | None = None, *,
                 guess: np.ndarray | None = None, tol: float = 1e-13, maxiter: int = 50) -> np.ndarray:
     """Equilibrium state ``u*`` (shape (n,)) of a compiled model at ``params``.
 
@@ -28,6 +29,7 @@ def equilibrium(model: DDEModel, params: Mapping[str, float] | None = None, *,
         For invalid parameters (equilibrium scope: e.g. ``v_b <= 0`` for the
         friction oscillator) or when Newton does not converge.
     """
+    model = as_model(model)
     vals = model.resolve(params, scope="equilibrium")
     p = np.ascontiguousarray(model.param_vector(vals), dtype=float)
     ext = extension_for_model(model)
