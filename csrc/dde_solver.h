@@ -76,6 +76,9 @@ typedef struct {
                                     < 0: use the method's order */
     long n_eval;                 /* 0: output at every accepted step */
     const double *t_eval;        /* n_eval increasing values in [t0, t1] */
+    int reference;               /* 1: the reference path (every attempt re-evaluates the
+                                    Jacobian; delayed states looked up even when df/dud
+                                    vanishes identically); 0: the default, same results */
     dde_interrupt_fn interrupt;  /* optional, see DDE_POLL_EVERY */
     void *interrupt_ctx;
     double max_output_bytes;     /* > 0: cap on stored output (samples + dense

@@ -32,7 +32,7 @@ from .charfun import (
     pq_coefficients,
     resolve_ranges,
 )
-from .hopf import hopf_points
+from .hopf import check_engine, hopf_points
 
 __all__ = ["delay_switches", "gain_delay_curves", "hopf_curves"]
 
@@ -144,7 +144,7 @@ def _near(curves: list[HopfCurve], x: float, y: float, w: float, Lx: float, Ly: 
 def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None,
                 x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
                 lines: int = 5, h: float = 0.01, hmax: float = 0.03, tol: float = 1e-12,
-                maxpts: int = 20000) -> list[HopfCurve]:
+                maxpts: int = 20000, engine: str = "compiled") -> list[HopfCurve]:
     """Hopf curves in the plane of two parameters, by pseudo-arclength continuation in C.
 
     Seeds are the Hopf points (:func:`hopf_points`) on ``lines`` lines of each
@@ -156,12 +156,24 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
 
     Parameters
     ----------
+    model : str or DDEModel
+    params : mapping, optional
+        The other parameters.
+    x, y : (name, lo, hi)
+        The plane and the box.
+    lines : int
+        Seed lines per direction (>= 2), the box edges included.
     h, hmax : float
         First and largest arclength step in box-scaled units, ``0 < h <= hmax <= 0.25``.
     tol : float
         Corrector tolerance (box-scaled), ``0 < tol < 1e-3``.
     maxpts : int
         Points per traced direction, in ``[2, 10**7]``.
+    engine : {"compiled", "python"}
+        ``"compiled"``: seeding, deduplication and continuation in one C call
+        (``dde_hopf_chart``); ``"python"``: the reference implementation (seeds
+        by :func:`hopf_points` with ``engine="python"``, one C continuation per
+        half curve).  Both give the same curves, point for point.
 
     Returns
     -------
@@ -197,15 +209,26 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     ylo, yhi = check_range(y[1], y[2], "y range")
     if not isinstance(lines, int) or lines < 2:
         raise ValueError(f"lines must be an integer >= 2, got {lines!r}")
+    check_engine(engine)
     vals = resolve_ranges(m, params, {x[0]: (xlo, xhi), y[0]: (ylo, yhi)})
     ext = extension_for_model(m)
+    if engine == "compiled":
+        p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+        r = ext.hopf_chart(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), (float(h), min(1e-7, h), float(hmax)),
+                           float(tol), 8, lines, 60, 1e-13, max(1e-3, hmax * hmax), maxpts)
+        if r["status"] != 0:
+            raise RuntimeError(f"Hopf curves in ({x[0]}, {y[0]}): {r['message']}")
+        W, X, Y = (np.frombuffer(r[k]).copy() for k in ("omega", "x", "y"))
+        st = r["start"]
+        return [HopfCurve(x[0], y[0], X[a:b], Y[a:b], W[a:b], msg)
+                for a, b, msg in zip(st[:-1], st[1:], r["messages"])]
     Lx, Ly = xhi - xlo, yhi - ylo
     seeds: list[tuple[float, float, float]] = []
     for xv in np.linspace(xlo, xhi, lines):
-        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=60):
+        for hp in hopf_points(m, dict(vals, **{x[0]: xv}), y[0], (ylo, yhi), grid=60, engine="python"):
             seeds.append((xv, hp.value, hp.omega))
     for yv in np.linspace(ylo, yhi, lines):
-        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=60):
+        for hp in hopf_points(m, dict(vals, **{y[0]: yv}), x[0], (xlo, xhi), grid=60, engine="python"):
             seeds.append((hp.value, yv, hp.omega))
     curves: list[HopfCurve] = []
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)

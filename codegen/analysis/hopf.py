@@ -36,9 +36,16 @@ __all__ = ["hopf_points"]
 MAX_GRID = 10**6
 
 
+def check_engine(engine) -> str:
+    """``"compiled"`` (one C call) or ``"python"`` (the reference implementation, same method)."""
+    if engine not in ("compiled", "python"):
+        raise ValueError(f"engine must be 'compiled' or 'python', got {engine!r}")
+    return engine
+
+
 def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None,
                 vary: str = "v_b", bounds: Sequence[float] = (0.05, 3.0), *,
-                grid: int = 400, tol: float = 1e-13) -> list[HopfPoint]:
+                grid: int = 400, tol: float = 1e-13, engine: str = "compiled") -> list[HopfPoint]:
     """All Hopf points of the equilibrium as ``vary`` runs over ``bounds``.
 
     Method (single delay, ``D = P + Q e^{-lam T}``): on a grid of the
@@ -69,6 +76,13 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         Initial number of grid points, in ``[8, MAX_GRID]`` (``MAX_GRID = 10**6``: each
         point costs a characteristic-function evaluation, and the bisection up to 12
         levels deep multiplies that; larger grids would run for hours).
+    tol : float
+        Newton tolerance (relative steps in ``omega`` and the parameter).
+    engine : {"compiled", "python"}
+        ``"compiled"``: the whole search in one C call (``dde_hopf_line`` in
+        ``csrc/dde_chart.c``); ``"python"``: the reference implementation of
+        the same steps (NumPy sampling, one Newton call per bracket).  Both
+        give the same points.
 
     Returns
     -------
@@ -83,8 +97,19 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     grid = int(grid)
     if len(m.delays) != 1:
         raise ValueError("hopf_points needs a model with one delay")
+    check_engine(engine)
+    if not (isinstance(tol, float | int) and math.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol must be a positive number, got {tol!r}")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})
     ext = extension_for_model(m)
+    if engine == "compiled":
+        p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
+        r = ext.hopf_line(m.name, p, iv, lo, hi, grid, float(tol))
+        if r["status"] != 0:
+            raise RuntimeError(f"Hopf points along {vary}: {r['message']}")
+        qs, ws, ds = (np.frombuffer(r[k]) for k in ("value", "omega", "re_dlam"))
+        return [HopfPoint(vary, float(q), float(w), "+" if d > 0 else "-", float(d),
+                          dict(vals, **{vary: float(q)})) for q, w, d in zip(qs, ws, ds)]
     p0 = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(m.delays[0])
 

@@ -62,7 +62,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               first_step: float | None = None, max_steps: int = 10_000_000,
               dense_output: bool = False, disc_order: int | None = None,
               max_output_bytes: float = DEFAULT_MAX_OUTPUT_BYTES,
-              check_accuracy: bool = False) -> DDEResult:
+              check_accuracy: bool = False, shortcuts: bool = True) -> DDEResult:
     """Integrate a compiled DDE model.
 
     Parameters
@@ -123,6 +123,13 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         times; when the difference exceeds ``10 (atol + rtol |y|)`` (the requested
         accuracy is not met), the result has ``status=1`` (``accuracy_not_met``) and the
         message gives the estimated error.  Doubles (or more) the cost.
+    shortcuts : bool
+        ``True`` (default): a retry after a rejected ``rodas4`` attempt reuses
+        the Jacobian (and ``f_t``) of the same ``(t, y)``, and the delayed
+        states are not looked up when ``df/dud`` vanishes identically (e.g.
+        zero feedback gain).  ``False``: the reference path (a Jacobian per
+        attempt, every lookup).  Results are the same; only ``njev``, ``nlu``
+        and the time differ.
 
     Returns
     -------
@@ -166,6 +173,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         raise ValueError(f"max_output_bytes={cap:.3g} exceeds the machine's memory ({mem:.3g} bytes)")
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not isinstance(shortcuts, bool | np.bool_):
+        raise ValueError(f"shortcuts must be True or False, got {shortcuts!r}")
     if disc_order is None:
         disc = -1
     elif isinstance(disc_order, (int, np.integer)) and 0 <= disc_order <= 64:
@@ -198,7 +207,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     if method == "auto":
         method = _auto_method(ext, m.name, p, u0, len(m.delays), n)
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
-                  int(bool(dense_output)), disc, te, 0.0 if math.isinf(cap) else cap)
+                  int(bool(dense_output)), disc, te, not shortcuts, 0.0 if math.isinf(cap) else cap)
     tout = np.frombuffer(r["t"], dtype=float).copy()
     yout = np.frombuffer(r["y"], dtype=float).reshape(len(tout), n).T.copy()
     sol = None
@@ -211,7 +220,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     status, message = r["status"], r["message"]
     if check_accuracy and status == 0:
         fine = ext.solve(m.name, p, t0, t1, hist, rtol / 10, atol_arr / 10, fs, max_step, int(max_steps),
-                         method, 0, disc, np.ascontiguousarray(tout), 0.0 if math.isinf(cap) else cap)
+                         method, 0, disc, np.ascontiguousarray(tout), not shortcuts,
+                         0.0 if math.isinf(cap) else cap)
         if fine["status"] != 0:
             status, message = 1, f"{message}; accuracy check at rtol/10 failed: {fine['message']}"
         else:
