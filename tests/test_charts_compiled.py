@@ -65,10 +65,14 @@ def test_continuation_lies_on_the_closed_form():
     Kc = g(omega) and T = T_k(omega) for some branch k (the corrector's 1e-12 scaled tolerance,
     times the box size and the conditioning of g and T_k near the curve: 1e-9)."""
     curves = hopf_curves("friction_lugre", {"v_b": 0.4}, ("Kc", 0.0, 3.0), ("T", 0.05, 65.0), lines=12)
-    assert len(curves) == 10
+    # the closed form has 18 pieces in this box (branches k = 0..16, T_k spaced 2 pi / omega, about
+    # 0.06-0.1 of the box height apart); one is a short corner piece between seed lines.  Seeds are
+    # deduplicated by distance to a traced segment *and* frequency: by distance to the samples
+    # alone (3 hmax = 0.09) neighbouring branches were merged and only 10 curves came back.
+    assert len(curves) == 17
     for c in curves:
         w = c.omega[1:-1]
-        closed = gain_delay_curves("friction_lugre", {"v_b": 0.4}, omega=w, branches=12)
+        closed = gain_delay_curves("friction_lugre", {"v_b": 0.4}, omega=w, branches=20)
         np.testing.assert_allclose(closed[0].x, c.x[1:-1], rtol=0, atol=1e-9)
         dist = np.min(np.abs(np.array([b.y for b in closed]) - c.y[1:-1]), axis=0)
         assert np.max(dist) < 1e-9 * 65

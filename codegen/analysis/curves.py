@@ -215,7 +215,7 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     if engine == "compiled":
         p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
         r = ext.hopf_chart(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), (float(h), min(1e-7, h), float(hmax)),
-                           float(tol), 8, lines, 60, 1e-13, max(1e-3, hmax * hmax), maxpts)
+                           float(tol), 8, lines, 60, 1e-13, 3 * hmax, maxpts)
         if r["status"] != 0:
             raise RuntimeError(f"Hopf curves in ({x[0]}, {y[0]}): {r['message']}")
         W, X, Y = (np.frombuffer(r[k]).copy() for k in ("omega", "x", "y"))
@@ -233,8 +233,9 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     curves: list[HopfCurve] = []
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     for xs, ys, ws in seeds:
-        # a seed on a traced curve is within the chord error (~ curvature hmax^2 / 8) of a segment
-        if _near(curves, xs, ys, ws, Lx, Ly, max(1e-3, hmax * hmax)):
+        # a seed on a traced curve lies near one of its segments (end points on the box edge are
+        # interpolated on a secant, up to a step away): within 3 hmax, at the same frequency
+        if _near(curves, xs, ys, ws, Lx, Ly, 3 * hmax):
             continue
         p = base.copy()
         p[ix], p[iy] = xs, ys
