@@ -41,9 +41,14 @@ def test_hash_follows_each_part():
     h = model_hash(base)
     other = _fake_wright()
     assert hash_difference(h, model_hash(other)) == ["rhs"]
-    moved = DDEModel("renamed", states=base.states, params=[Param("a", 2.0), Param("T", 1.0)],
+    extra = DDEModel("renamed", states=base.states, params=list(base.params) + [Param("b", 0.0)],
                      delays=base.delays, rhs=base.rhs)
-    assert hash_difference(h, model_hash(moved)) == ["params"]
+    assert hash_difference(h, model_hash(extra)) == ["params"]
+    # other defaults, same kernels: the driver always passes every parameter
+    other_defaults = DDEModel("wright", states=base.states, params=[Param("a", 2.0), Param("T", 3.0)],
+                              delays=base.delays, rhs=base.rhs)
+    assert model_hash(other_defaults) == h
+    assert codegen.integrate(other_defaults, {}, (0, 1), [0.1]).success
     # the name is not part of the equations: same equations, same hash
     same = DDEModel("other_name", states=base.states, params=base.params, delays=base.delays, rhs=base.rhs)
     assert model_hash(same) == h

@@ -1,7 +1,9 @@
 """Model identity: a content hash of a model's equations, recorded in the compiled extension.
 
 The hash covers what the compiled kernels depend on: the state names, the
-parameters (names, defaults, sign assumptions), the delays, the right-hand side
+parameters (names and sign assumptions, in order; not the defaults, which the
+driver always passes explicitly, so a model with other default values shares the
+kernels), the delays, the right-hand side
 (which carries the friction law of the friction oscillator) and a closed-form
 equilibrium when one is given.  :func:`model_hash` returns it as one string with
 a short digest per part, so that a mismatch can say *what* differs
@@ -34,7 +36,7 @@ def _digest(text: str, size: int) -> str:
 def _hash_of(states: tuple, params: tuple, delays: tuple, rhs: tuple, equilibrium: tuple) -> str:
     parts = {
         "states": ",".join(states),
-        "params": ";".join(f"{p.name}={float(p.default)!r}:{int(bool(p.positive))}" for p in params),
+        "params": ";".join(f"{p.name}:{int(bool(p.positive))}" for p in params),
         "delays": ",".join(delays),
         "rhs": "\n".join(sp.srepr(e) for e in rhs),
         "equilibrium": "\n".join(f"{k}={sp.srepr(sp.sympify(v))}" for k, v in equilibrium),

@@ -161,5 +161,5 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_d2,
     delayed_duffing_d3,
     delayed_duffing_jac_p,
-    "v1:ebf2e1788dd74e10:states=94fe4e10:params=5a50c14c:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442"
+    "v1:d102b56a00d46593:states=94fe4e10:params=efa72503:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442"
 };

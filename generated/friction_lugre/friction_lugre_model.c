@@ -161,5 +161,5 @@ const dde_model dde_model_friction_lugre = {
     friction_lugre_d2,
     friction_lugre_d3,
     friction_lugre_jac_p,
-    "v1:b0d8fda6ad674dc1:states=385f073a:params=6dbda683:delays=e632b709:rhs=a837e3a7:equilibrium=e3b0c442"
+    "v1:f71cf7eea24fa29e:states=385f073a:params=45fb44d8:delays=e632b709:rhs=a837e3a7:equilibrium=e3b0c442"
 };

@@ -161,5 +161,5 @@ const dde_model dde_model_friction_lugre_vdamp = {
     friction_lugre_vdamp_d2,
     friction_lugre_vdamp_d3,
     friction_lugre_vdamp_jac_p,
-    "v1:9ed3efca1f4bd57f:states=385f073a:params=7034e933:delays=e632b709:rhs=f7ad859a:equilibrium=e3b0c442"
+    "v1:ae8b164497b9a63c:states=385f073a:params=b6e51854:delays=e632b709:rhs=f7ad859a:equilibrium=e3b0c442"
 };

@@ -161,5 +161,5 @@ const dde_model dde_model_friction_stribeck = {
     friction_stribeck_d2,
     friction_stribeck_d3,
     friction_stribeck_jac_p,
-    "v1:d568ada5d3c1c416:states=94fe4e10:params=4358e9a9:delays=e632b709:rhs=b538b3cd:equilibrium=e3b0c442"
+    "v1:83d1f00eb861af8f:states=94fe4e10:params=9f887f4a:delays=e632b709:rhs=b538b3cd:equilibrium=e3b0c442"
 };

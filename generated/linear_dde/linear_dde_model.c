@@ -161,5 +161,5 @@ const dde_model dde_model_linear_dde = {
     linear_dde_d2,
     linear_dde_d3,
     linear_dde_jac_p,
-    "v1:36ee775af6e88bc5:states=a1fce436:params=434929f7:delays=e632b709:rhs=6a029c79:equilibrium=e3b0c442"
+    "v1:f18f31f7073eba8e:states=a1fce436:params=dee607c4:delays=e632b709:rhs=6a029c79:equilibrium=e3b0c442"
 };

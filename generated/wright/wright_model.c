@@ -161,5 +161,5 @@ const dde_model dde_model_wright = {
     wright_d2,
     wright_d3,
     wright_jac_p,
-    "v1:45f6897c08b301f4:states=a1fce436:params=c18eb454:delays=e632b709:rhs=93b28629:equilibrium=e3b0c442"
+    "v1:7ec6895a21fc6ace:states=a1fce436:params=29e372fd:delays=e632b709:rhs=93b28629:equilibrium=e3b0c442"
 };
