@@ -139,6 +139,8 @@ static int delayed_duffing_mms(const double *p, double omega, double *out)
 static const int char_powers[2] = { 0, 1 };
 
 static const int delay_index[1] = { 3 };
+/* parameter whose zero switches each delayed term off exactly (-1 none, -2 always off) */
+static const int delay_gate[1] = { 1 };
 static const char *const state_names[2] = { "x", "v" };
 static const char *const param_names[4] = { "zeta", "k", "gamma", "T" };
 static const double param_defaults[4] = { 0.05, 0.5, 1.0, 1.0 };
@@ -161,5 +163,6 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_d2,
     delayed_duffing_d3,
     delayed_duffing_jac_p,
+    delay_gate,
     "v1:d102b56a00d46593:states=94fe4e10:params=efa72503:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442"
 };
