@@ -16,6 +16,7 @@ from ..simulate.integrate import integrate
 from ..simulate.measures import dense_eval, window_measures, window_times
 from ..simulate.validate import positive
 from .describe import canonical, import_xarray, package_version
+from .progress import Progress
 
 if TYPE_CHECKING:  # pragma: no cover
     import xarray
@@ -92,8 +93,12 @@ def _agree(a: dict, b: dict, tol: float, amp_tol: float) -> bool:
 
 
 def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: list[str], nseg: int,
-                  workers: int, opts: dict) -> list[list[dict]]:
-    """Coarse chains through the segment starts, the segments, the junction check (see bifurcation_sweep)."""
+                  workers: int, opts: dict, tick=None) -> list[list[dict]]:
+    """Coarse chains through the segment starts, the segments, the junction check (see bifurcation_sweep).
+
+    ``tick()``, if given, is called once per point of the first pass (``len(dirs) * n`` calls in
+    all); the junction checks that recompute points after it are not counted."""
+    tick = tick if tick is not None else (lambda: None)
     n = len(all_vals)
     starts = [round(k * n / nseg) for k in range(nseg)] + [n]
     rows = {d: [None] * n for d in dirs}
@@ -111,6 +116,7 @@ def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: lis
         idx = order(d)
         for pos in range(starts[k] + 1, starts[k + 1]):
             rows[d][idx[pos]], hist = point(d, idx[pos], hist)
+            tick()
         final[d][k] = hist
 
     def coarse(d: str, submit) -> None:
@@ -118,6 +124,7 @@ def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: lis
         hist = None
         for k in range(nseg):
             rows[d][idx[starts[k]]], hist = point(d, idx[starts[k]], hist)
+            tick()
             submit(segment, d, k, hist)
 
     def junctions(d: str) -> None:
@@ -162,7 +169,8 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
                       amp_tol: float = 1e-6, perturb: Mapping[str, float] | None = None,
                       rtol: float = 1e-6, atol: float = 1e-9, method: str = "auto",
                       dt_eval: float = 0.01, parallel: bool = True,
-                      segments: int | None = None, workers: int = 2) -> xarray.Dataset:
+                      segments: int | None = None, workers: int = 2, progress: bool = True,
+                      progress_leave: bool = True) -> xarray.Dataset:
     """Continuation of the attractor in one parameter, sweeping up and down (hysteresis).
 
     Each direction starts at its first value (the lowest for ``up``, the
@@ -230,6 +238,12 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         one when not ``parallel``, else about one per 25 values (at least 4).
     workers : int
         Threads when ``parallel`` (>= 1).
+    progress : bool
+        Show a progress bar (tqdm, one step per point and direction) on
+        stderr; it is only drawn when stderr is a terminal.
+    progress_leave : bool
+        Keep the finished bar on screen (False when the sweep runs inside a
+        longer job with a bar of its own).
 
     Returns
     -------
@@ -283,8 +297,15 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
 
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if not isinstance(progress, (bool, np.bool_)):
+        raise ValueError(f"progress must be True or False, got {progress!r}")
     nseg = _segment_count(segments, len(vs), bool(parallel))
-    rows = _run_segments(m, all_vals, pert, dirs, nseg, workers if parallel else 1, opts)
+    bar = Progress(len(dirs) * len(vs), 0, bool(progress), desc=f"bifurcation sweep in {vary}",
+                   leave=progress_leave)
+    try:
+        rows = _run_segments(m, all_vals, pert, dirs, nseg, workers if parallel else 1, opts, tick=bar.update)
+    finally:
+        bar.close()
     names = ["ptp_x", "max_abs_v", "stick_fraction", "period", "capped", "t_used", "status"]
     data = {}
     for k in names:
