@@ -85,7 +85,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         for stiff problems such as LuGre friction.  ``auto`` picks ``rodas4``
         when the Jacobian at the start has modes 50x faster than the others.
     rtol, atol : float or array (n,)
-        Tolerances, as in SciPy (error norm RMS of err/(atol + rtol |y|)).
+        Tolerances, as in SciPy (error norm: RMS of ``err / (atol + rtol |y|)``).
         Default ``atol`` (None): per component, ``1e-3 rtol s_i`` with ``s_i`` the
         scale of state ``i`` (:func:`~codegen.simulate.equilibrium.state_scales`:
         ``|u*_i|`` at the equilibrium, else ``|u0_i|``, else 1), so that every state
