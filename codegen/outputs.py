@@ -8,8 +8,18 @@ from __future__ import annotations
 
 import os
 import tempfile
+from pathlib import Path
 
-__all__ = ["check_output_dir", "check_output_file"]
+__all__ = ["LIB_DIR", "check_output_dir", "check_output_file", "lib_dirs"]
+
+#: Where compiled extension modules are written (``codegen/_lib``) unless ``$CODEGEN_LIB_DIR`` is set.
+LIB_DIR = Path(__file__).resolve().parent / "_lib"
+
+
+def lib_dirs() -> list[Path]:
+    """Where compiled modules are written and searched: ``$CODEGEN_LIB_DIR`` first, if set."""
+    env = os.environ.get("CODEGEN_LIB_DIR")
+    return ([Path(env)] if env else []) + [LIB_DIR]
 
 
 def _probe(folder: str, what: str) -> None:
@@ -35,6 +45,9 @@ def check_output_file(path, argname: str) -> str:
     folder = os.path.dirname(full)
     if os.path.isdir(full):
         raise ValueError(f"{argname} {name!r} is a directory; give a file path")
+    if os.path.exists(full) and not os.path.isfile(full) and full != os.path.abspath(os.devnull):
+        # a device or a pipe (e.g. /dev/full): writing would fail, or block, after the work
+        raise ValueError(f"{argname} {name!r} exists and is not a regular file")
     if not os.path.isdir(folder):
         raise ValueError(f"{argname} {name!r}: the folder {folder!r} does not exist or is not a directory")
     _probe(folder, f"{argname} {name!r}")

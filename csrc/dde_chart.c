@@ -506,14 +506,37 @@ typedef struct {
     double *half, *pc, *work;  /* 6*maxpts halves, np params, continuation work */
 } chart_ctx;
 
-static int near_curves(const chart_ctx *C, double xs, double ys)
+/* Whether the seed (xs, ys, ws) lies on a traced curve: within o->dedup (box
+ * scaled) of one of its segments, at a frequency within 1% (two curves can
+ * cross, or pass close, at other frequencies).  The same rule as _near in
+ * codegen/analysis/curves.py. */
+static int near_curves(const chart_ctx *C, double xs, double ys, double ws)
 {
     const double Lx = C->o->cont.xhi - C->o->cont.xlo, Ly = C->o->cont.yhi - C->o->cont.ylo;
     const double t2 = C->o->dedup * C->o->dedup;
-    const long end = C->start[C->nc];
-    for (long k = 0; k < end; ++k) {
-        double dx = (C->x[k] - xs) / Lx, dy = (C->y[k] - ys) / Ly;
-        if (dx * dx + dy * dy < t2)
+    for (int c = 0; c < C->nc; ++c) {
+        const long a = C->start[c], b = C->start[c + 1];
+        double best = INFINITY, wbest = 0.0;
+        if (b - a == 1) {
+            double dx = (C->x[a] - xs) / Lx, dy = (C->y[a] - ys) / Ly;
+            best = dx * dx + dy * dy;
+            wbest = C->omega[a];
+        }
+        for (long k = a; k + 1 < b; ++k) {
+            double ax = (C->x[k] - xs) / Lx, ay = (C->y[k] - ys) / Ly;
+            double ex = (C->x[k + 1] - C->x[k]) / Lx, ey = (C->y[k + 1] - C->y[k]) / Ly;
+            double ll = ex * ex + ey * ey, s = 0.0;
+            if (ll > 0) {
+                s = -(ax * ex + ay * ey) / ll;
+                s = s < 0 ? 0 : (s > 1 ? 1 : s);
+            }
+            double dx = ax + s * ex, dy = ay + s * ey, d2 = dx * dx + dy * dy;
+            if (d2 < best) {  /* first minimum wins, as numpy's nanargmin */
+                best = d2;
+                wbest = C->omega[k] + s * (C->omega[k + 1] - C->omega[k]);
+            }
+        }
+        if (best < t2 && fabs(wbest - ws) <= 1e-2 * fmax(fabs(ws), 1e-12))
             return 1;
     }
     return 0;
@@ -521,7 +544,7 @@ static int near_curves(const chart_ctx *C, double xs, double ys)
 
 static int trace(chart_ctx *C, double xs, double ys, double ws)
 {
-    if (near_curves(C, xs, ys))
+    if (near_curves(C, xs, ys, ws))
         return 0;
     if (C->nc >= C->maxcurves)
         return DDE_CHART_ERR_FULL;

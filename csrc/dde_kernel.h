@@ -77,6 +77,9 @@ typedef struct dde_model {
      * entries vanish for all parameters, DDE_GATE_NONE (-1) otherwise.
      * NULL (hand-written models): nothing is known, the terms are evaluated. */
     const int *delay_gate;
+    /* content hash of the model's equations (codegen/models/identity.py):
+     * the driver compares it with the model it was asked to run */
+    const char *hash;
 } dde_model;
 
 #define DDE_GATE_NONE (-1)

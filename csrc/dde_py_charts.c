@@ -128,10 +128,17 @@ PyObject *dde_py_hopf_chart(PyObject *self, PyObject *args)
         }
         char msg[512] = "";
         int nc = 0, rc;
+        dde_py_pending pend = {NULL, NULL, NULL};
+        o.cont.interrupt = dde_py_interrupt_poll;
+        o.cont.interrupt_ctx = &pend;
         Py_BEGIN_ALLOW_THREADS
         rc = dde_hopf_chart(m, (const double *)bp.buf, &o, cap, buf, buf + cap, buf + 2 * cap, maxc, start,
                             halves, msgs, &nc, work, msg, sizeof msg);
         Py_END_ALLOW_THREADS
+        if (dde_py_pending_raise(&pend) != 0) {
+            PyMem_Free(buf); PyMem_Free(start); PyMem_Free(halves); PyMem_Free(msgs); PyMem_Free(work);
+            break;  /* KeyboardInterrupt (or another signal handler's exception) */
+        }
         if (rc == DDE_CHART_ERR_FULL) {
             /* grow whichever ran out: seeds, curves or points */
             if (strstr(msg, "brackets") != NULL)

@@ -34,7 +34,7 @@
 extern "C" {
 #endif
 
-#define DDE_ERR_TANGENT (-9) /* tangent vectors became linearly dependent */
+#define DDE_ERR_TANGENT (-11) /* tangent vectors became linearly dependent */
 
 typedef struct {
     long count;       /* renormalisations recorded */

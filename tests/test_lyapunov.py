@@ -135,7 +135,7 @@ def test_dependent_tangents_end_with_a_status():
     """Two exponents of a scalar equation with the delay playing no part: a status, not a crash."""
     r = lyapunov_exponents("linear_dde", {"a": 0.0, "b": -1.0}, [1.0], (0, 50), n=2, transient=5,
                            interval=1.0)
-    assert r.status == -9 and "independence" in r.message
+    assert r.status == -11 and "independence" in r.message
     assert r.nsteps > 0 and np.all(np.isnan(r.exponents))  # the partial run, nothing averaged
 
 

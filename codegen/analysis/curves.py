@@ -21,6 +21,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from ..simulate.validate import positive
 from .charfun import (
     HopfCurve,
     HopfPoint,
@@ -53,7 +54,7 @@ def delay_switches(model: str | DDEModel, params: Mapping[str, float] | None = N
     if not (math.isfinite(T_max) and T_max > 0):
         raise ValueError(f"T_max must be > 0, got {T_max}")
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(T_name)
     P, Q = pq_coefficients(ext, m.name, p)
@@ -91,7 +92,7 @@ def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None 
     if not isinstance(branches, int) or branches < 1:
         raise ValueError(f"branches must be a positive integer, got {branches!r}")
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     ig = m.param_names.index(g)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     p[ig] = 0.0
@@ -114,11 +115,28 @@ def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None 
     return curves
 
 
-def _near(curves: list[HopfCurve], x: float, y: float, Lx: float, Ly: float, tol: float) -> bool:
+def _near(curves: list[HopfCurve], x: float, y: float, w: float, Lx: float, Ly: float, tol: float) -> bool:
+    """Whether the seed ``(x, y, w)`` lies on a traced curve: within ``tol`` (box-scaled) of one of
+    its segments, at a matching frequency (two curves can cross, or pass close, at other frequencies)."""
     for c in curves:
-        dx = (c.x - x) / Lx
-        dy = (c.y - y) / Ly
-        if len(dx) and np.nanmin(dx * dx + dy * dy) < tol * tol:
+        if len(c.x) < 1:
+            continue
+        px, py = (c.x - x) / Lx, (c.y - y) / Ly
+        if len(px) == 1:
+            d2, wn = px[0] ** 2 + py[0] ** 2, c.omega[0]
+        else:
+            ax, ay, bx, by = px[:-1], py[:-1], px[1:], py[1:]
+            ex, ey = bx - ax, by - ay
+            ll = ex * ex + ey * ey
+            with np.errstate(invalid="ignore", divide="ignore"):
+                s = np.clip(np.where(ll > 0, -(ax * ex + ay * ey) / ll, 0.0), 0.0, 1.0)
+            dx, dy = ax + s * ex, ay + s * ey
+            dd = dx * dx + dy * dy
+            if not np.any(np.isfinite(dd)):
+                continue
+            k = int(np.nanargmin(dd))
+            d2, wn = dd[k], c.omega[k] + s[k] * (c.omega[k + 1] - c.omega[k])
+        if d2 < tol * tol and abs(wn - w) <= 1e-2 * max(abs(w), 1e-12):
             return True
     return False
 
@@ -146,11 +164,11 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     lines : int
         Seed lines per direction (>= 2), the box edges included.
     h, hmax : float
-        First and largest arclength step (box scaled to the unit square).
+        First and largest arclength step in box-scaled units, ``0 < h <= hmax <= 0.25``.
     tol : float
-        Corrector tolerance (scaled units).
+        Corrector tolerance (box-scaled), ``0 < tol < 1e-3``.
     maxpts : int
-        Points per half curve.
+        Points per traced direction, in ``[2, 10**7]``.
     engine : {"compiled", "python"}
         ``"compiled"``: seeding, deduplication and continuation in one C call
         (``dde_hopf_chart``); ``"python"``: the reference implementation (seeds
@@ -162,8 +180,25 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     list of HopfCurve
         Points are Newton-accurate (``tol`` in box-scaled units); the end
         points on the box edge are interpolated.
+
+    Raises
+    ------
+    ValueError
+        Naming the argument: unknown parameters, bad ranges, non-finite or out-of-range
+        ``h``, ``hmax``, ``tol``, ``lines``, ``maxpts``.
     """
     m = as_model(model)
+    hmax = positive(hmax, "hmax")
+    h = positive(h, "h")
+    tol = positive(tol, "tol")
+    if hmax > 0.25:
+        raise ValueError(f"hmax must be <= 0.25 (box-scaled units), got {hmax!r}")
+    if h > hmax:
+        raise ValueError(f"h must be <= hmax={hmax!r}, got {h!r}")
+    if tol >= 1e-3:
+        raise ValueError(f"tol must be < 1e-3 (box-scaled units), got {tol!r}")
+    if isinstance(maxpts, bool) or not isinstance(maxpts, (int, np.integer)) or not 2 <= maxpts <= 10**7:
+        raise ValueError(f"maxpts must be an integer in [2, 10**7], got {maxpts!r}")
     if not (isinstance(x, tuple) and isinstance(y, tuple) and len(x) == 3 and len(y) == 3):
         raise ValueError("x and y must be (name, lo, hi) tuples")
     ix = check_name(m, x[0], "x")
@@ -174,22 +209,15 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     ylo, yhi = check_range(y[1], y[2], "y range")
     if not isinstance(lines, int) or lines < 2:
         raise ValueError(f"lines must be an integer >= 2, got {lines!r}")
-    if not isinstance(maxpts, int) or maxpts < 2:
-        raise ValueError(f"maxpts must be an integer >= 2, got {maxpts!r}")
-    for name, v in (("h", h), ("hmax", hmax), ("tol", tol)):
-        if not (isinstance(v, float | int) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive number, got {v!r}")
-    if hmax < h:
-        raise ValueError(f"hmax must be >= h, got hmax={hmax!r} < h={h!r}")
     check_engine(engine)
     if len(m.delays) != 1:
         engine = "python"  # the chart core is one-delay; seeds from the several-delay scan
     vals = resolve_ranges(m, params, {x[0]: (xlo, xhi), y[0]: (ylo, yhi)})
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     if engine == "compiled":
         p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-        r = ext.hopf_chart(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), (float(h), 1e-7, float(hmax)),
-                           float(tol), 8, lines, 60, 1e-13, 3 * float(hmax), maxpts)
+        r = ext.hopf_chart(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), (float(h), min(1e-7, h), float(hmax)),
+                           float(tol), 8, lines, 60, 1e-13, 3 * hmax, maxpts)
         if r["status"] != 0:
             raise RuntimeError(f"Hopf curves in ({x[0]}, {y[0]}): {r['message']}")
         W, X, Y = (np.frombuffer(r[k]).copy() for k in ("omega", "x", "y"))
@@ -207,14 +235,16 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     curves: list[HopfCurve] = []
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     for xs, ys, ws in seeds:
-        if _near(curves, xs, ys, Lx, Ly, 3 * hmax):
+        # a seed on a traced curve lies near one of its segments (end points on the box edge are
+        # interpolated on a secant, up to a step away): within 3 hmax, at the same frequency
+        if _near(curves, xs, ys, ws, Lx, Ly, 3 * hmax):
             continue
         p = base.copy()
         p[ix], p[iy] = xs, ys
         halves = []
         for direction in (1, -1):
             r = ext.hopf_continue(m.name, p, ix, iy, (xlo, xhi, ylo, yhi), ws, direction,
-                                  (h, 1e-7, hmax), tol, 8, maxpts)
+                                  (h, min(1e-7, h), hmax), tol, 8, int(maxpts))
             halves.append((np.frombuffer(r["omega"]), np.frombuffer(r["x"]), np.frombuffer(r["y"]),
                            r["message"]))
             if r["status"] == 1:  # closed: one direction is the whole curve

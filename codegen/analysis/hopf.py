@@ -33,6 +33,10 @@ __all__ = ["hopf_points"]
 
 # -- Hopf points along one parameter -----------------------------------------
 
+#: Largest initial grid of :func:`hopf_points` (a bound on its work).
+MAX_GRID = 10**6
+
+
 def check_engine(engine) -> str:
     """``"compiled"`` (one C call) or ``"python"`` (the reference implementation, same method)."""
     if engine not in ("compiled", "python"):
@@ -73,7 +77,9 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         The parameter to vary.
     bounds : (lo, hi)
     grid : int
-        Initial number of grid points (>= 8).
+        Initial number of grid points, in ``[8, MAX_GRID]`` (``MAX_GRID = 10**6``: each
+        point costs a characteristic-function evaluation, and the bisection up to 12
+        levels deep multiplies that; larger grids would run for hours).
     tol : float
         Newton tolerance (relative steps in ``omega`` and the parameter).
     engine : {"compiled", "python"}
@@ -90,15 +96,16 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     m = as_model(model)
     iv = check_name(m, vary, "vary")
     lo, hi = check_range(*bounds, argname="bounds")
-    if not isinstance(grid, int) or grid < 8:
-        raise ValueError(f"grid must be an integer >= 8, got {grid!r}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 8 <= grid <= MAX_GRID:
+        raise ValueError(f"grid must be an integer in [8, {MAX_GRID}], got {grid!r}")
+    grid = int(grid)
     if not m.delays:
         raise ValueError(f"hopf_points needs a model with delays; {m.name} has none")
     check_engine(engine)
     if not (isinstance(tol, float | int) and math.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be a positive number, got {tol!r}")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     if len(m.delays) > 1:
         return hopf_points_multi(m, ext, vals, vary, lo, hi, grid=grid, tol=tol)
     if engine == "compiled":

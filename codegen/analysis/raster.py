@@ -159,7 +159,7 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
             raise ValueError(f"{name} must be an integer >= 2, got {v!r}")
     m = as_model(model)
     vals = m.resolve(params, scope="equilibrium")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     ix, iy = m.param_names.index(chart.x_name), m.param_names.index(chart.y_name)
     xlo, xhi, ylo, yhi = float(chart.gx[0]), float(chart.gx[-1]), float(chart.gy[0]), float(chart.gy[-1])
     xs = xlo + (np.arange(nx) + 0.5) * (xhi - xlo) / nx

@@ -39,12 +39,14 @@ def main(argv: list[str] | None = None) -> int:
                     help="grid of exact counts per axis (the shading is refined from it)")
     ap.add_argument("--out", default="chart.png", help="figure (PNG/PDF); the JSON goes beside it")
     args = ap.parse_args(argv)
-    model, params = model_from_args(args)
+    check_output_file(args.out, "--out")
+    if not 2 <= args.labels <= 1000:
+        raise ValueError(f"--labels must be an integer in [2, 1000], got {args.labels}")
     x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
+    model, params = model_from_args(args)
     t0 = time.perf_counter()
     ch = stability_chart(model, params, x, y, labels=args.labels)
     wall = time.perf_counter() - t0
-    check_output_file(args.out, "--out")
     fig, ax = plt.subplots(figsize=(8.6, 4.8))
     fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
     drawn = draw_chart(ax, ch, model, params, criticality=has_mms(model),

@@ -35,8 +35,10 @@ def main(argv: list[str] | None = None) -> int:
     for flag, n in (("--n-vb", args.n_vb), ("--n-omega", args.n_omega)):
         if n < 2:
             raise ValueError(f"{flag} must be >= 2, got {n}")
-    model, params = model_from_args(args)
     check_output_file(args.out, "--out")
+    if not 1 <= args.branches <= 100:
+        raise ValueError(f"--branches must be an integer in [1, 100], got {args.branches}")
+    model, params = model_from_args(args)
     t0 = time.perf_counter()
     if has_mms(model) and model.control_gain == "Kc":
         # the surface coloured by the sign of Re beta, with the criticality curve

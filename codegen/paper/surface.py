@@ -26,7 +26,7 @@ def compute_surface(m, n_vb: int, n_w: int, bounds: tuple = BOUNDS) -> dict:
     curve Re beta = 0 on the surface as polylines, :func:`criticality_segments`)
     and ``criticality_curve`` (their points as three lists ``v_b, Kc, T``).
     """
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     w = np.linspace(0.3, 4.0, n_w)
     surf = stability_surface(m, None, *bounds, n_vb=n_vb, branches=1, omega=w)
     vbs, K, T = surf["v_b"], surf["Kc"][0], surf["T"][0]

@@ -238,7 +238,7 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
         hist = _sample_callable(history, m.n, t0, taumax)
     else:
         hist = convert_history(history, m.n, t0, taumax)
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     r = ext.lyapunov(m.name, p, t0, t1, hist, rtol, atol_all, 0.0, max_step, ms, method, -1, nvec, float(iv))
     t_ren = np.frombuffer(r["t_renorm"], dtype=float).copy()
     logn = np.frombuffer(r["log_norms"], dtype=float).reshape(len(t_ren), nvec).copy()

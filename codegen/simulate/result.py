@@ -11,6 +11,7 @@ __all__ = ["STATUS", "DDEResult", "DenseSolution"]
 
 #: Status codes of the core (``dde_solver.h``) and their names.
 STATUS = {
+    1: "accuracy_not_met",
     0: "success",
     -1: "max_steps",
     -2: "step_underflow",
@@ -20,7 +21,9 @@ STATUS = {
     -6: "history_error",
     -7: "bad_input",
     -8: "singular_matrix",
-    -9: "tangent_dependent",
+    -9: "interrupted",
+    -10: "output_full",
+    -11: "tangent_dependent",
 }
 
 

@@ -163,5 +163,6 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_d2,
     delayed_duffing_d3,
     delayed_duffing_jac_p,
-    delay_gate
+    delay_gate,
+    "v1:d102b56a00d46593:states=94fe4e10:params=efa72503:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442"
 };

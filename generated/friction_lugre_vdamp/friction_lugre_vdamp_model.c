@@ -163,5 +163,6 @@ const dde_model dde_model_friction_lugre_vdamp = {
     friction_lugre_vdamp_d2,
     friction_lugre_vdamp_d3,
     friction_lugre_vdamp_jac_p,
-    delay_gate
+    delay_gate,
+    "v1:ae8b164497b9a63c:states=385f073a:params=b6e51854:delays=e632b709:rhs=f7ad859a:equilibrium=e3b0c442"
 };

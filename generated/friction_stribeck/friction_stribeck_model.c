@@ -163,5 +163,6 @@ const dde_model dde_model_friction_stribeck = {
     friction_stribeck_d2,
     friction_stribeck_d3,
     friction_stribeck_jac_p,
-    delay_gate
+    delay_gate,
+    "v1:83d1f00eb861af8f:states=94fe4e10:params=9f887f4a:delays=e632b709:rhs=b538b3cd:equilibrium=e3b0c442"
 };

@@ -163,5 +163,6 @@ const dde_model dde_model_mackey_glass = {
     mackey_glass_d2,
     mackey_glass_d3,
     mackey_glass_jac_p,
-    delay_gate
+    delay_gate,
+    "v1:21d83279e4f0eac6:states=a1fce436:params=bb4e2320:delays=2bfcf64c:rhs=3e21f8e3:equilibrium=e3b0c442"
 };

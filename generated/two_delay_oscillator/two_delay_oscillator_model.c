@@ -163,5 +163,6 @@ const dde_model dde_model_two_delay_oscillator = {
     two_delay_oscillator_d2,
     two_delay_oscillator_d3,
     two_delay_oscillator_jac_p,
-    delay_gate
+    delay_gate,
+    "v1:cd41c8dd6b1e1543:states=94fe4e10:params=61b97da2:delays=95e5c6c7:rhs=30cb0967:equilibrium=4f2d96af"
 };

@@ -163,5 +163,6 @@ const dde_model dde_model_wright = {
     wright_d2,
     wright_d3,
     wright_jac_p,
-    delay_gate
+    delay_gate,
+    "v1:7ec6895a21fc6ace:states=a1fce436:params=29e372fd:delays=e632b709:rhs=93b28629:equilibrium=e3b0c442"
 };

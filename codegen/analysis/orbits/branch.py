@@ -173,7 +173,7 @@ class _Ctx:
 
     def __init__(self, model, vary: str):
         self.m = model
-        self.ext = extension_for_model(model.name)
+        self.ext = extension_for_model(model)
         self.names = model.param_names
         self.iv = self.names.index(vary)
         self.vary = vary
@@ -393,7 +393,7 @@ def from_simulation(model, params: Mapping[str, float] | None = None, *, history
     P = float(per[-1])
     if np.ptp(per[-3:]) > 1e-3 * P:
         raise ValueError(f"from_simulation: the attractor is not periodic (last periods {per[-3:]})")
-    ext = extension_for_model(m.name)
+    ext = extension_for_model(m)
     mesh = uniform_mesh(intervals)
     s = (mesh[:-1, None] + (np.arange(degree) / degree)[None, :] * np.diff(mesh)[:, None]).ravel()
     y = r.sol(tc[-1] - P + s * P).T.copy()
@@ -409,7 +409,7 @@ def orbit_at(model, orb: Orbit, vary: str, value: float) -> Orbit:
     m = _as_model(model)
     vals = dict(orb.params)
     vals[vary] = float(value)
-    out, _ = correct(extension_for_model(m.name), m, Orbit(vals, orb.mesh, orb.degree, orb.profile.copy(),
+    out, _ = correct(extension_for_model(m), m, Orbit(vals, orb.mesh, orb.degree, orb.profile.copy(),
                                                             orb.period))
     return out
 

@@ -61,7 +61,7 @@ class FoldCurve:
 class _FoldSystem:
     def __init__(self, model, names: tuple[str, str], mesh, degree, base: dict):
         self.m = model
-        self.ext = extension_for_model(model.name)
+        self.ext = extension_for_model(model)
         self.i1 = model.param_names.index(names[0])
         self.i2 = model.param_names.index(names[1])
         self.names = names
