@@ -23,7 +23,7 @@ def compute_branches(m, case, rng: tuple, quick: bool) -> list:
             continue
         if any(s.kind == "hopf" and abs(s.value - h.value) < 1e-6 for b in out for s in b.special_points):
             continue
-        out.append(orbit_branch(m, case.params, "v_b", rng, start=h, intervals=20 if quick else 40,
+        out.append(orbit_branch(m, case.params, "v_b", rng, start=h, intervals=60,
                                 max_points=60 if quick else 150, min_step=1e-4))
     return out
 
