@@ -4,6 +4,7 @@
  */
 #include "dde_py_common.h"
 
+#include <stdint.h>
 #include <string.h>
 
 extern const dde_model *const dde_registry[];
@@ -216,4 +217,58 @@ int dde_py_pending_raise(dde_py_pending *pend)
     PyErr_Restore(pend->type, pend->value, pend->tb);
     pend->type = pend->value = pend->tb = NULL;
     return -1;
+}
+
+void dde_py_release_history_args(dde_py_history_args *a)
+{
+    for (int k = 0; k < 3; ++k)
+        if (a->held[k]) {
+            PyBuffer_Release(&a->buf[k]);
+            a->held[k] = 0;
+        }
+}
+
+static int hold(dde_py_history_args *a, int k, PyObject *obj, Py_ssize_t want, const char *what)
+{
+    if (dde_py_get_doubles(obj, &a->buf[k], want, what) != 0) {
+        dde_py_release_history_args(a);
+        return -1;
+    }
+    a->held[k] = 1;
+    return 0;
+}
+
+int dde_py_get_history_arrays(PyObject *ohist, const char *kind, const dde_model *m,
+                              dde_history_spec *hs, dde_py_history_args *a)
+{
+    memset(a, 0, sizeof *a);
+    Py_ssize_t size = PyTuple_GET_SIZE(ohist);
+    if (strcmp(kind, "constant") == 0 && size == 2) {
+        if (hold(a, 0, PyTuple_GET_ITEM(ohist, 1), m->n, "history") != 0)
+            return -1;
+        hs->kind = DDE_HIST_CONSTANT;
+        hs->u0 = (const double *)a->buf[0].buf;
+        return 0;
+    }
+    if (strcmp(kind, "samples") != 0 || size != 4)
+        return 1;
+    if (hold(a, 0, PyTuple_GET_ITEM(ohist, 1), -1, "history times") != 0)
+        return -1;
+    Py_ssize_t ns = a->buf[0].len / (Py_ssize_t)sizeof(double);
+    if (ns < 2 || ns > INT32_MAX / (m->n > 0 ? m->n : 1)) {
+        dde_py_release_history_args(a);
+        PyErr_Format(PyExc_ValueError, "history needs at least 2 samples, got %zd", ns);
+        return -1;
+    }
+    if (hold(a, 1, PyTuple_GET_ITEM(ohist, 2), ns * m->n, "history values") != 0)
+        return -1;
+    if (PyTuple_GET_ITEM(ohist, 3) != Py_None
+            && hold(a, 2, PyTuple_GET_ITEM(ohist, 3), ns * m->n, "history derivatives") != 0)
+        return -1;
+    hs->kind = DDE_HIST_SAMPLES;
+    hs->nsamples = (int)ns;
+    hs->ts = (const double *)a->buf[0].buf;
+    hs->us = (const double *)a->buf[1].buf;
+    hs->dus = a->held[2] ? (const double *)a->buf[2].buf : NULL;
+    return 0;
 }

@@ -15,6 +15,7 @@
 #include <Python.h>
 
 #include "dde_kernel.h"
+#include "dde_solver.h"
 
 /* Model lookup in this extension's registry; ValueError when absent. */
 const dde_model *dde_py_find_model(const char *name);
@@ -63,6 +64,18 @@ typedef struct {
 int dde_py_interrupt_poll(void *ctx);
 void dde_py_pending_keep(dde_py_pending *pend);  /* GIL held, exception set */
 int dde_py_pending_raise(dde_py_pending *pend);
+
+/* The array forms of a history argument: ("constant", u0) or ("samples", ts,
+ * us, dus or None), validated against the model and held until released.
+ * Returns 0 with *hs filled, 1 when `kind` is neither (nothing held, the
+ * caller handles other kinds), -1 with ValueError set (nothing held). */
+typedef struct {
+    Py_buffer buf[3];
+    int held[3];
+} dde_py_history_args;
+int dde_py_get_history_arrays(PyObject *ohist, const char *kind, const dde_model *m,
+                              dde_history_spec *hs, dde_py_history_args *a);
+void dde_py_release_history_args(dde_py_history_args *a);
 
 /* methods, one per entry of the table in dde_pymodule.c */
 PyObject *dde_py_models(PyObject *self, PyObject *noargs);

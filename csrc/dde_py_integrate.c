@@ -153,8 +153,10 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     if (kind == NULL)
         return NULL;
 
-    Py_buffer bp = {0}, batol = {0}, bteval = {0}, bh0 = {0}, bh1 = {0}, bh2 = {0};
-    int have_h0 = 0, have_h1 = 0, have_h2 = 0, have_teval = 0;
+    Py_buffer bp = {0}, batol = {0}, bteval = {0};
+    dde_py_history_args hbufs;
+    memset(&hbufs, 0, sizeof hbufs);
+    int have_teval = 0;
     PyObject *out = NULL;
     py_history_ctx hctx;
     dde_py_pending pend = {NULL, NULL, NULL};
@@ -173,34 +175,11 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
             goto done_atol;
         have_teval = 1;
     }
-    if (strcmp(kind, "constant") == 0 && PyTuple_GET_SIZE(ohist) == 2) {
-        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 1), &bh0, m->n, "history") != 0)
-            goto done_teval;
-        have_h0 = 1;
-        hs.kind = DDE_HIST_CONSTANT;
-        hs.u0 = (const double *)bh0.buf;
-    } else if (strcmp(kind, "samples") == 0 && PyTuple_GET_SIZE(ohist) == 4) {
-        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 1), &bh0, -1, "history times") != 0)
-            goto done_teval;
-        have_h0 = 1;
-        Py_ssize_t ns = bh0.len / (Py_ssize_t)sizeof(double);
-        if (ns < 2 || ns > INT32_MAX / (m->n > 0 ? m->n : 1)) {
-            PyErr_Format(PyExc_ValueError, "history needs at least 2 samples, got %zd", ns);
-            goto done_teval;
-        }
-        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 2), &bh1, ns * m->n, "history values") != 0)
-            goto done_teval;
-        have_h1 = 1;
-        if (PyTuple_GET_ITEM(ohist, 3) != Py_None) {
-            if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 3), &bh2, ns * m->n, "history derivatives") != 0)
-                goto done_teval;
-            have_h2 = 1;
-        }
-        hs.kind = DDE_HIST_SAMPLES;
-        hs.nsamples = (int)ns;
-        hs.ts = (const double *)bh0.buf;
-        hs.us = (const double *)bh1.buf;
-        hs.dus = have_h2 ? (const double *)bh2.buf : NULL;
+    int hk = dde_py_get_history_arrays(ohist, kind, m, &hs, &hbufs);
+    if (hk < 0)
+        goto done_teval;
+    if (hk == 0) {
+        /* constant or samples: held in hbufs until done_hist */
     } else if (strcmp(kind, "callback") == 0 && PyTuple_GET_SIZE(ohist) == 2) {
         hctx.fn = PyTuple_GET_ITEM(ohist, 1);
         if (!PyCallable_Check(hctx.fn)) {
@@ -254,9 +233,7 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
     dde_result_free(&res);
 
 done_hist:
-    if (have_h2) PyBuffer_Release(&bh2);
-    if (have_h1) PyBuffer_Release(&bh1);
-    if (have_h0) PyBuffer_Release(&bh0);
+    dde_py_release_history_args(&hbufs);
 done_teval:
     if (have_teval) PyBuffer_Release(&bteval);
 done_atol:

@@ -49,8 +49,9 @@ PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
     if (kind == NULL)
         return NULL;
 
-    Py_buffer bp = {0}, batol = {0}, bh0 = {0}, bh1 = {0}, bh2 = {0};
-    int have_h0 = 0, have_h1 = 0, have_h2 = 0;
+    Py_buffer bp = {0}, batol = {0};
+    dde_py_history_args hbufs;
+    memset(&hbufs, 0, sizeof hbufs);
     PyObject *out = NULL;
     dde_history_spec hs;
     memset(&hs, 0, sizeof hs);
@@ -58,35 +59,10 @@ PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
         return NULL;
     if (dde_py_get_doubles(oatol, &batol, (Py_ssize_t)m->n * (1 + nvec), "atol") != 0)
         goto done_p;
-    if (strcmp(kind, "constant") == 0 && PyTuple_GET_SIZE(ohist) == 2) {
-        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 1), &bh0, m->n, "history") != 0)
-            goto done_atol;
-        have_h0 = 1;
-        hs.kind = DDE_HIST_CONSTANT;
-        hs.u0 = (const double *)bh0.buf;
-    } else if (strcmp(kind, "samples") == 0 && PyTuple_GET_SIZE(ohist) == 4) {
-        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 1), &bh0, -1, "history times") != 0)
-            goto done_atol;
-        have_h0 = 1;
-        Py_ssize_t ns = bh0.len / (Py_ssize_t)sizeof(double);
-        if (ns < 2 || ns > INT32_MAX / (m->n > 0 ? m->n : 1)) {
-            PyErr_Format(PyExc_ValueError, "history needs at least 2 samples, got %zd", ns);
-            goto done_hist;
-        }
-        if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 2), &bh1, ns * m->n, "history values") != 0)
-            goto done_hist;
-        have_h1 = 1;
-        if (PyTuple_GET_ITEM(ohist, 3) != Py_None) {
-            if (dde_py_get_doubles(PyTuple_GET_ITEM(ohist, 3), &bh2, ns * m->n, "history derivatives") != 0)
-                goto done_hist;
-            have_h2 = 1;
-        }
-        hs.kind = DDE_HIST_SAMPLES;
-        hs.nsamples = (int)ns;
-        hs.ts = (const double *)bh0.buf;
-        hs.us = (const double *)bh1.buf;
-        hs.dus = have_h2 ? (const double *)bh2.buf : NULL;
-    } else {
+    int hk = dde_py_get_history_arrays(ohist, kind, m, &hs, &hbufs);
+    if (hk < 0)
+        goto done_atol;
+    if (hk > 0) {
         PyErr_Format(PyExc_ValueError, "history kind must be constant or samples, got %s", kind);
         goto done_atol;
     }
@@ -131,10 +107,7 @@ PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
     dde_result_free(&res);
     dde_lyap_record_free(&rec);
 
-done_hist:
-    if (have_h2) PyBuffer_Release(&bh2);
-    if (have_h1) PyBuffer_Release(&bh1);
-    if (have_h0) PyBuffer_Release(&bh0);
+    dde_py_release_history_args(&hbufs);
 done_atol:
     PyBuffer_Release(&batol);
 done_p:
