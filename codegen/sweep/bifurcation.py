@@ -78,7 +78,10 @@ def _continue_point(m: DDEModel, vals: dict, history, *, t_settle: float, t_max:
 
 def _segment_count(segments, n: int, parallel: bool) -> int:
     if segments is None:
-        return 1 if not parallel else max(1, min(n, max(4, round(n / 25))))
+        # one segment per direction: the sequential sweep's numbers to the digit.  More segments
+        # scale only when the integration, not the per-point Python work, dominates
+        # (benchmarks/bench_sweep.py: 0.65x with 8 segments on an idle 2-core box)
+        return 1
     if not isinstance(segments, int) or isinstance(segments, bool) or not 1 <= segments <= n:
         raise ValueError(f"segments must be an integer in [1, {n}] (the number of values), got {segments!r}")
     return segments
@@ -234,8 +237,9 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     parallel : bool
         Run on ``workers`` threads (else one after the other).
     segments : int, optional
-        Segments per direction (>= 1, at most the number of values).  Default:
-        one when not ``parallel``, else about one per 25 values (at least 4).
+        Segments per direction (>= 1, at most the number of values).  Default
+        one: the up and down chains (on two threads when ``parallel``), identical
+        to the sequential sweep.
     workers : int
         Threads when ``parallel`` (>= 1).
     progress : bool
