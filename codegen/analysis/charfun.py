@@ -21,7 +21,7 @@ import numpy as np
 from ..model import DDEModel
 
 __all__ = ["HopfCurve", "HopfPoint", "at_i_omega", "check_name", "check_range", "crossing_omegas",
-           "crossing_rate", "phase", "pq_coefficients", "resolve_ranges"]
+           "crossing_rate", "phase", "polish_candidates", "pq_coefficients", "resolve_ranges"]
 
 
 @dataclass(frozen=True)
@@ -140,3 +140,28 @@ def phase(P: np.ndarray, Q: np.ndarray, w: float, T: float) -> float:
 def crossing_rate(ext, name: str, p: np.ndarray, omega: float, ivary: int) -> float:
     _, Dl, Dp = ext.char_eval(name, p, 1j * omega, True)
     return float((-Dp[ivary] / Dl).real)
+
+
+def polish_candidates(ext, m: DDEModel, vals: Mapping[str, float], p0: np.ndarray, iv: int, vary: str,
+                      bounds: tuple[float, float], cands, tol: float) -> list[HopfPoint]:
+    """Hopf points from candidates ``(value, omega)``: Newton in C on ``D(i omega) = 0``.
+
+    Candidates whose Newton fails or leaves ``bounds`` are dropped, duplicates
+    (value and omega within 1e-9 relative) merged; sorted by value, then omega.
+    """
+    lo, hi = bounds
+    out: list[HopfPoint] = []
+    for q, w in cands:
+        p = np.array(p0, dtype=float)
+        p[iv] = q
+        r = ext.hopf_newton(m.name, p, iv, w, tol, 60)
+        if r["status"] != 0 or not (lo - 1e-9 * max(1, abs(lo)) <= r["value"] <= hi + 1e-9 * max(1, abs(hi))):
+            continue
+        q, w = r["value"], r["omega"]
+        if any(abs(h.value - q) <= 1e-9 * max(1, abs(q)) and abs(h.omega - w) <= 1e-9 * max(1, w)
+               for h in out):
+            continue
+        p[iv] = q
+        d = crossing_rate(ext, m.name, p, w, iv)
+        out.append(HopfPoint(vary, q, w, "+" if d > 0 else "-", d, dict(vals, **{vary: q})))
+    return sorted(out, key=lambda h: (h.value, h.omega))

@@ -20,8 +20,8 @@ from .charfun import (
     check_name,
     check_range,
     crossing_omegas,
-    crossing_rate,
     phase,
+    polish_candidates,
     pq_coefficients,
     resolve_ranges,
 )
@@ -166,21 +166,7 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         if pb[i] == 0.0:
             found.append((hi, wb[i]))
 
-    out: list[HopfPoint] = []
-    for q, w in found:
-        p = p0.copy()
-        p[iv] = q
-        r = ext.hopf_newton(m.name, p, iv, w, tol, 60)
-        if r["status"] != 0 or not (lo - 1e-9 * max(1, abs(lo)) <= r["value"] <= hi + 1e-9 * max(1, abs(hi))):
-            continue
-        q, w = r["value"], r["omega"]
-        if any(abs(h.value - q) <= 1e-9 * max(1, abs(q)) and abs(h.omega - w) <= 1e-9 * max(1, w)
-               for h in out):
-            continue
-        p[iv] = q
-        d = crossing_rate(ext, m.name, p, w, iv)
-        out.append(HopfPoint(vary, q, w, "+" if d > 0 else "-", d, dict(vals, **{vary: q})))
-    return sorted(out, key=lambda h: (h.value, h.omega))
+    return polish_candidates(ext, m, vals, p0, iv, vary, (lo, hi), found, tol)
 
 
 # -- closed forms ---------------------------------------------------------------

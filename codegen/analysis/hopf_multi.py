@@ -37,7 +37,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..model import DDEModel
-from .charfun import HopfPoint, crossing_rate
+from .charfun import HopfPoint, polish_candidates
 
 __all__ = ["char_terms", "char_on_axis", "delay_split", "hopf_points_multi"]
 
@@ -219,18 +219,4 @@ def hopf_points_multi(m: DDEModel, ext, vals: dict, vary: str, lo: float, hi: fl
             cands = _delay_candidates(c, pw, taus, j, lo, hi)
     if cands is None:
         cands = _count_candidates(m, vals, vary, lo, hi, grid)
-    out: list[HopfPoint] = []
-    for q, w in cands:
-        p = p0.copy()
-        p[iv] = q
-        r = ext.hopf_newton(m.name, p, iv, w, tol, 60)
-        if r["status"] != 0 or not (lo - 1e-9 * max(1, abs(lo)) <= r["value"] <= hi + 1e-9 * max(1, abs(hi))):
-            continue
-        q, w = r["value"], r["omega"]
-        if any(abs(h.value - q) <= 1e-9 * max(1, abs(q)) and abs(h.omega - w) <= 1e-9 * max(1, w)
-               for h in out):
-            continue
-        p[iv] = q
-        d = crossing_rate(ext, m.name, p, w, iv)
-        out.append(HopfPoint(vary, q, w, "+" if d > 0 else "-", d, dict(vals, **{vary: q})))
-    return sorted(out, key=lambda h: (h.value, h.omega))
+    return polish_candidates(ext, m, vals, p0, iv, vary, (lo, hi), cands, tol)
