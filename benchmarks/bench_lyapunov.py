@@ -48,37 +48,14 @@ except ImportError:  # run from a checkout without installing
     import codegen
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from codegen.build.extension import extension_for_model  # noqa: E402
+from peers import ode_monodromy  # noqa: E402
 
 STICK = {"v_b": 0.76, "Kc": 0.0}
 
 
 def floquet_reference() -> tuple[float, np.ndarray]:
     """Period and exact exponents (0, log|mu_2|/P) of the Kc = 0 stick-slip cycle."""
-    from scipy.integrate import solve_ivp
-    m = codegen.get_model("friction_lugre")
-    p = np.ascontiguousarray(m.param_vector(m.resolve(STICK)))
-    ext = extension_for_model(m.name)
-    ue = codegen.equilibrium(m, STICK)
-    u = codegen.integrate(m, STICK, (0, 300), ue + [1.0, 0, 0], rtol=1e-10, atol=1e-12).y_final
-
-    def fv(t, y):
-        x = np.ascontiguousarray(y[:3])
-        J = np.frombuffer(ext.kernel(m.name, "jac_u", 0.0, x, x, p)).reshape(3, 3)
-        return np.concatenate([np.frombuffer(ext.kernel(m.name, "rhs", 0.0, x, x, p)),
-                               (J @ y[3:].reshape(3, 3)).ravel()])
-
-    def section(t, y):
-        return y[0] - ue[0]
-    section.direction = 1
-    y0 = np.concatenate([u, np.eye(3).ravel()])
-    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
-    y0 = np.concatenate([s.y_events[0][0][:3], np.eye(3).ravel()])
-    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
-    k = np.flatnonzero(s.t_events[0] > 1e-6)[0]
-    mu = np.linalg.eigvals(s.y_events[0][k][3:].reshape(3, 3))
-    mu = mu[np.argsort(-np.abs(mu))]
-    P = float(s.t_events[0][k])
+    P, mu = ode_monodromy(STICK)
     return P, np.array([0.0, np.log(abs(mu[1])) / P])
 
 

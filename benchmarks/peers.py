@@ -147,3 +147,40 @@ def friction_char(law: str, params: Mapping[str, float], lam: complex) -> comple
     s1 = p["sigma1"] * (math.exp(-(vb / p["v_d"]) ** 2) if law == "lugre_vdamp" else 1.0)
     qF = (p["sigma0"] + s1 * lam) * vb * dg / g + p["sigma2"] * (lam + a)
     return complex((lam + a) * base + p["N0"] * qF * lam)
+
+
+def ode_monodromy(params: Mapping[str, float], model: str = "friction_lugre") -> tuple[float, np.ndarray]:
+    """Period and Floquet multipliers (largest first) of the attracting cycle at ``Kc = 0``.
+
+    A second method, not a second model: with no delayed term the flagship is an
+    ODE, so the monodromy matrix is the variational equation integrated over one
+    period by SciPy (LSODA, rtol 1e-10), between two upward crossings of
+    ``x = x*``, after a transient of 300 time units from ``u* + (1, 0, 0)``.
+    """
+    from scipy.integrate import solve_ivp
+
+    import codegen
+    from codegen.build.extension import extension_for_model
+
+    m = codegen.get_model(model)
+    p = np.ascontiguousarray(m.param_vector(m.resolve(params)))
+    ext = extension_for_model(m.name)
+    ue = codegen.equilibrium(m, params)
+    u = codegen.integrate(m, params, (0, 300), ue + [1.0, 0, 0], rtol=1e-10, atol=1e-12).y_final
+
+    def fv(t, y):
+        x = np.ascontiguousarray(y[:3])
+        J = np.frombuffer(ext.kernel(m.name, "jac_u", 0.0, x, x, p)).reshape(3, 3)
+        return np.concatenate([np.frombuffer(ext.kernel(m.name, "rhs", 0.0, x, x, p)),
+                               (J @ y[3:].reshape(3, 3)).ravel()])
+
+    def section(t, y):
+        return y[0] - ue[0]
+    section.direction = 1
+    y0 = np.concatenate([u, np.eye(3).ravel()])
+    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
+    y0 = np.concatenate([s.y_events[0][0][:3], np.eye(3).ravel()])
+    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
+    k = np.flatnonzero(s.t_events[0] > 1e-6)[0]
+    mu = np.linalg.eigvals(s.y_events[0][k][3:].reshape(3, 3))
+    return float(s.t_events[0][k]), mu[np.argsort(-np.abs(mu))]

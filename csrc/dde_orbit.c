@@ -16,37 +16,36 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* P_{d-1}(z) into *p0 and P_d(z) into *p1 by the three-term recurrence; returns P_d'(z). */
+static double legendre(int d, double z, double *p0, double *p1)
+{
+    double a = 1.0, b = z;
+    for (int j = 2; j <= d; ++j) {
+        double c = ((2.0 * j - 1.0) * z * b - (j - 1.0) * a) / j;
+        a = b;
+        b = c;
+    }
+    *p0 = a;
+    *p1 = b;
+    return d * (z * b - a) / (z * z - 1.0);
+}
+
 int dde_gauss_legendre01(int d, double *x, double *w)
 {
     if (d < 1 || d > DDE_ORBIT_MAX_DEGREE || x == NULL || w == NULL)
         return DDE_ORBIT_EARG;
     const double pi = 3.14159265358979323846;
     for (int k = 0; k < d; ++k) {
-        double z = cos(pi * (k + 0.75) / (d + 0.5)), dp = 1.0;
+        double z = cos(pi * (k + 0.75) / (d + 0.5)), p0, p1;
         for (int it = 0; it < 100; ++it) {
-            /* Legendre recurrence: P_d(z) and its derivative */
-            double p0 = 1.0, p1 = z;
-            for (int j = 2; j <= d; ++j) {
-                double p2 = ((2.0 * j - 1.0) * z * p1 - (j - 1.0) * p0) / j;
-                p0 = p1;
-                p1 = p2;
-            }
-            if (d == 1) { p1 = z; p0 = 1.0; }
-            dp = d * (z * p1 - p0) / (z * z - 1.0);
+            double dp = legendre(d, z, &p0, &p1);
             double dz = p1 / dp;
             z -= dz;
             if (fabs(dz) < 1e-16)
                 break;
         }
-        /* recompute the derivative at the converged node for the weight */
-        double p0 = 1.0, p1 = z;
-        for (int j = 2; j <= d; ++j) {
-            double p2 = ((2.0 * j - 1.0) * z * p1 - (j - 1.0) * p0) / j;
-            p0 = p1;
-            p1 = p2;
-        }
-        if (d == 1) { p1 = z; p0 = 1.0; }
-        dp = d * (z * p1 - p0) / (z * z - 1.0);
+        /* the derivative at the converged node, for the weight */
+        double dp = legendre(d, z, &p0, &p1);
         x[k] = 0.5 * (1.0 - z);                       /* ascending on [0, 1] */
         w[k] = 1.0 / ((1.0 - z * z) * dp * dp);       /* 2/((1-z^2) P'^2), halved */
     }

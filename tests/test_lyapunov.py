@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from peers import ode_monodromy
 
 import codegen
 from codegen.build.extension import extension_for_model
@@ -18,35 +18,9 @@ from codegen.simulate.lyapunov import block_exponents, lyapunov_exponents
 STICK_SLIP = {"v_b": 0.76, "Kc": 0.0}
 
 
-def _floquet_stick_slip():
-    """Period and multipliers of the Kc = 0 stick-slip cycle: an ODE, monodromy by solve_ivp (LSODA)."""
-    m = codegen.get_model("friction_lugre")
-    p = np.ascontiguousarray(m.param_vector(m.resolve(STICK_SLIP)))
-    ext = extension_for_model(m.name)
-    ue = codegen.equilibrium(m, STICK_SLIP)
-    u = codegen.integrate(m, STICK_SLIP, (0, 300), ue + [1.0, 0, 0], rtol=1e-10, atol=1e-12).y_final
-
-    def fv(t, y):
-        x = np.ascontiguousarray(y[:3])
-        J = np.frombuffer(ext.kernel(m.name, "jac_u", 0.0, x, x, p)).reshape(3, 3)
-        return np.concatenate([np.frombuffer(ext.kernel(m.name, "rhs", 0.0, x, x, p)),
-                               (J @ y[3:].reshape(3, 3)).ravel()])
-
-    def section(t, y):
-        return y[0] - ue[0]
-    section.direction = 1
-    y0 = np.concatenate([u, np.eye(3).ravel()])
-    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
-    y0 = np.concatenate([s.y_events[0][0][:3], np.eye(3).ravel()])
-    s = solve_ivp(fv, (0, 20), y0, method="LSODA", rtol=1e-10, atol=1e-12, events=section)
-    k = np.flatnonzero(s.t_events[0] > 1e-6)[0]
-    mu = np.linalg.eigvals(s.y_events[0][k][3:].reshape(3, 3))
-    return s.t_events[0][k], mu[np.argsort(-np.abs(mu))]
-
-
 def test_stick_slip_cycle_matches_floquet_multipliers():
     """Largest exponent 0 (the flow direction), the next log|mu_2|/period of the monodromy matrix."""
-    period, mu = _floquet_stick_slip()
+    period, mu = ode_monodromy(STICK_SLIP)
     assert abs(mu[0] - 1) < 1e-6  # accuracy of the independent monodromy matrix
     lam2 = np.log(abs(mu[1])) / period
     m = codegen.get_model("friction_lugre")

@@ -8,20 +8,13 @@ import time
 
 from ..analysis.charts import stability_chart
 from ..paper.figures import draw_chart
-from .common import add_model_options, check_output_file, has_mms, model_from_args
+from .common import add_model_options, check_output_file, has_mms, model_from_args, parse_axis
 
-__all__ = ["main", "parse_axis"]
+__all__ = ["main"]
 
 
 def _axis(ap, flag):
     ap.add_argument(flag, nargs=3, required=True, metavar=("NAME", "LO", "HI"))
-
-
-def parse_axis(vals, flag) -> tuple:
-    try:
-        return (vals[0], float(vals[1]), float(vals[2]))
-    except ValueError:
-        raise ValueError(f"{flag} expects NAME LO HI with numbers, got {' '.join(vals)}") from None
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -12,7 +12,7 @@ from ..outputs import check_output_dir, check_output_file
 from ..simulate.equilibrium import state_offsets
 
 __all__ = ["add_model_options", "check_output_dir", "check_output_file", "has_mms", "model_from_args",
-           "parse_assignments", "perturbation"]
+           "parse_assignments", "parse_axis", "perturbation"]
 
 
 def add_model_options(ap: argparse.ArgumentParser) -> None:
@@ -35,6 +35,17 @@ def parse_assignments(items: list[str] | None, what: str) -> dict[str, float]:
         except ValueError:
             raise ValueError(f"{what} {k.strip()} must be a number, got {v!r}") from None
     return out
+
+
+def parse_axis(vals: list[str], flag: str, ordered: bool = False) -> tuple[str, float, float]:
+    """``NAME LO HI`` of a plane's axis; with ``ordered``, ``LO < HI`` is required too."""
+    try:
+        axis = (vals[0], float(vals[1]), float(vals[2]))
+    except ValueError:
+        raise ValueError(f"{flag} expects NAME LO HI with numbers, got {' '.join(vals)}") from None
+    if ordered and not axis[1] < axis[2]:
+        raise ValueError(f"{flag}: need LO < HI, got {axis[1]} {axis[2]}")
+    return axis
 
 
 def model_from_args(args: argparse.Namespace) -> tuple[DDEModel, dict[str, float]]:

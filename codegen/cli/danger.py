@@ -6,21 +6,9 @@ import argparse
 import json
 import time
 
-from .common import parse_assignments
-from .orbits import check_out, load_model
+from .common import add_model_options, check_output_file, model_from_args, parse_axis
 
 __all__ = ["main"]
-
-
-def _axis(vals, flag):
-    name, lo, hi = vals
-    try:
-        lo, hi = float(lo), float(hi)
-    except ValueError:
-        raise ValueError(f"{flag} expects NAME LO HI with numbers, got {vals}") from None
-    if not lo < hi:
-        raise ValueError(f"{flag}: need LO < HI, got {lo} {hi}")
-    return (name, lo, hi)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,22 +17,20 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m codegen danger",
                                  description="danger-zone chart: where a stable cycle coexists with the "
                                              "stable equilibrium")
-    ap.add_argument("--model", default="friction_lugre",
-                    help="model name or FILE.py (default friction_lugre)")
-    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
+    add_model_options(ap)
     ap.add_argument("--x", nargs=3, required=True, metavar=("NAME", "LO", "HI"))
     ap.add_argument("--y", nargs=3, required=True, metavar=("NAME", "LO", "HI"))
     ap.add_argument("--labels", type=int, default=40, help="grid points per axis for the regions")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--out", default=None, help="figure (PNG/PDF)")
     args = ap.parse_args(argv)
-    model = load_model(args.model)
-    params = parse_assignments(args.set, "--set")
-    x, y = _axis(args.x, "--x"), _axis(args.y, "--y")
+    model, params = model_from_args(args)
+    x, y = parse_axis(args.x, "--x", ordered=True), parse_axis(args.y, "--y", ordered=True)
     for ax, flag in ((x, "--x"), (y, "--y")):
         if ax[0] not in model.param_names:
             raise ValueError(f"{flag}: model {model.name} has no parameter {ax[0]!r}")
-    check_out(args.out)
+    if args.out is not None:
+        check_output_file(args.out, "--out")
     t0 = time.perf_counter()
     ch = danger_zone(model, params, x, y, labels=args.labels)
     out = {"model": model.name, **ch.to_json(), "wall_time_s": time.perf_counter() - t0}

@@ -5,28 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from pathlib import Path
 
 import numpy as np
 
-from .common import check_output_file, parse_assignments
+from .common import add_model_options, check_output_file, model_from_args
 
-__all__ = ["main", "load_model", "orbits_at"]
-
-
-def load_model(arg: str):
-    """A model by registry name, or the DDEModel defined in a Python file (``MODEL`` or ``model()``)."""
-    from ..models import get_model
-    if arg.endswith(".py"):
-        from ..models.user import load_user_model
-        return load_user_model(Path(arg))
-    return get_model(arg)
-
-
-def check_out(path: str | None, flag: str = "--out") -> None:
-    """ValueError naming ``flag`` unless ``path`` (when given) can be written."""
-    if path is not None:
-        check_output_file(path, flag)
+__all__ = ["main", "orbits_at"]
 
 
 def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
@@ -77,9 +61,7 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m codegen orbits",
                                  description="branches of periodic orbits from every Hopf point in a range")
-    ap.add_argument("--model", default="friction_lugre",
-                    help="model name or FILE.py (default friction_lugre)")
-    ap.add_argument("--set", action="append", metavar="NAME=VALUE", help="parameter override")
+    add_model_options(ap)
     ap.add_argument("--vary", required=True, help="continuation parameter")
     ap.add_argument("--range", nargs=2, type=float, required=True, metavar=("LO", "HI"))
     ap.add_argument("--at", nargs="+", type=float, default=None, metavar="V",
@@ -92,9 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--out", default=None, help="figure of the branches (PNG/PDF)")
     args = ap.parse_args(argv)
-    model = load_model(args.model)
-    params = parse_assignments(args.set, "--set")
-    check_out(args.out)
+    model, params = model_from_args(args)
+    if args.out is not None:
+        check_output_file(args.out, "--out")
     vals = model.resolve(params)
     if args.vary not in model.param_names:
         raise ValueError(f"--vary: model {model.name} has no parameter {args.vary!r}")

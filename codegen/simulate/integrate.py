@@ -19,7 +19,7 @@ from ..models import as_model
 from .equilibrium import state_scales
 from .history import convert_history
 from .result import STATUS, DDEResult, DenseSolution
-from .validate import finite_array, positive
+from .validate import check_span, finite_array, positive
 
 __all__ = ["DDEResult", "DenseSolution", "DEFAULT_MAX_OUTPUT_BYTES", "STATUS", "integrate", "METHODS"]
 
@@ -151,12 +151,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     m = as_model(model)
     vals = m.resolve(params)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-    ts = finite_array(t_span, "t_span")
-    if ts.shape != (2,):
-        raise ValueError(f"t_span must be (t0, t1), got shape {ts.shape}")
-    t0, t1 = float(ts[0]), float(ts[1])
-    if not t1 > t0:
-        raise ValueError(f"t_span must have t1 > t0, got t0={t0}, t1={t1}")
+    t0, t1 = check_span(t_span)
     rtol = positive(rtol, "rtol")
     n = m.n
     if atol is not None:

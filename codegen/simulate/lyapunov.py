@@ -25,7 +25,7 @@ from ..model import DDEModel
 from ..models import as_model
 from .history import convert_history
 from .result import STATUS
-from .validate import check_int, finite_array, positive
+from .validate import check_int, check_span, finite_array, positive
 
 __all__ = ["LyapunovResult", "lyapunov_exponents", "MAX_EXPONENTS_PER_STATE"]
 
@@ -201,12 +201,7 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
                          "(the tangent norm lives on the history segment)")
     vals = m.resolve(params)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-    ts = finite_array(t_span, "t_span")
-    if ts.shape != (2,):
-        raise ValueError(f"t_span must be (t0, t1), got shape {ts.shape}")
-    t0, t1 = float(ts[0]), float(ts[1])
-    if not t1 > t0:
-        raise ValueError(f"t_span must have t1 > t0, got t0={t0}, t1={t1}")
+    t0, t1 = check_span(t_span)
     nmax = MAX_EXPONENTS_PER_STATE * m.n
     nvec = check_int(n, "n", 1)
     if nvec > nmax:

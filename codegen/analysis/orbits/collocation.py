@@ -205,6 +205,17 @@ def assemble(ext, model, p: np.ndarray, mesh: np.ndarray, d: int, y: np.ndarray,
                     np.frombuffer(rows, dtype=np.int32), cols // n, cols % n, np.frombuffer(vals, float))
 
 
+def sparse_newton_step(A, rhs: np.ndarray, system: str, step: str) -> np.ndarray:
+    """``A^-1 rhs`` by SuperLU; OrbitSolveError naming ``system`` (singular) or ``step`` (not finite)."""
+    try:
+        dz = spla.splu(A).solve(rhs)
+    except RuntimeError as e:
+        raise OrbitSolveError(f"singular {system} ({e})") from None
+    if not np.all(np.isfinite(dz)):
+        raise OrbitSolveError(f"{step} is not finite")
+    return dz
+
+
 def profile_weights(mesh: np.ndarray, d: int, n: int) -> np.ndarray:
     """Quadrature-like weights of the profile unknowns (sum 1 per component): the norm of a branch."""
     h = np.diff(mesh)
@@ -264,12 +275,7 @@ def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1
             A = sps.vstack([sps.hstack([J, colsP]),
                             sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])]).tocsc()
             rhs = -np.concatenate([a.res, [ph]])
-        try:
-            dz = spla.splu(A).solve(rhs)
-        except RuntimeError as e:
-            raise OrbitSolveError(f"singular collocation system ({e})") from None
-        if not np.all(np.isfinite(dz)):
-            raise OrbitSolveError("Newton step is not finite")
+        dz = sparse_newton_step(A, rhs, "collocation system", "Newton step")
         y += dz[:N]
         P += dz[N]
         if free:

@@ -34,6 +34,7 @@ from .collocation import (
     interpolate_orbit,
     phase_row,
     profile_weights,
+    sparse_newton_step,
 )
 
 __all__ = ["FoldCurve", "fold_curve"]
@@ -137,12 +138,7 @@ class _FoldSystem:
             res, A = self.system(z, prow, qref, yref)
             A = sps.vstack([A, sps.csc_matrix(w[None, :])]).tocsc()
             rhs = -np.concatenate([res, [float(w @ (z - zp))]])
-            try:
-                dz = spla.splu(A).solve(rhs)
-            except RuntimeError as e:
-                raise OrbitSolveError(f"singular fold system ({e})") from None
-            if not np.all(np.isfinite(dz)):
-                raise OrbitSolveError("fold Newton step is not finite")
+            dz = sparse_newton_step(A, rhs, "fold system", "fold Newton step")
             z += dz
             N = self.N
             step = (math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1])
