@@ -39,8 +39,9 @@ def _pytest(tmp_path: Path, flag: bool) -> subprocess.CompletedProcess:
     env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")])
     if flag:
         env[NO_SKIP] = "1"
+    # -rN: no short summary, whose line length depends on the CI variable and the terminal
     cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:hypothesispytest",
-           "--continue-on-collection-errors"]
+           "--continue-on-collection-errors", "-rN"]
     return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True)
 
 
