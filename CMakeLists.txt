@@ -22,7 +22,7 @@ find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 add_library(dde_core STATIC
   csrc/dde_solver.c csrc/dde_history.c csrc/dde_linalg.c csrc/dde_dopri5.c csrc/dde_rodas.c
   csrc/dde_char.c csrc/dde_hopf.c csrc/dde_chart.c csrc/dde_dense.c csrc/dde_orbit.c
-  csrc/dde_tangent.c)
+  csrc/dde_tangent.c csrc/dde_settle.c)
 target_include_directories(dde_core PUBLIC csrc)
 if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(dde_core PRIVATE -Wall -Wextra)
@@ -41,7 +41,7 @@ endif()
 Python_add_library(${DDE_MODULE_NAME} MODULE WITH_SOABI
   csrc/dde_pymodule.c csrc/dde_py_common.c csrc/dde_py_integrate.c csrc/dde_py_stability.c
   csrc/dde_py_charts.c csrc/dde_py_mms.c csrc/dde_py_orbit.c
-  csrc/dde_py_lyapunov.c
+  csrc/dde_py_lyapunov.c csrc/dde_py_settle.c
   "${DDE_GENERATED_DIR}/registry.c" ${DDE_KERNEL_SOURCES})
 target_compile_definitions(${DDE_MODULE_NAME} PRIVATE DDE_MODULE_NAME=${DDE_MODULE_NAME})
 target_link_libraries(${DDE_MODULE_NAME} PRIVATE dde_core)

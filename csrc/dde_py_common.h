@@ -95,6 +95,8 @@ PyObject *dde_py_mms(PyObject *self, PyObject *args);
 PyObject *dde_py_dkernel(PyObject *self, PyObject *args);
 /* dde_py_orbit.c */
 PyObject *dde_py_orbit_assemble(PyObject *self, PyObject *args);
+/* dde_py_settle.c */
+PyObject *dde_py_settle(PyObject *self, PyObject *args);
 /* dde_py_lyapunov.c */
 PyObject *dde_py_lyapunov(PyObject *self, PyObject *args);
 

@@ -23,6 +23,9 @@ static PyMethodDef module_methods[] = {
     {"kernel", dde_py_kernel, METH_VARARGS,
      "kernel(name, role, t, u, ud, p) -> bytes: evaluate rhs, jac_u or jac_ud."},
     {"solve", dde_py_solve, METH_VARARGS, "Integrate a DDE (see codegen.simulate.integrate)."},
+    {"settle", dde_py_settle, METH_VARARGS,
+     "settle(name, p, hist, rtol, atol, method, max_steps, max_output_bytes, t_settle, window, t_max, "
+     "tol, amp_tol, dt_eval, dt_hist, measure) -> dict: one point of a continuation by simulation."},
     {"methods", dde_py_methods, METH_NOARGS, "Integration methods: {name: order}."},
     {"dense_eval", dde_py_dense_eval, METH_VARARGS,
      "dense_eval(n, ncoef, piece_t, piece_h, piece_c, t) -> (values, derivatives) as bytes."},

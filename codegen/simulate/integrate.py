@@ -54,6 +54,30 @@ def _auto_method(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int)
     return "rodas4" if fast > 50.0 * slow else "dopri5"
 
 
+def solver_setup(m: DDEModel, vals: Mapping[str, float], p: np.ndarray, history, t0: float,
+                 rtol: float, atol_arr: np.ndarray | None, method: str):
+    """The history in the extension's form, the extension, the absolute tolerances and the method.
+
+    ``atol_arr`` None: the per-state default ``1e-3 rtol`` times the state scales;
+    ``method`` ``"auto"``: chosen from the Jacobian at the initial state.
+    """
+    n = m.n
+    max_delay = max((vals[d] for d in m.delays), default=0.0)
+    hist = convert_history(history, n, t0, max_delay)
+    ext = extension_for_model(m)
+    if method == "auto" or atol_arr is None:
+        u0 = hist[1] if hist[0] == "constant" else (
+            hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
+        u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
+                                  if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
+    if atol_arr is None:
+        atol_arr = np.ascontiguousarray(1e-3 * rtol * state_scales(m, vals, u0), dtype=float)
+        atol_arr = np.maximum(atol_arr, 1e-300)
+    if method == "auto":
+        method = _auto_method(ext, m.name, p, u0, len(m.delays), n)
+    return hist, ext, atol_arr, method
+
+
 def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               t_span: Sequence[float] = (0.0, 100.0),
               history: np.ndarray | Sequence[float] | tuple | Callable | None = None, *,
@@ -190,19 +214,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         need = 8.0 * (1 + n) * len(te)
         if need > cap:
             raise ValueError(f"t_eval needs {need:.3g} bytes of output, above max_output_bytes={cap:.3g}")
-    max_delay = max((vals[d] for d in m.delays), default=0.0)
-    hist = convert_history(history, n, t0, max_delay)
-    ext = extension_for_model(m)
-    if method == "auto" or atol is None:
-        u0 = hist[1] if hist[0] == "constant" else (
-            hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
-        u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
-                                  if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
-    if atol is None:
-        atol_arr = np.ascontiguousarray(1e-3 * rtol * state_scales(m, vals, u0), dtype=float)
-        atol_arr = np.maximum(atol_arr, 1e-300)
-    if method == "auto":
-        method = _auto_method(ext, m.name, p, u0, len(m.delays), n)
+    hist, ext, atol_arr, method = solver_setup(m, vals, p, history, t0, rtol,
+                                               None if atol is None else atol_arr, method)
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
                   int(bool(dense_output)), disc, te, not shortcuts, 0.0 if math.isinf(cap) else cap)
     tout = np.frombuffer(r["t"], dtype=float).copy()

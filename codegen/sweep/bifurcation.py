@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
@@ -12,8 +13,7 @@ import numpy as np
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
-from ..simulate.integrate import integrate
-from ..simulate.measures import dense_eval, window_measures, window_times
+from ..simulate.settle import settle
 from ..simulate.validate import positive
 from .describe import canonical, import_xarray, package_version
 from .progress import Progress
@@ -24,63 +24,10 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["bifurcation_sweep"]
 
 
-def _tail_history(sol, t_end: float, tau: float, dt: float):
-    """Samples ``(ts, ys, dys)`` of the last ``tau`` time units, shifted to end at t = 0."""
-    ts = window_times(-tau, 0.0, dt)
-    y, dy = dense_eval(sol, ts + t_end)
-    return ts, y, dy
-
-
-def _continue_point(m: DDEModel, vals: dict, history, *, t_settle: float, t_max: float,
-                    window: float, tol: float, amp_tol: float, rtol: float, atol: float,
-                    method: str, dt_eval: float, dt_hist: float) -> tuple[dict, Any]:
-    """One point of a continuation: settle, then windows until the amplitude converges."""
-    tau = max((vals[d] for d in m.delays), default=0.0)
-    t_used = 0.0
-    hist = history
-
-    def run(length: float):
-        nonlocal hist, t_used
-        r = integrate(m, vals, (0.0, length), hist, method=method, rtol=rtol, atol=atol,
-                      dense_output=True)
-        t_used += length
-        if r.status != 0 or r.sol is None or not len(r.sol.t):
-            return r, None
-        hist = _tail_history(r.sol, length, tau, dt_hist) if tau > 0 else r.y_final.copy()
-        return r, r.sol
-
-    def fail(r):
-        res = window_measures(np.zeros(0), np.zeros(0), None, None)
-        res.update(capped=False, t_used=t_used, status=int(r.status))
-        return res, None
-
-    if t_settle > 0:
-        r, _ = run(t_settle)
-        if r.status != 0:
-            return fail(r)
-    prev = None
-    v_b = vals.get("v_b")
-    while True:
-        r, sol = run(window)
-        if r.status != 0:
-            return fail(r)
-        ts = window_times(0.0, window, dt_eval)
-        y, dy = dense_eval(sol, ts)
-        meas = window_measures(ts, y[0], dy[0], v_b)
-        a = meas["ptp_x"]
-        converged = prev is not None and (max(a, prev) <= amp_tol or abs(a - prev) <= tol * max(a, prev))
-        capped = not converged and t_used + window > t_max * (1 + 1e-12)
-        if converged or capped:
-            meas.update(capped=bool(capped), t_used=t_used, status=0)
-            return meas, hist
-        prev = a
-
-
 def _segment_count(segments, n: int, parallel: bool) -> int:
     if segments is None:
-        # one segment per direction: the sequential sweep's numbers to the digit.  More segments
-        # scale only when the integration, not the per-point Python work, dominates
-        # (benchmarks/bench_sweep.py: 0.65x with 8 segments on an idle 2-core box)
+        # one segment per direction: the sequential sweep's numbers to the digit (each point is
+        # one compiled call without the GIL, so the two chains already run side by side)
         return 1
     if not isinstance(segments, int) or isinstance(segments, bool) or not 1 <= segments <= n:
         raise ValueError(f"segments must be an integer in [1, {n}] (the number of values), got {segments!r}")
@@ -97,15 +44,22 @@ def _agree(a: dict, b: dict, tol: float, amp_tol: float) -> bool:
 
 def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: list[str], nseg: int,
                   workers: int, opts: dict, tick=None) -> list[list[dict]]:
-    """Coarse chains through the segment starts, the segments, the junction check (see bifurcation_sweep).
+    """Coarse chains through the segment starts, the segments, the junction checks (see bifurcation_sweep).
 
     ``tick()``, if given, is called once per point of the first pass (``len(dirs) * n`` calls in
     all); the junction checks that recompute points after it are not counted."""
     tick = tick if tick is not None else (lambda: None)
     n = len(all_vals)
-    starts = [round(k * n / nseg) for k in range(nseg)] + [n]
+    cuts = [round(k * n / nseg) for k in range(nseg)]
     rows = {d: [None] * n for d in dirs}
-    final = {d: [None] * nseg for d in dirs}   # history at the end of each segment
+    # per direction, the segments kept so far as [first, end) positions along the direction, the
+    # history at each segment's end, and which segments are done
+    segs: dict[str, list[tuple[int, int]]] = {d: [] for d in dirs}
+    final: dict[str, list] = {d: [] for d in dirs}
+    seg_done: dict[str, list[bool]] = {d: [] for d in dirs}
+    next_junction = dict.fromkeys(dirs, 1)
+    running = dict.fromkeys(dirs, False)
+    lock = threading.Lock()
 
     def order(d: str) -> list[int]:
         return list(range(n)) if d == "up" else list(range(n - 1, -1, -1))
@@ -113,42 +67,80 @@ def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: lis
     def point(d: str, j: int, hist):
         if hist is None:
             hist = equilibrium(m, all_vals[j]) + pert
-        return _continue_point(m, all_vals[j], hist, **opts)
+        return settle(m, all_vals[j], hist, **opts)
+
+    def junction(d: str, k: int) -> None:
+        """Continue segment k - 1's end into segment k until it agrees with what is there."""
+        idx = order(d)
+        hist = final[d][k - 1]
+        first, end = segs[d][k]
+        for pos in range(first, end):
+            res, hist = point(d, idx[pos], hist)
+            same = _agree(res, rows[d][idx[pos]], opts["tol"], opts["amp_tol"])
+            rows[d][idx[pos]] = res
+            if same:
+                break
+        else:
+            final[d][k] = hist
+
+    # Junction k needs segments k - 1 and k and junction k - 1 done: it runs on the worker that
+    # completes the last of them, so junctions overlap the remaining segments; its inputs are
+    # fixed by then, so the results do not depend on the order in which the workers finish.
+    def junctions(d: str) -> None:
+        while True:
+            with lock:
+                k = next_junction[d]
+                if running[d] or k >= len(segs[d]) or not (seg_done[d][k - 1] and seg_done[d][k]):
+                    return
+                running[d] = True
+            try:
+                junction(d, k)
+            finally:
+                with lock:
+                    running[d] = False
+                    next_junction[d] = k + 1
 
     def segment(d: str, k: int, hist) -> None:
         idx = order(d)
-        for pos in range(starts[k] + 1, starts[k + 1]):
+        first, end = segs[d][k]
+        for pos in range(first + 1, end):
             rows[d][idx[pos]], hist = point(d, idx[pos], hist)
             tick()
-        final[d][k] = hist
+        with lock:
+            final[d][k] = hist
+            seg_done[d][k] = True
+        junctions(d)
 
     def coarse(d: str, submit) -> None:
+        """The segment starts in a chain; a start whose point is capped or failed is dropped (a
+        slow transient there depends on the past, so a junction could not agree): the segment
+        before runs through it."""
         idx = order(d)
         hist = None
-        for k in range(nseg):
-            rows[d][idx[starts[k]]], hist = point(d, idx[starts[k]], hist)
+        first, first_res, first_hist = 0, None, None
+        for k in range(nseg + 1):
+            if k < nseg:
+                res, hist = point(d, idx[cuts[k]], hist)
+                if k == 0:
+                    first_res, first_hist = res, hist
+                    continue
+                if res["capped"] or res["status"] != 0:
+                    continue
+            end = cuts[k] if k < nseg else n
+            with lock:
+                kk = len(segs[d])
+                segs[d].append((first, end))
+                final[d].append(None)
+                seg_done[d].append(False)
+            rows[d][idx[first]] = first_res
             tick()
-            submit(segment, d, k, hist)
-
-    def junctions(d: str) -> None:
-        """Continue each segment's end into the next segment until it agrees with what is there."""
-        idx = order(d)
-        for k in range(1, nseg):
-            hist = final[d][k - 1]
-            for pos in range(starts[k], starts[k + 1]):
-                res, hist = point(d, idx[pos], hist)
-                same = _agree(res, rows[d][idx[pos]], opts["tol"], opts["amp_tol"])
-                rows[d][idx[pos]] = res
-                if same:
-                    break
-            else:
-                final[d][k] = hist
+            submit(segment, d, kk, first_hist)
+            if k < nseg:
+                first, first_res, first_hist = cuts[k], res, hist
 
     if workers == 1:
         for d in dirs:
             coarse(d, lambda fn, *a: fn(*a))
-        for d in dirs:
-            junctions(d)
     else:
         with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="bifurcation") as pool:
             futures = []
@@ -161,8 +153,7 @@ def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: lis
                 f.result()
             for f in list(futures):   # every segment is submitted once the coarse chains are done
                 f.result()
-            for f in [pool.submit(junctions, d) for d in dirs]:
-                f.result()
+    assert all(next_junction[d] >= len(segs[d]) for d in dirs)
     return [rows[d] for d in dirs]
 
 
@@ -194,12 +185,16 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     Parallel work: each direction is split into ``segments`` runs of
     consecutive values.  A coarse pass continues each direction through the
     first value of every segment (each from the previous segment's first
-    value, by the same rules); segment ``k`` then continues from the coarse
+    value, by the same rules; a first value whose point is capped or failed,
+    a slow transient that depends on the past, is dropped and the segment
+    before runs through it); segment ``k`` then continues from the coarse
     state at its first value through the rest of its values, exactly as the
     sequential sweep does.  The coarse chains and the segments run on
     ``workers`` threads (a segment starts as soon as its coarse state is
-    known; the extension releases the GIL).  With one segment per direction
-    this is the sequential sweep.  With more, each junction is then checked:
+    known; each point is one compiled call, :func:`codegen.simulate.settle.settle`,
+    without the GIL).  With one segment per direction this is the sequential
+    sweep.  With more, each junction is checked as soon as the segments on
+    both sides are done:
     the end state of segment ``k - 1`` is continued into segment ``k``, point
     after point, replacing its results, until a point agrees with the one
     already there (both converged, amplitudes within ``2 tol``); only then
