@@ -277,21 +277,35 @@ def test_default_tolerances_converge_for_stiff_lugre(sigma0):
 
     The stated accuracy: with the defaults the global error is within 10 rtol (a
     tolerance-proportional method gives an error of order rtol; the factor 10 allows
-    the error growth over a few stick-slip cycles), else check_accuracy says so.  At
+    the error growth over a few stick-slip cycles), else the result says so.  At
     sigma0 = 1e5 the defaults meet it; at 1e8 the stick phases need rtol = 1e-7
-    (measured: 7.5e-5 relative at rtol = 1e-6, 7e-8 at 1e-7), and the check flags the
-    default run instead of reporting success.
+    (measured: 7.5e-5 relative at rtol = 1e-6, 4e-8 at 1e-7: a step over the end of a
+    stick phase passes the error estimate), and the default check_accuracy="auto",
+    on for a run this stiff, flags the default run instead of reporting success.
     """
     m, pars, ue, u0 = _stiff_stick_slip(sigma0)
     sc = np.where(np.abs(ue) > 0, np.abs(ue), 1.0)
     ref = codegen.integrate(m, pars, (0, 20), u0, rtol=1e-11, atol=1e-14 * sc, t_eval=[20.0],
                             max_steps=10**8).y[0, -1]
-    r = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], check_accuracy=True)
+    r = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0])   # every default
     err = abs(r.y[0, -1] - ref) / abs(ref)
     if sigma0 == 1e5:
         assert r.status == 0 and err < 10 * 1e-6
     else:
         assert err > 10 * 1e-6                      # the default cannot meet it here ...
         assert r.status == 1 and r.status_name == "accuracy_not_met" and "lower rtol" in r.message
-        tight = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], rtol=1e-7, check_accuracy=True)
+        tight = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], rtol=1e-7)
         assert tight.status == 0 and abs(tight.y[0, -1] - ref) / abs(ref) < 10 * 1e-7
+        unchecked = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], check_accuracy=False)
+        assert unchecked.status == 0 and unchecked.y[0, -1] == r.y[0, -1]   # the same run, unflagged
+
+
+def test_auto_accuracy_check_only_for_very_stiff_runs():
+    """P0 (sigma0 = 1e3) and sigma0 = 1e5 are not checked by default (the cost stays one run)."""
+    for sigma0 in (1e3, 1e5):
+        m, pars, _, u0 = _stiff_stick_slip(sigma0)
+        auto = codegen.integrate(m, pars, (0, 5), u0, t_eval=[5.0])
+        off = codegen.integrate(m, pars, (0, 5), u0, t_eval=[5.0], check_accuracy=False)
+        assert auto.status == 0 and auto.nfev == off.nfev
+    with pytest.raises(ValueError, match="check_accuracy"):
+        codegen.integrate(m, pars, (0, 5), u0, check_accuracy="yes")

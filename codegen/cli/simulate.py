@@ -28,8 +28,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rtol", type=float, default=1e-6)
     ap.add_argument("--atol", type=float, default=None,
                     help="absolute tolerance (default: 1e-3 rtol times each state's scale)")
-    ap.add_argument("--check-accuracy", action="store_true",
-                    help="integrate again at rtol/10 and report (status 1) when the accuracy is not met")
+    ap.add_argument("--check-accuracy", action=argparse.BooleanOptionalAction, default=None,
+                    help="integrate again at rtol/10 and report (status 1) when the accuracy is not met "
+                         "(default: only for very stiff runs)")
     ap.add_argument("--method", default="auto", choices=METHODS)
     ap.add_argument("--window", type=float, default=100.0, help="time window for late_peak_to_peak")
     ap.add_argument("--json", action="store_true", help="print a JSON summary")
@@ -52,8 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     ue = equilibrium(model, vals)
     u0 = ue + offsets
     t0 = time.perf_counter()
+    check = "auto" if args.check_accuracy is None else args.check_accuracy
     r = integrate(model, vals, (0.0, args.t_end), u0, method=args.method, rtol=args.rtol,
-                  atol=args.atol, dense_output=True, check_accuracy=args.check_accuracy)
+                  atol=args.atol, dense_output=True, check_accuracy=check)
     wall = time.perf_counter() - t0
     ptp = late_peak_to_peak(r.sol, r.t_final, args.window, model.states) if r.sol is not None \
         and len(r.sol.t) else {}

@@ -21,7 +21,8 @@ from .history import convert_history
 from .result import STATUS, DDEResult, DenseSolution
 from .validate import check_span, finite_array, positive
 
-__all__ = ["DDEResult", "DenseSolution", "DEFAULT_MAX_OUTPUT_BYTES", "STATUS", "integrate", "METHODS"]
+__all__ = ["CHECK_STIFFNESS", "DDEResult", "DenseSolution", "DEFAULT_MAX_OUTPUT_BYTES", "STATUS", "integrate",
+           "METHODS"]
 
 #: Default cap on the stored output of :func:`integrate` (bytes).
 DEFAULT_MAX_OUTPUT_BYTES = float(2**30)
@@ -42,21 +43,30 @@ def physical_memory() -> float | None:
 METHODS = ("auto", "dopri5", "rodas4")
 
 
-def _auto_method(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int) -> str:
-    """rodas4 when the Jacobian at the start is stiff (fast decaying modes), else dopri5."""
+#: Stiffness ratio of the initial Jacobian above which ``check_accuracy="auto"`` checks.
+CHECK_STIFFNESS = 1e6
+
+
+def stiffness_ratio(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int) -> float:
+    """Fastest decay rate of the Jacobian at the start over the slower modes' rates (inf if not finite)."""
     J = np.frombuffer(ext.kernel(name, "jac_u", 0.0, u0, np.ascontiguousarray(np.tile(u0, nd)), p),
                       dtype=float).reshape(n, n)
     if not np.all(np.isfinite(J)):
-        return "rodas4"
+        return math.inf
     ev = np.linalg.eigvals(J)
     fast = -ev.real.min() if len(ev) else 0.0
     slow = max(1.0, float(np.abs(ev[np.abs(ev.real) < 0.5 * fast]).max(initial=0.0)))
-    return "rodas4" if fast > 50.0 * slow else "dopri5"
+    return float(fast / slow)
 
+
+def _auto_method(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int) -> str:
+    """rodas4 when the Jacobian at the start is stiff (fast decaying modes), else dopri5."""
+    return "rodas4" if stiffness_ratio(ext, name, p, u0, nd, n) > 50.0 else "dopri5"
 
 def solver_setup(m: DDEModel, vals: Mapping[str, float], p: np.ndarray, history, t0: float,
                  rtol: float, atol_arr: np.ndarray | None, method: str):
-    """The history in the extension's form, the extension, the absolute tolerances and the method.
+    """The history in the extension's form, the extension, the absolute tolerances, the method
+    and the initial state.
 
     ``atol_arr`` None: the per-state default ``1e-3 rtol`` times the state scales;
     ``method`` ``"auto"``: chosen from the Jacobian at the initial state.
@@ -65,18 +75,16 @@ def solver_setup(m: DDEModel, vals: Mapping[str, float], p: np.ndarray, history,
     max_delay = max((vals[d] for d in m.delays), default=0.0)
     hist = convert_history(history, n, t0, max_delay)
     ext = extension_for_model(m)
-    if method == "auto" or atol_arr is None:
-        u0 = hist[1] if hist[0] == "constant" else (
-            hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
-        u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
-                                  if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
+    u0 = hist[1] if hist[0] == "constant" else (
+        hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
+    u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
+                              if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
     if atol_arr is None:
         atol_arr = np.ascontiguousarray(1e-3 * rtol * state_scales(m, vals, u0), dtype=float)
         atol_arr = np.maximum(atol_arr, 1e-300)
     if method == "auto":
         method = _auto_method(ext, m.name, p, u0, len(m.delays), n)
-    return hist, ext, atol_arr, method
-
+    return hist, ext, atol_arr, method, u0
 
 def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               t_span: Sequence[float] = (0.0, 100.0),
@@ -86,7 +94,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               first_step: float | None = None, max_steps: int = 10_000_000,
               dense_output: bool = False, disc_order: int | None = None,
               max_output_bytes: float = DEFAULT_MAX_OUTPUT_BYTES,
-              check_accuracy: bool = False, shortcuts: bool = True) -> DDEResult:
+              check_accuracy: bool | str = "auto", shortcuts: bool = True) -> DDEResult:
     """Integrate a compiled DDE model.
 
     Parameters
@@ -119,7 +127,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         Measured (``tests/test_integrate.py::test_default_tolerances_converge_for_stiff_lugre``):
         with the defaults, ``x(20)`` of stick-slip LuGre is within ``10 rtol`` of the
         converged value at sigma0 = 1e5; at sigma0 = 1e8 stick phases need
-        ``rtol <= 1e-7``, and ``check_accuracy=True`` says so.
+        ``rtol <= 1e-7``, and the default ``check_accuracy="auto"`` says so.
     t_eval : array, optional
         Output times in ``[t0, t1]``, increasing; default: every accepted step.
     max_step : float
@@ -142,11 +150,19 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     disc_order : int, optional
         Track the initial discontinuity at ``t0 + sum m_k T_k`` for
         ``sum m_k <= disc_order`` (default: the method's order).
-    check_accuracy : bool
+    check_accuracy : bool or "auto"
         Integrate again with tolerances ten times tighter and compare at the output
         times; when the difference exceeds ``10 (atol + rtol |y|)`` (the requested
         accuracy is not met), the result has ``status=1`` (``accuracy_not_met``) and the
-        message gives the estimated error.  Doubles (or more) the cost.
+        message gives the estimated error.  Doubles (or more) the cost.  ``"auto"``
+        (default): only for very stiff runs, where the Jacobian at the start has a mode
+        ``CHECK_STIFFNESS`` (1e6) times faster than the others (LuGre with sigma0
+        above about 1e6): there the step control of a linearly implicit method can
+        step over the end of a slow phase (a stick phase and its break-away) with an
+        error estimate that does not see it.  The automatic check compares at ``t_eval``,
+        or at ``t_span[1]`` when the output is every step (the times of fast fronts
+        shift by rounding-level amounts between runs); ``True`` compares at every
+        output time.
     shortcuts : bool
         ``True`` (default): a retry after a rejected ``rodas4`` attempt reuses
         the Jacobian (and ``f_t``) of the same ``(t, y)``, and the delayed
@@ -194,6 +210,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         raise ValueError(f"max_output_bytes={cap:.3g} exceeds the machine's memory ({mem:.3g} bytes)")
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if not (isinstance(check_accuracy, bool | np.bool_) or check_accuracy == "auto"):
+        raise ValueError(f"check_accuracy must be True, False or 'auto', got {check_accuracy!r}")
     if not isinstance(shortcuts, bool | np.bool_):
         raise ValueError(f"shortcuts must be True or False, got {shortcuts!r}")
     if disc_order is None:
@@ -214,8 +232,11 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         need = 8.0 * (1 + n) * len(te)
         if need > cap:
             raise ValueError(f"t_eval needs {need:.3g} bytes of output, above max_output_bytes={cap:.3g}")
-    hist, ext, atol_arr, method = solver_setup(m, vals, p, history, t0, rtol,
-                                               None if atol is None else atol_arr, method)
+    hist, ext, atol_arr, method, u0 = solver_setup(m, vals, p, history, t0, rtol,
+                                                   None if atol is None else atol_arr, method)
+    every_output = check_accuracy is not True and te is None
+    if check_accuracy == "auto":
+        check_accuracy = stiffness_ratio(ext, m.name, p, u0, len(m.delays), n) > CHECK_STIFFNESS
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
                   int(bool(dense_output)), disc, te, not shortcuts, 0.0 if math.isinf(cap) else cap)
     tout = np.frombuffer(r["t"], dtype=float).copy()
@@ -229,18 +250,21 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     yf = np.frombuffer(r["y_final"], dtype=float).copy()
     status, message = r["status"], r["message"]
     if check_accuracy and status == 0:
+        # "auto" compares at t_eval, or at the end of an every-step output: the times of
+        # fast fronts (a bristle state flipping sign) move by rounding-level amounts
+        # between the two runs, so comparing every step would flag them at any rtol
+        at, yat = (tout[-1:], yout[:, -1:]) if every_output else (tout, yout)
         fine = ext.solve(m.name, p, t0, t1, hist, rtol / 10, atol_arr / 10, fs, max_step, int(max_steps),
-                         method, 0, disc, np.ascontiguousarray(tout), not shortcuts,
+                         method, 0, disc, np.ascontiguousarray(at), not shortcuts,
                          0.0 if math.isinf(cap) else cap)
         if fine["status"] != 0:
             status, message = 1, f"{message}; accuracy check at rtol/10 failed: {fine['message']}"
         else:
-            yref = np.frombuffer(fine["y"], dtype=float).reshape(len(tout), n).T
-            ratio = float(np.max(np.abs(yout - yref) / (atol_arr[:, None] + rtol * np.abs(yref)),
-                                 initial=0.0))
+            yref = np.frombuffer(fine["y"], dtype=float).reshape(len(at), n).T
+            dev = np.abs(yat - yref) / (atol_arr[:, None] + rtol * np.abs(yref))
+            ratio = float(np.max(dev, initial=0.0))
             if not ratio <= 10.0:
-                k = int(np.argmax(np.max(np.abs(yout - yref) / (atol_arr[:, None] + rtol * np.abs(yref)),
-                                         axis=1)))
+                k = int(np.argmax(np.max(dev, axis=1)))
                 status = 1
                 message = (f"{message}; accuracy not met: the solution differs from one at rtol/10 by "
                            f"{ratio:.3g} times the tolerance (state {m.states[k]}); lower rtol")

@@ -34,7 +34,7 @@ def _setup(m: DDEModel, vals: Mapping[str, float], history, rtol: float, atol, m
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     atol_arr = None if atol is None else np.ascontiguousarray(
         np.broadcast_to(np.asarray(atol, dtype=float), (m.n,)), dtype=float)
-    hist, ext, atol_arr, method = solver_setup(m, vals, p, history, 0.0, rtol, atol_arr, method)
+    hist, ext, atol_arr, method, _ = solver_setup(m, vals, p, history, 0.0, rtol, atol_arr, method)
     return p, hist, ext, atol_arr, method
 
 
@@ -104,7 +104,7 @@ def settle_python(m: DDEModel, vals: Mapping[str, float], history, *, t_settle: 
     def run(length: float):
         nonlocal hist, t_used
         r = integrate(m, vals, (0.0, length), hist, method=method, rtol=rtol, atol=atol,
-                      dense_output=True)
+                      dense_output=True, check_accuracy=False)
         t_used += length
         if r.status != 0 or r.sol is None or not len(r.sol.t):
             return r, None
