@@ -92,7 +92,7 @@ int dde_settle(const dde_model *model, const double *p, const dde_history_spec *
                const dde_options *opt, const dde_settle_options *so, dde_settle_result *res)
 {
     memset(res, 0, sizeof *res);
-    if (model == NULL || p == NULL || hist == NULL || opt == NULL || so == NULL)
+    if (model == NULL || (p == NULL && model->np > 0) || hist == NULL || opt == NULL || so == NULL)
         return fail(res, DDE_ERR_BAD_INPUT, "null argument");
     const int n = model->n;
     res->n = n;

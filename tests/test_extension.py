@@ -87,7 +87,7 @@ def test_c_core_test_program(tmp_path):
     srcs = [str(REPO / "csrc" / f) for f in
             ("dde_solver.c", "dde_history.c", "dde_linalg.c", "dde_dopri5.c", "dde_rodas.c",
              "dde_char.c", "dde_hopf.c", "dde_chart.c", "dde_dense.c",
-             "dde_tangent.c")]
+             "dde_tangent.c", "dde_settle.c")]
     # the test models leave the optional trailing kernels of dde_model unset (zero)
     flags = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-missing-field-initializers"]
     subprocess.run(["gcc", *flags, f"-I{REPO / 'csrc'}", *srcs,

@@ -3,7 +3,8 @@
  *
  *   gcc -O2 -std=c99 -Wall -Wextra -Icsrc csrc/dde_solver.c csrc/dde_history.c \
  *       csrc/dde_linalg.c csrc/dde_dopri5.c csrc/dde_rodas.c csrc/dde_char.c \
- *       csrc/dde_hopf.c csrc/dde_chart.c tests/c/test_dde_core.c -lm \
+ *       csrc/dde_hopf.c csrc/dde_chart.c csrc/dde_dense.c csrc/dde_tangent.c \
+ *       csrc/dde_settle.c tests/c/test_dde_core.c -lm \
  *       -o /tmp/test_dde_core && /tmp/test_dde_core
  *
  * One line per check; exit status 0 when all pass.  Optional argument: a
@@ -21,6 +22,7 @@
 
 #include "dde_chart.h"
 #include "dde_method.h"
+#include "dde_settle.h"
 #include "dde_solver.h"
 #include "dde_tangent.h"
 
@@ -1237,6 +1239,99 @@ static void test_reuse(void)
     }
 }
 
+/* ================================================================ settle */
+
+static dde_settle_options settle_opts(double t_max, double amp_tol)
+{
+    dde_settle_options so;
+    memset(&so, 0, sizeof so);
+    so.t_settle = 10.0;
+    so.window = 5.0;
+    so.t_max = t_max;
+    so.tol = 1e-2;
+    so.amp_tol = amp_tol;
+    so.dt_eval = 0.01;
+    so.dt_hist = 0.01;
+    so.measure = 0;
+    return so;
+}
+
+static void test_settle(void)
+{
+    const double atol = 1e-10, one = 1.0, tau = 1.0;
+    dde_options o = opts(dde_method_lookup("rodas4"), 1e-8, &atol);
+    dde_history_spec h = hist_const(&one);
+    dde_settle_options so = settle_opts(400.0, 1e-6);
+    dde_settle_result r;
+
+    /* y' = -y(t - 1) decays: the windows go on until the amplitude is below amp_tol */
+    int st = dde_settle(&model_a, &tau, &h, &o, &so, &r);
+    double lo = INFINITY, hi = -INFINITY;
+    for (long k = 0; k < r.nwin; ++k) {
+        lo = fmin(lo, r.xw[k]);
+        hi = fmax(hi, r.xw[k]);
+    }
+    check(st == DDE_OK && !r.capped && r.nwin == 501 && hi - lo <= 1e-6, "settle/decay",
+          "status %d capped %d nwin %ld ptp %.3e t_used %g", st, r.capped, r.nwin, hi - lo, r.t_used);
+    check(r.nhist == 101 && r.th[0] == -1.0 && r.th[100] == 0.0
+          && fabs(r.uh[100] - r.xw[r.nwin - 1]) <= 1e-15 && fabs(r.duh[100] - r.dxw[r.nwin - 1]) <= 1e-15,
+          "settle/history", "nhist %ld th %g..%g u_end %.3e x_end %.3e", r.nhist, r.th[0],
+          r.th[r.nhist > 0 ? r.nhist - 1 : 0], r.uh[r.nhist > 0 ? r.nhist - 1 : 0], r.xw[r.nwin - 1]);
+    /* continuing from the history handed on stays converged at once (two windows) */
+    dde_history_spec h2;
+    memset(&h2, 0, sizeof h2);
+    h2.kind = DDE_HIST_SAMPLES;
+    h2.nsamples = (int)r.nhist;
+    h2.ts = r.th;
+    h2.us = r.uh;
+    h2.dus = r.duh;
+    dde_settle_options so2 = so;
+    so2.t_settle = 0.0;
+    dde_settle_result r2;
+    st = dde_settle(&model_a, &tau, &h2, &o, &so2, &r2);
+    check(st == DDE_OK && !r2.capped && r2.t_used == 2 * so.window, "settle/continue",
+          "status %d capped %d t_used %g", st, r2.capped, r2.t_used);
+    dde_settle_result_free(&r2);
+    dde_settle_result_free(&r);
+
+    /* no delays: the history handed on is the final state */
+    st = dde_settle(&model_o, NULL, &h, &o, &so, &r);
+    check(st == DDE_OK && r.nhist == 1 && fabs(r.uh[0] - exp(-r.t_used)) <= 1e-8,
+          "settle/ode", "status %d nhist %ld u %.6e exact %.6e", st, r.nhist, r.nhist ? r.uh[0] : NAN,
+          exp(-r.t_used));
+    dde_settle_result_free(&r);
+
+    /* no room for convergence: capped after the first two windows */
+    so = settle_opts(20.0, 1e-300);
+    st = dde_settle(&model_a, &tau, &h, &o, &so, &r);
+    check(st == DDE_OK && r.capped && r.t_used == 20.0, "settle/capped", "status %d capped %d t_used %g",
+          st, r.capped, r.t_used);
+    dde_settle_result_free(&r);
+
+    /* a failing kernel: its status, the time used, no window and no history */
+    so = settle_opts(400.0, 1e-6);
+    st = dde_settle(&model_afail, &tau, &h, &o, &so, &r);
+    check(st < 0 && st != DDE_ERR_BAD_INPUT && r.nwin == 0 && r.nhist == 0 && r.t_used == so.t_settle,
+          "settle/failure", "status %d nwin %ld nhist %ld", st, r.nwin, r.nhist);
+    dde_settle_result_free(&r);
+
+    /* bad options */
+    const double bad[][2] = {{0, 0.0}, {1, -1.0}, {2, 19.0}, {3, 0.0}, {4, NAN}};
+    for (int b = 0; b < 5; ++b) {
+        so = settle_opts(400.0, 1e-6);
+        double *field[] = {&so.window, &so.dt_eval, &so.t_max, &so.amp_tol, &so.tol};
+        *field[(int)bad[b][0]] = bad[b][1];
+        st = dde_settle(&model_a, &tau, &h, &o, &so, &r);
+        check(st == DDE_ERR_BAD_INPUT && r.nwin == 0, "settle/bad options", "case %d: status %d", b, st);
+        dde_settle_result_free(&r);
+    }
+    so = settle_opts(400.0, 1e-6);
+    so.measure = 1;
+    st = dde_settle(&model_a, &tau, &h, &o, &so, &r);
+    check(st == DDE_ERR_BAD_INPUT, "settle/bad measure", "status %d", st);
+    dde_settle_result_free(&r);
+}
+
 int main(int argc, char **argv)
 {
     int m;
@@ -1263,6 +1358,7 @@ int main(int argc, char **argv)
         test_reuse();
         test_chart();
     }
+    test_settle();
     printf("%d/%d checks passed\n", g_checks - g_fail, g_checks);
     return g_fail == 0 ? 0 : 1;
 }
