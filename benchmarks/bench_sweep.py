@@ -6,16 +6,19 @@ Run::
 
 (1) A ``--points``-point two-way (up and down) bifurcation diagram of the
 uncontrolled flagship across its subcritical Hopf point, by
-:func:`codegen.sweep.bifurcation_sweep`: sequential on 1 worker; before, the
-up and down chains on 2 workers (``segments=1``); after, each direction split
-into segments started from a coarse continuation pass, on 2 workers (the
-extension releases the GIL): median wall times, the speed-up against the
-sequential sweep, and the agreement (converged points within ``2 tol``, the
-same hysteresis).  Target: >= 1.8x on 2 workers.  (2) In the same run, the same
-kind of continuation sweep with JiTCDDE as the integrator against ours on a
-subset of ``--jitc-points`` values (fixed 200 time units per point, the final
-state of one point as the constant past of the next, identical for both), and
-the time ratio per point.
+:func:`codegen.sweep.bifurcation_sweep`.  Before: each point a Python loop of
+``integrate`` calls (:func:`codegen.simulate.settle.settle_python`), sequential
+and as up and down chains on 2 workers.  After: each point one compiled call
+without the GIL (:func:`codegen.simulate.settle.settle`), sequential, as the
+two chains (the default, identical to sequential), and with each direction
+split into segments started from a coarse continuation pass: median wall
+times, the speed-up against the sequential sweep of the same kind, the
+agreement (converged points within ``2 tol``, the same hysteresis), and the
+box's own two-worker ceiling (two sequential sweeps at once).  Target: >= 1.8x
+on 2 workers.  (2) In the same run, the same kind of continuation sweep with
+JiTCDDE as the integrator against ours on a subset of ``--jitc-points`` values
+(fixed 200 time units per point, the final state of one point as the constant
+past of the next, identical for both), and the time ratio per point.
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ import numpy as np
 import codegen
 from codegen.models import get_model
 from codegen.simulate.equilibrium import equilibrium
-from codegen.sweep import bifurcation_sweep
+from codegen.simulate.settle import settle, settle_python
+from codegen.sweep import bifurcation, bifurcation_sweep
 
 
 def timed(fn, repeats):
@@ -106,8 +110,16 @@ def main() -> None:
     def run(**extra):
         return bifurcation_sweep("friction_lugre", {"Kc": 0.0}, "v_b", values, **kw, **extra)
 
+    # before: each point a Python loop over integrate() calls (the reference, settle_python)
+    bifurcation.settle = settle_python
+    try:
+        ds_py, t_py1 = timed(lambda: run(parallel=False), args.repeats)
+        _, t_py2 = timed(lambda: run(parallel=True, segments=1), args.repeats)
+    finally:
+        bifurcation.settle = settle
+    # after: each point one compiled call without the GIL
     ds1, t1 = timed(lambda: run(parallel=False), args.repeats)                 # sequential, 1 worker
-    ds_dir, t_dir = timed(lambda: run(parallel=True, segments=1), args.repeats)  # before: the two chains
+    ds_dir, t_dir = timed(lambda: run(parallel=True, segments=1), args.repeats)  # the two chains
     nseg = max(4, round(args.points / 25))
     ds2, t2 = timed(lambda: run(parallel=True, segments=nseg), args.repeats)   # segments, 2 workers
     ds_s1 = run(parallel=False, segments=nseg)                                  # segments, 1 worker
@@ -126,19 +138,23 @@ def main() -> None:
     hyst1 = osc1[0] != osc1[1]
     hyst2 = osc2[0] != osc2[1]
     print(f"two-way bifurcation diagram, {args.points} points x 2 directions (median of {args.repeats})")
-    print(f"  {'run':58s} {'wall s':>8s} {'speed-up':>9s}")
-    print(f"  {'sequential, 1 worker':58s} {t1:8.3f} {1.0:8.2f}x")
-    print(f"  {'before: up and down chains on 2 workers (segments=1)':58s} {t_dir:8.3f} {t1 / t_dir:8.2f}x"
-          f"  identical to sequential: {bool(np.array_equal(a, np.asarray(ds_dir['ptp_x'])))}")
-    print(f"  {f'after: {nseg} segments per direction on 2 workers':58s} {t2:8.3f} {t1 / t2:8.2f}x")
+    print(f"  {'run':62s} {'wall s':>8s} {'speed-up':>9s}")
+    print(f"  {'before (Python loop per point): sequential, 1 worker':62s} {t_py1:8.3f} {1.0:8.2f}x")
+    print(f"  {'before: up and down chains on 2 workers':62s} {t_py2:8.3f} {t_py1 / t_py2:8.2f}x")
+    print(f"  {'after (one compiled call per point): sequential, 1 worker':62s} {t1:8.3f} {1.0:8.2f}x"
+          f"  ({t_py1 / t1:.2f}x faster than before)")
+    print(f"  {'after: up and down chains on 2 workers (the default)':62s} {t_dir:8.3f} {t1 / t_dir:8.2f}x"
+          f"  identical to sequential: {ds_dir.identical(ds1)}")
+    print(f"  {f'after: {nseg} segments per direction on 2 workers':62s} {t2:8.3f} {t1 / t2:8.2f}x")
+    print(f"  before and after give the same numbers: {ds_py.identical(ds1)}")
     print(f"  segmented on 1 worker gives the same numbers as on 2: "
           f"{bool(np.array_equal(np.asarray(ds_s1['ptp_x']), b))}")
     print(f"  segmented vs sequential: converged points agree within 2 tol: {int(np.sum(close & conv))}/"
           f"{int(np.sum(conv))}; largest relative difference {float(np.max(np.where(conv, rel, 0))):.1e}; "
           f"same oscillating/equilibrium set: {bool(np.array_equal(osc1, osc2))}; same hysteresis "
           f"(up != down at {int(np.sum(hyst1))} values): {bool(np.array_equal(hyst1, hyst2))}")
-    print(f"  ceiling of this box: two sequential sweeps at once on 2 workers do {ceiling:.2f}x the work "
-          f"of one in the same time (1 - {2 - ceiling:.2f} lost to the shared machine)")
+    print(f"  ceiling of this box: two sequential sweeps at once on 2 workers do {ceiling:.2f}x "
+          f"the work of one in the same time")
     best = max(t1 / t_dir, t1 / t2)
     print(f"  target: speed-up >= 1.8x on 2 workers: {best:.2f}x {'PASS' if best >= 1.8 else 'FAIL'}"
           f"  ({os.cpu_count()} CPUs; the load average at the start was {load:.1f})")
