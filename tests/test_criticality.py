@@ -222,3 +222,13 @@ def test_double_hopf_point_is_refused():
     assert abs(w1 - w2) > 0.1 and max(map(abs, F([K, T, w1, w2]))) < 1e-9
     with pytest.raises(ValueError, match="double Hopf"):
         mms_coefficients(m, dict(base, Kc=K, T=T), "Kc", w1)
+
+
+@pytest.mark.parametrize("call", ["mms_coefficients", "lyapunov_coefficient"])
+def test_huge_values_are_a_value_error(call):
+    """Found by the public-API fuzzer: abs() of D(i omega) near 1e308 raised OverflowError."""
+    big = 1.7976931348623157e308
+    args = ("linear_dde", {"a": big}, "T", big) if call == "mms_coefficients" \
+        else ("linear_dde", {"a": big}, big)
+    with pytest.raises(ValueError, match="Hopf point"):
+        getattr(codegen, call)(*args)

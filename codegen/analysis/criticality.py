@@ -60,10 +60,14 @@ def _check_hopf(m: DDEModel, ext, p: np.ndarray, omega: float) -> None:
         raise ValueError(f"omega must be > 0 at a Hopf point (omega = {omega:g} is a real root: "
                          "no Hopf bifurcation)")
     D, Dl, _ = ext.char_eval(m.name, p, 1j * omega, False)
-    if abs(D) > 1e-7 * max(1.0, abs(Dl) * omega):
-        raise ValueError(f"not at a Hopf point: |D(i omega)| = {abs(D):.3g} at omega = {omega:g} "
+    aD, aDl = math.hypot(D.real, D.imag), math.hypot(Dl.real, Dl.imag)   # abs() overflows near 1e308
+    if not (math.isfinite(aD) and math.isfinite(aDl)):
+        raise ValueError(f"not at a Hopf point: D(i omega) or its derivative is not finite at omega = "
+                         f"{omega:g}")
+    if aD > 1e-7 * max(1.0, aDl * omega):
+        raise ValueError(f"not at a Hopf point: |D(i omega)| = {aD:.3g} at omega = {omega:g} "
                          "(locate it first with hopf_points)")
-    if abs(Dl) < 1e-10:
+    if aDl < 1e-10:
         raise ValueError("degenerate Hopf point: i omega is a multiple root")
     if len(m.delays) == 1:
         iT = m.param_names.index(m.delays[0])

@@ -178,7 +178,34 @@ def fuzz_sweep(points, kw):
     _call(f"run_sweep({points}, {kw})", lambda: codegen.run_sweep(task, points, progress=False, **kw))
 
 
-FUZZERS = [fuzz_integrate, fuzz_hopf_points, fuzz_hopf_curves, fuzz_spectrum, fuzz_criticality, fuzz_sweep]
+def _check_bifurcation(ds):
+    ok = np.asarray(ds["status"]) == 0
+    if np.any(~np.isfinite(np.asarray(ds["ptp_x"])[ok])):
+        return "a point with status 0 and a non-finite amplitude"
+    if np.any(np.asarray(ds["t_used"]) > ds.attrs["settings_t_max"] * (1 + 1e-9)):
+        return "a point integrated past t_max"
+    return None
+
+
+@given(model_names.flatmap(lambda m: st.tuples(st.just(m), _params(m), st.sampled_from(PARAMS[m] + ("q",)),
+                                              st.lists(nums, min_size=1, max_size=4))),
+       st.fixed_dictionaries({}, optional={
+           "direction": st.sampled_from(["both", "up", "down", "sideways"]), "t_settle": nums,
+           "window": nums, "tol": nums, "amp_tol": nums, "dt_eval": nums, "rtol": nums,
+           "segments": ints, "workers": ints, "parallel": st.booleans()}))
+def fuzz_bifurcation(args, kw):
+    model, params, vary, values = args
+    kw = {"t_max": 30.0, "t_settle": 2.0, "window": 5.0, **kw, "progress": False}
+
+    def run():
+        ds = codegen.bifurcation_sweep(model, params, vary, values, **kw)
+        ds.attrs["settings_t_max"] = kw["t_max"]
+        return ds
+    _call(f"bifurcation_sweep({model}, {params}, {vary}, {values}, {kw})", run, _check_bifurcation)
+
+
+FUZZERS = [fuzz_integrate, fuzz_hopf_points, fuzz_hopf_curves, fuzz_spectrum, fuzz_criticality, fuzz_sweep,
+           fuzz_bifurcation]
 
 
 def main(examples: int, rng_seed: int) -> int:
@@ -186,7 +213,7 @@ def main(examples: int, rng_seed: int) -> int:
     import warnings
     warnings.simplefilter("ignore")
     for f in FUZZERS:
-        n = max(5, examples // 4) if f in (fuzz_hopf_curves, fuzz_sweep) else examples
+        n = max(5, examples // 4) if f in (fuzz_hopf_curves, fuzz_sweep, fuzz_bifurcation) else examples
         seed(rng_seed)(settings(max_examples=n, deadline=None, database=None, derandomize=False,
                                 suppress_health_check=list(HealthCheck))(f))()
     print(json.dumps({"counts": dict(COUNTS), "problems": PROBLEMS[:50]}))
