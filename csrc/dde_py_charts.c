@@ -7,6 +7,11 @@
  */
 #include "dde_py_common.h"
 
+/* bounds of one hopf_chart call (after them, a ValueError) */
+#define CHART_MAX_SEEDS 2048L
+#define CHART_MAX_CURVES 4096
+#define CHART_MAX_POINTS 40000000L
+
 #include <string.h>
 
 #include "dde_chart.h"
@@ -140,15 +145,27 @@ PyObject *dde_py_hopf_chart(PyObject *self, PyObject *args)
             break;  /* KeyboardInterrupt (or another signal handler's exception) */
         }
         if (rc == DDE_CHART_ERR_FULL) {
-            /* grow whichever ran out: seeds, curves or points */
-            if (strstr(msg, "brackets") != NULL)
+            /* grow whichever ran out: seeds, curves or points, up to bounds that keep the work
+             * of one chart to seconds (a box spanning millions of branches is refused) */
+            const char *what = NULL;
+            if (strstr(msg, "brackets") != NULL) {
+                if (o.seed_cap >= CHART_MAX_SEEDS) what = "Hopf points on one seed line";
                 o.seed_cap *= 8;
-            else if (nc >= maxc)
+            } else if (nc >= maxc) {
+                if (maxc >= CHART_MAX_CURVES) what = "Hopf curves";
                 maxc *= 4;
-            else
+            } else {
+                if (cap >= CHART_MAX_POINTS) what = "curve points";
                 cap *= 4;
+            }
+            if (what != NULL) {
+                PyErr_Format(PyExc_ValueError, "the box holds more %s than one chart traces "
+                             "(%s): narrow the x or y range", what, msg);
+                rc = DDE_HOPF_ERR_INPUT;
+            }
         } else if (rc == DDE_HOPF_ERR_INPUT || rc == DDE_CHART_ERR_FORM) {
-            PyErr_Format(PyExc_ValueError, "%s", msg);
+            if (!PyErr_Occurred())
+                PyErr_Format(PyExc_ValueError, "%s", msg);
         } else {
             long np = start[nc];
             PyObject *w = dde_py_bytes_of(buf, np), *x = dde_py_bytes_of(buf + cap, np),

@@ -165,3 +165,13 @@ def test_huge_history_never_gives_a_non_finite_success(value):
                 assert np.all(np.isfinite(r.sol(np.linspace(r.sol.t_min, r.sol.t_max, 200))))
             else:
                 assert r.status < 0 and r.message
+
+
+def test_chart_of_a_box_with_millions_of_branches_is_refused_quickly():
+    """Found by the public-API fuzzer: Kc up to 3.5e16 with T down to 1e-300 puts ~1e7 Hopf
+    branches on each T line; the chart grew its seed buffer eight-fold per attempt (minutes)."""
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match="narrow the x or y range"):
+        codegen.hopf_curves("friction_lugre", {}, ("Kc", -0.96, 3.4658367394436864e16), ("T", 1e-300, 1.0),
+                            maxpts=2000)
+    assert time.perf_counter() - t0 < 30   # a bound, not a timing target: minutes before
