@@ -351,3 +351,38 @@ def test_cli_orbits_json(capsys):
     assert rc == 0
     assert json.loads(capsys.readouterr().out)["branches"] == []
     assert main(["orbits", "--vary", "nope", "--range", "0.5", "0.9"]) == 2
+
+
+@pytest.fixture(scope="module")
+def stick_slip_orbit(lugre):
+    from codegen.analysis.orbits.branch import from_simulation
+    return from_simulation(lugre, {"Kc": 0.0, "v_b": 0.76}, intervals=120)
+
+
+def test_stick_slip_multipliers_vs_monodromy(lugre, stick_slip_orbit):
+    """A cycle with stick phases against the monodromy matrix of the ODE (Kc = 0; peers.ode_monodromy,
+    LSODA rtol 1e-10).  Mesh points sit on the switching times (v_r = 0), so no polynomial spans the
+    |v_r| kink.  Convergence study (intervals: error of |mu_2|): with the snapped mesh 40: 9e-4,
+    60: 1.8e-4, 120: 5e-7; before it, 60: 1.5e-2, 120: 1.1e-3 -- the tolerance 1e-5 at 120 bites."""
+    from peers import ode_monodromy
+    period, mu_ref = ode_monodromy({"Kc": 0.0, "v_b": 0.76})
+    o = stick_slip_orbit
+    mu = np.sort(np.abs(multipliers(extension_for_model(lugre.name), lugre, o)))[::-1]
+    assert o.period == pytest.approx(period, rel=1e-8)
+    assert mu[0] == pytest.approx(1.0, abs=1e-6)                      # the trivial multiplier
+    assert mu[1] == pytest.approx(np.sort(np.abs(mu_ref))[::-1][1], rel=1e-5)
+
+
+def test_mesh_points_on_the_switching_times(lugre, stick_slip_orbit):
+    from codegen.analysis.orbits.collocation import snap_mesh
+    from codegen.analysis.orbits.special import switching_times
+    o = stick_slip_orbit
+    ts = switching_times(lugre, o)
+    assert len(ts) == 2                        # into and out of the stick phase
+    h = float(np.mean(np.diff(o.mesh)))
+    dist = np.min(np.abs(o.mesh[None, :] - ts[:, None]), axis=1)
+    assert np.all(dist < 1e-3 * h)             # up to the drift of the last Newton correction
+    # snap_mesh moves the nearest interior point, and skips a move that would crowd a neighbour
+    mesh = uniform_mesh(10)
+    np.testing.assert_array_equal(snap_mesh(mesh, [0.33]), np.r_[mesh[:3], 0.33, mesh[4:]])
+    np.testing.assert_array_equal(snap_mesh(mesh, [0.01, 0.999]), mesh)

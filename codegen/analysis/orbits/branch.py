@@ -38,7 +38,7 @@ from .collocation import (
     uniform_mesh,
 )
 from .floquet import multipliers, split_multipliers
-from .special import classify_crossing, illinois, switching_functions
+from .special import classify_crossing, illinois, switching_functions, switching_times
 
 __all__ = ["BranchPoint", "OrbitBranch", "SpecialPoint", "from_simulation", "orbit_branch", "orbit_at"]
 
@@ -250,7 +250,7 @@ def _tangent(ctx: _Ctx, orb: Orbit, prev: np.ndarray) -> np.ndarray:
 
 def _remesh(ctx: _Ctx, orb: Orbit, t: np.ndarray, intervals: int) -> tuple[Orbit, np.ndarray]:
     """Adapt the mesh of ``orb``, correct on it at the same parameter, carry the tangent over."""
-    new_mesh = adapt_mesh(orb, intervals)
+    new_mesh = adapt_mesh(orb, intervals, snap=switching_times(ctx.m, orb, ctx.switch))
     y = interpolate_orbit(orb, new_mesh)
     guess = Orbit(dict(orb.params), new_mesh, orb.degree, y, orb.period)
     n = ctx.m.n
@@ -399,7 +399,7 @@ def from_simulation(model, params: Mapping[str, float] | None = None, *, history
     y = r.sol(tc[-1] - P + s * P).T.copy()
     orb, _ = correct(ext, m, Orbit(dict(vals), mesh, degree, y, P))
     for _ in range(2):
-        nm = adapt_mesh(orb)
+        nm = adapt_mesh(orb, snap=switching_times(m, orb))
         orb, _ = correct(ext, m, Orbit(orb.params, nm, degree, interpolate_orbit(orb, nm), orb.period))
     return orb
 

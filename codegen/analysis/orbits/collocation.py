@@ -308,12 +308,35 @@ def derivative_jumps(orb: Orbit) -> np.ndarray:
     return 0.5 * (jump + np.roll(jump, 1, axis=0))
 
 
-def adapt_mesh(orb: Orbit, intervals: int | None = None, floor: float = 0.02) -> np.ndarray:
+def snap_mesh(mesh: np.ndarray, times) -> np.ndarray:
+    """Move the nearest interior mesh point onto each time (a kink of the right-hand side).
+
+    A polynomial piece that spans a kink (``|v_r|`` at a stick-slip transition)
+    loses the order of the collocation; with a mesh point on it each piece is
+    smooth.  A move that would bring a point within a fifth of an interval of
+    its neighbours is skipped.
+    """
+    new = np.array(mesh, float)
+    L = len(new) - 1
+    for t in np.sort(np.asarray(times, float)):
+        j = int(np.argmin(np.abs(new - t)))
+        if not 0 < j < L:
+            continue
+        lo, hi = new[j - 1], new[j + 1]
+        gap = 0.2 * min(new[j] - lo, hi - new[j])
+        if lo + gap < t < hi - gap:
+            new[j] = t
+    return new
+
+
+def adapt_mesh(orb: Orbit, intervals: int | None = None, floor: float = 0.02,
+               snap=()) -> np.ndarray:
     """A new mesh equidistributing ``h |u^(d+1)|^(1/(d+1))`` (states scaled by their ranges).
 
     ``floor`` (a fraction of the mean monitor) keeps smooth stretches from
     being starved of intervals.  The same idea as AUTO's and DDE-BIFTOOL's
-    ``psol`` mesh adaptation.
+    ``psol`` mesh adaptation.  ``snap``: times that get a mesh point each
+    (:func:`snap_mesh`), e.g. the switching times of the orbit.
     """
     d, mesh = orb.degree, orb.mesh
     L = intervals or (len(mesh) - 1)
@@ -329,8 +352,8 @@ def adapt_mesh(orb: Orbit, intervals: int | None = None, floor: float = 0.02) ->
     new[0], new[-1] = 0.0, 1.0
     # keep it strictly increasing
     if np.any(np.diff(new) <= 1e-14):
-        return mesh.copy() if L == len(mesh) - 1 else uniform_mesh(L)
-    return new
+        new = mesh.copy() if L == len(mesh) - 1 else uniform_mesh(L)
+    return snap_mesh(new, snap) if len(snap) else new
 
 
 def error_estimate(orb: Orbit) -> float:

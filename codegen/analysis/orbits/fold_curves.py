@@ -36,6 +36,7 @@ from .collocation import (
     profile_weights,
     sparse_newton_step,
 )
+from .special import switching_times
 
 __all__ = ["FoldCurve", "fold_curve"]
 
@@ -280,7 +281,7 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
         qref /= float(qref @ qref)
         if adapt_every and steps % adapt_every == 0:
             o = orbs[-1]
-            new_mesh = adapt_mesh(o)
+            new_mesh = adapt_mesh(o, snap=switching_times(m, o))
             nfs = _FoldSystem(m, names, new_mesh, fs.d, fs.base)
             def ip(v, o=o, fs=fs, new_mesh=new_mesh):
                 return interpolate_orbit(Orbit(o.params, fs.mesh, fs.d, v.reshape(fs.Ld, -1), 1.0),

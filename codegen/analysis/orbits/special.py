@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["illinois", "switching_functions", "classify_crossing"]
+__all__ = ["illinois", "switching_functions", "switching_times", "classify_crossing"]
 
 
 def illinois(fun: Callable[[float], float], a: float, fa: float, b: float, fb: float,
@@ -51,6 +51,38 @@ def illinois(fun: Callable[[float], float], a: float, fa: float, b: float, fb: f
 def switching_functions(model) -> list[tuple[str, Callable]]:
     """The model's switching functions (see :meth:`DDEModel.switching_functions`)."""
     return model.switching_functions()
+
+
+def switching_times(model, orb, switch=None, per_interval: int = 16) -> np.ndarray:
+    """Where the orbit crosses a switching surface: sorted times in ``[0, 1)`` (scaled time).
+
+    Each switching function (:meth:`DDEModel.switching_functions`, on the current and
+    delayed states of the profile) is sampled ``per_interval`` times per mesh
+    interval; every sign change is refined by Illinois to 1e-13 in ``s``.
+    """
+    switch = switching_functions(model) if switch is None else switch
+    if not switch:
+        return np.zeros(0)
+    p = np.array([orb.params[k] for k in model.param_names], float)
+    taus = [orb.params[k] for k in model.delays]
+
+    def states(s: np.ndarray):
+        ud = np.stack([orb(s - tau / orb.period) for tau in taus], axis=1) if taus else \
+            np.zeros((len(s), 0, model.n))
+        return orb(s), ud
+
+    s, _ = orb.samples(per_interval)
+    s = np.append(s, 1.0)
+    u, ud = states(s)
+    out = []
+    for _, fn in switch:
+        g = np.asarray(fn(u, ud, p), float)
+        for k in np.nonzero(g[:-1] * g[1:] < 0)[0]:
+            def gs(x, fn=fn):
+                a, b = states(np.array([x]))
+                return float(fn(a, b, p)[0])
+            out.append(illinois(gs, s[k], g[k], s[k + 1], g[k + 1], xtol=1e-13) % 1.0)
+    return np.unique(np.asarray(out, float))
 
 
 def classify_crossing(mu_a: np.ndarray, mu_b: np.ndarray) -> tuple[str, complex]:
