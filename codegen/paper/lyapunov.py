@@ -63,11 +63,11 @@ def draw_lyapunov_scan(scan: dict, out: Path, files: list[str]) -> None:
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
     v, e, s = scan["v_b"], scan["exponents"], scan["stderr"]
-    ax.errorbar(v, e[:, 0], yerr=2 * s[:, 0], fmt="o-", ms=3, label=r"$\lambda_1$ (tangent equations)")
-    ax.errorbar(v, e[:, 1], yerr=2 * s[:, 1], fmt="s-", ms=3, label=r"$\lambda_2$ (tangent equations)")
+    ax.errorbar(v, e[:, 0], yerr=2 * s[:, 0], fmt="o", ms=4, label=r"$\lambda_1$ (tangent equations)")
+    ax.errorbar(v, e[:, 1], yerr=2 * s[:, 1], fmt="s", ms=4, label=r"$\lambda_2$ (tangent equations)")
     if scan["floquet"]:
         fv, fl = zip(*scan["floquet"])
-        ax.plot(fv, fl, "k.", ms=4, label=r"$\log|\mu_2|/P$ (collocation orbits)")
+        ax.plot(fv, fl, "k.-", lw=0.6, ms=3, label=r"$\log|\mu_2|/P$ (collocation orbits)")
     ax.axhline(0.0, color="0.6", lw=0.8)
     if scan.get("window") is not None:
         ax.axvspan(*scan["window"], color="tab:orange", alpha=0.15,
