@@ -248,3 +248,13 @@ def test_surface_command_refuses_a_grid_too_small(tmp_path):
     r = subprocess.run([sys.executable, "-m", "codegen", "surface", "--n-vb", "1", "--out", str(out)],
                        capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 2 and "error: --n-vb must be >= 2" in r.stderr and not out.exists()
+
+
+def test_surface_follows_the_set_parameters():
+    """It used the model defaults whatever --set said (noticed in review)."""
+    base = compute_surface(M, 8, 40)
+    other = compute_surface(M, 8, 40, params={"mu_s": 0.5})
+    both = np.isfinite(base["Kc"]) & np.isfinite(other["Kc"])
+    assert both.any() and not np.allclose(base["Kc"][both], other["Kc"][both])
+    again = compute_surface(M, 8, 40, params={})
+    np.testing.assert_array_equal(np.nan_to_num(again["re_beta"]), np.nan_to_num(base["re_beta"]))

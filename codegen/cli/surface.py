@@ -45,7 +45,7 @@ def main(argv: list[str] | None = None) -> int:
         files: list[str] = []
         out = Path(args.out)
         surf = compute_surface(model, args.n_vb, args.n_omega,
-                               bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)))
+                               bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)), params=params)
         write_surface(surf, out.parent, files, name=out.stem)
         frac = subcritical_fraction(surf)
         print(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s); "

@@ -18,8 +18,10 @@ __all__ = ["BOUNDS", "compute_surface", "criticality_segments", "report_surface"
 BOUNDS = ((0.05, 1.5), (0.0, 3.0), (0.0, 10.0))
 
 
-def compute_surface(m, n_vb: int, n_w: int, bounds: tuple = BOUNDS) -> dict:
+def compute_surface(m, n_vb: int, n_w: int, bounds: tuple = BOUNDS, params=None) -> dict:
     """Surface points ``(v_b, Kc(omega), T_0(omega))``, Re beta at each, and the criticality curve.
+
+    ``params``: overrides of the other parameters (default: the model's defaults).
 
     Returns a dict with ``v_b`` (n_vb,), ``omega`` (n_w,), ``Kc``, ``T``,
     ``re_beta`` (n_vb, n_w; NaN off the box), ``criticality_segments`` (the
@@ -28,10 +30,10 @@ def compute_surface(m, n_vb: int, n_w: int, bounds: tuple = BOUNDS) -> dict:
     """
     ext = extension_for_model(m)
     w = np.linspace(0.3, 4.0, n_w)
-    surf = stability_surface(m, None, *bounds, n_vb=n_vb, branches=1, omega=w)
+    surf = stability_surface(m, params, *bounds, n_vb=n_vb, branches=1, omega=w)
     vbs, K, T = surf["v_b"], surf["Kc"][0], surf["T"][0]
     RB = np.full((n_vb, n_w), np.nan)
-    base = m.resolve()
+    base = m.resolve(params)
     ik, it = m.param_names.index("Kc"), m.param_names.index("T")
     for i, vb in enumerate(vbs):
         p = np.array(m.param_vector(dict(base, v_b=vb)))
