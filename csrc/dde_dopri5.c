@@ -107,5 +107,5 @@ static int dopri5_step(dde_stepper *ctx, double t, double h, const double *y,
 }
 
 const dde_method dde_method_dopri5 = {
-    "dopri5", 5, 4, 4, dopri5_work, dopri5_step, 1, 0
+    "dopri5", 5, 4, 4, dopri5_work, dopri5_step, 1, 0, NULL
 };

@@ -61,7 +61,7 @@ typedef struct dde_stepper {
     double *ud;                /* nd*n: delayed states of the last lookup */
     double *dud;               /* nd*n: their t-derivatives (when asked for) */
     double *work;              /* method->work_doubles(n, nd) doubles */
-    int *iwork;                /* n ints (pivots) */
+    int *iwork;                /* 2n ints (pivots) */
     long nfev, njev, nlu;
     /* set by the solver before each attempt: 1 when the attempt is a retry
      * at the same (t, y) as the previous one (the method may reuse what
@@ -127,6 +127,10 @@ typedef struct dde_method {
     dde_step_fn step;
     int fsal;                  /* step writes fnew = f(t+h, ynew) */
     int needs_jacobian;        /* model->jac_u (and jac_ud if nd > 0) */
+    /* Optional check of an attempt that passed the error test, before it is
+     * accepted: 0 accept, 1 reject (the solver halves h), < 0 a fatal status.
+     * NULL: every such attempt is accepted. */
+    int (*accept)(dde_stepper *ctx, double t, double h, double tnew, const double *ynew);
 } dde_method;
 
 extern const dde_method dde_method_dopri5;

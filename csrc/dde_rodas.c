@@ -28,6 +28,10 @@
  * refactored only when h changed.  When df/dud vanishes identically
  * (ctx->no_delay) the delayed lookups and jac_ud are skipped.  Both leave
  * every result unchanged.
+ *
+ * Before acceptance (rodas_accept), J at the step end: a step over which a
+ * real eigenvalue of J crosses 1/(h gamma) is rejected (see there); that J
+ * is the next step's, so the check costs one LU per step, no Jacobian.
  */
 #include <float.h>
 #include <math.h>
@@ -69,8 +73,44 @@ static const double d31 = -0.6762803392801253e+00, d32 = 0.6087714651680015e+01,
 
 static size_t rodas_work(int n, int nd)
 {
-    /* k1..k6, stage argument, stage rhs, f_t, scratch, W, Jd, J, h of the LU in W */
-    return (size_t)10 * n + (size_t)2 * n * n + (size_t)nd * n * n + 1;
+    /* k1..k6, stage argument, stage rhs, f_t, scratch, W, Jd, J, h of the LU in W;
+     * then for the accept check: J at the step end, its W, and the cache key
+     * (valid flag, t, y) under which that J serves the next step */
+    return (size_t)10 * n + (size_t)2 * n * n + (size_t)nd * n * n + 1
+           + (size_t)2 * n * n + 2 + (size_t)n;
+}
+
+/* the accept-check part of the work array, after the step's own part */
+typedef struct {
+    double *Jn, *Wn, *valid, *tkey, *ykey;
+} rodas_next;
+
+static rodas_next next_part(dde_stepper *ctx)
+{
+    const int n = ctx->n, nd = ctx->nd;
+    rodas_next r;
+    r.Jn = ctx->work + (size_t)10 * n + (size_t)2 * n * n + (size_t)nd * n * n + 1;
+    r.Wn = r.Jn + (size_t)n * n;
+    r.valid = r.Wn + (size_t)n * n;
+    r.tkey = r.valid + 1;
+    r.ykey = r.tkey + 1;
+    return r;
+}
+
+/* sign of det(LU) with the row swaps piv, 0 when singular */
+static int lu_det_sign(int n, const double *lu, const int *piv)
+{
+    int s = 1;
+    for (int i = 0; i < n; ++i) {
+        const double d = lu[(size_t)i * n + i];
+        if (!(d != 0.0) || !isfinite(d))
+            return 0;
+        if (d < 0.0)
+            s = -s;
+        if (piv[i] != i)
+            s = -s;
+    }
+    return s;
 }
 
 static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
@@ -90,8 +130,20 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
     /* Jacobians and the time derivative at the step start */
     if (fresh && delayed && (rc = dde_stepper_delayed(ctx, t, 1)) != 0)
         return rc;
-    if (fresh && (rc = dde_stepper_jac_u(ctx, t, y, J)) != 0)
-        return rc;
+    if (fresh) {
+        /* J at the end of the last accepted step, when it was kept for this (t, y) */
+        rodas_next nx = next_part(ctx);
+        int i2, hit = *nx.valid == 1.0 && *nx.tkey == t;
+        for (i2 = 0; hit && i2 < n; ++i2)
+            hit = nx.ykey[i2] == y[i2];
+        if (hit) {
+            for (i2 = 0; i2 < n * n; ++i2)
+                J[i2] = nx.Jn[i2];
+        } else if ((rc = dde_stepper_jac_u(ctx, t, y, J)) != 0) {
+            return rc;
+        }
+        *nx.valid = 0.0;
+    }
     if (fresh)
         for (i = 0; i < n; ++i)
             ft[i] = 0.0;
@@ -199,6 +251,54 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
     return 0;
 }
 
+/* Before a step that passed the error test is accepted: J at its end.  When
+ * a real eigenvalue of J has crossed 1/(h gamma) over the step -- the sign of
+ * det(I/(h gamma) - J) differs at the two ends -- a fast mode has turned
+ * unstable inside the step (LuGre's bristle at the break-away that ends a
+ * stick phase), which the linearisation at the start cannot see and the
+ * embedded estimate does not catch: the step is rejected, and halving h
+ * resolves the time scale 1/lambda of that mode.  Otherwise J is kept for the
+ * next step, which starts at (tnew, ynew): no extra Jacobian evaluation. */
+static int rodas_accept(dde_stepper *ctx, double t, double h, double tnew, const double *ynew)
+{
+    const int n = ctx->n, nd = ctx->nd;
+    double *W = ctx->work + (size_t)10 * n, *hlu = W + (size_t)2 * n * n + (size_t)nd * n * n;
+    rodas_next nx = next_part(ctx);
+    int i, rc;
+    *nx.valid = 0.0;
+    if (!(*hlu == h))
+        return 0;  /* no factorisation of this attempt to compare with */
+    const int s0 = lu_det_sign(n, W, ctx->iwork);
+    const int delayed = nd > 0 && !ctx->no_delay;
+    if (delayed && (rc = dde_stepper_delayed(ctx, tnew, 0)) != 0)
+        return rc;
+    if ((rc = dde_stepper_jac_u(ctx, tnew, ynew, nx.Jn)) != 0)
+        return rc;
+    const double fac = 1.0 / (h * gam);
+    for (i = 0; i < n * n; ++i)
+        nx.Wn[i] = -nx.Jn[i];
+    for (i = 0; i < n; ++i)
+        nx.Wn[i * n + i] += fac;
+    ctx->nlu++;
+    int s1 = dde_lu_factor(n, nx.Wn, ctx->iwork + n) == 0 ? lu_det_sign(n, nx.Wn, ctx->iwork + n) : 0;
+    if (s0 != 0 && s1 != 0 && s0 != s1)
+        return 1;
+    /* kept for the next step (on the reference path too: it is the Jacobian at that
+     * step's start), unless the next step's delayed lookups could differ from the
+     * ones made here (a step as long as the smallest delay reaches into itself) */
+    int keep = 1;
+    for (int k = 0; keep && delayed && k < nd; ++k)
+        keep = h < ctx->tau[k] * (1.0 - 1e-12);
+    if (keep) {
+        *nx.valid = 1.0;
+        *nx.tkey = tnew;
+        for (i = 0; i < n; ++i)
+            nx.ykey[i] = ynew[i];
+    }
+    (void)t;
+    return 0;
+}
+
 const dde_method dde_method_rodas4 = {
-    "rodas4", 4, 3, 3, rodas_work, rodas_step, 0, 1
+    "rodas4", 4, 3, 3, rodas_work, rodas_step, 0, 1, rodas_accept
 };

@@ -501,7 +501,7 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
     mem = malloc(sizeof(double) * ((size_t)9 * n + (size_t)NC * n
                                    + 2 * (size_t)nd * n + nd + 1 + nwork));
     cursors = malloc(sizeof(long) * (nd + 1));
-    iwork = malloc(sizeof(int) * n);
+    iwork = malloc(sizeof(int) * 2 * n);
     res->y_final = malloc(sizeof(double) * n);
     if (mem == NULL || cursors == NULL || iwork == NULL ||
         res->y_final == NULL) {
@@ -520,6 +520,7 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
     st.ud = tau + nd + 1;            /* nd*n */
     st.dud = st.ud + (size_t)nd * n; /* nd*n */
     st.work = st.dud + (size_t)nd * n;
+    memset(st.work, 0, sizeof(double) * nwork);   /* what a method carries between steps starts empty */
 
     for (k = 0; k < nd; ++k) {
         tau[k] = p[model->delay_index[k]];
@@ -684,6 +685,27 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
                 }
                 if (norm <= 1.0 && !all_finite(n, fnew))
                     norm = INFINITY;
+                if (norm <= 1.0 && meth->accept != NULL) {
+                    int a = meth->accept(&st, t, h, tnew, ynew);
+                    if (a < 0) {
+                        rc = a;
+                        goto kernel_or_history;
+                    }
+                    if (a > 0) {
+                        /* the method's own reason (see the method): a smaller step */
+                        res->nreject++;
+                        rejected = 1;
+                        st.retry = !opt->reference;
+                        h *= 0.5;
+                        if (h < hmin) {
+                            rc = DDE_ERR_STEP_UNDERFLOW;
+                            snprintf(res->message, sizeof(res->message),
+                                     "step size underflow at t=%.6e (h=%.3e)", t, h);
+                            goto done;
+                        }
+                        continue;
+                    }
+                }
                 if (norm <= 1.0) {
                     factor = norm == 0.0 ? 10.0
                                          : fmin(10.0, 0.9 * pow(norm, expo));

@@ -271,41 +271,59 @@ def test_default_atol_follows_each_state_scale():
     assert np.array_equal(r.y, fixed.y) and r.nsteps == fixed.nsteps
 
 
-@pytest.mark.parametrize("sigma0", [1e5, 1e8])
-def test_default_tolerances_converge_for_stiff_lugre(sigma0):
+@pytest.mark.parametrize("sigma0", [1e5, 1e8, 1e10])
+@pytest.mark.parametrize("rtol", [1e-5, 1e-6])
+def test_default_tolerances_converge_for_stiff_lugre(sigma0, rtol):
     """x(20) of a stick-slip run against a reference at rtol = 1e-11.
 
-    The stated accuracy: with the defaults the global error is within 10 rtol (a
-    tolerance-proportional method gives an error of order rtol; the factor 10 allows
-    the error growth over a few stick-slip cycles), else the result says so.  At
-    sigma0 = 1e5 the defaults meet it; at 1e8 the stick phases need rtol = 1e-7
-    (measured: 7.5e-5 relative at rtol = 1e-6, 4e-8 at 1e-7: a step over the end of a
-    stick phase passes the error estimate), and the default check_accuracy="auto",
-    on for a run this stiff, flags the default run instead of reporting success.
+    The stated accuracy: the global error is within 10 rtol (a tolerance-proportional
+    method gives an error of order rtol; the factor 10 allows the error growth over a
+    few stick-slip cycles).  Before the break-away check of rodas4 (a real eigenvalue
+    of J crossing 1/(h gamma) over a step rejects it), a step passed over the end of a
+    stick phase at sigma0 = 1e8: 7.5e-5 relative at rtol = 1e-6 and 6.9e-2 at 1e-5,
+    0.960 against 0.68077 at sigma0 = 1e12.  Measured now: 2.8e-6 and 3.4e-7 at
+    sigma0 = 1e8, 6.5e-7 at 1e10 and 6.3e-7 at 1e12 (rtol 1e-6), in as many steps.
     """
     m, pars, ue, u0 = _stiff_stick_slip(sigma0)
     sc = np.where(np.abs(ue) > 0, np.abs(ue), 1.0)
     ref = codegen.integrate(m, pars, (0, 20), u0, rtol=1e-11, atol=1e-14 * sc, t_eval=[20.0],
-                            max_steps=10**8).y[0, -1]
-    r = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0])   # every default
-    err = abs(r.y[0, -1] - ref) / abs(ref)
-    if sigma0 == 1e5:
-        assert r.status == 0 and err < 10 * 1e-6
-    else:
-        assert err > 10 * 1e-6                      # the default cannot meet it here ...
-        assert r.status == 1 and r.status_name == "accuracy_not_met" and "lower rtol" in r.message
-        tight = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], rtol=1e-7)
-        assert tight.status == 0 and abs(tight.y[0, -1] - ref) / abs(ref) < 10 * 1e-7
-        unchecked = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], check_accuracy=False)
-        assert unchecked.status == 0 and unchecked.y[0, -1] == r.y[0, -1]   # the same run, unflagged
+                            max_steps=10**8, check_accuracy=False).y[0, -1]
+    r = codegen.integrate(m, pars, (0, 20), u0, t_eval=[20.0], rtol=rtol)   # the other defaults
+    assert r.status == 0, r.message
+    assert abs(r.y[0, -1] - ref) / abs(ref) < 10 * rtol
+
+
+def test_accuracy_check_flags_a_run_that_misses():
+    """Mackey-Glass is chaotic: over 200 time units at rtol 1e-4 the error grows past
+    10 tolerances (measured: 1.5e-3 absolute against a run at rtol 1e-11)."""
+    r = codegen.integrate("mackey_glass", {}, (0, 200), np.array([0.5]), rtol=1e-4, t_eval=[200.0],
+                          check_accuracy=True)
+    assert r.status == 1 and r.status_name == "accuracy_not_met" and "lower rtol" in r.message
+    assert not r.success
+    off = codegen.integrate("mackey_glass", {}, (0, 200), np.array([0.5]), rtol=1e-4, t_eval=[200.0])
+    assert off.status == 0 and off.y[0, -1] == r.y[0, -1]   # the same run, unchecked (not stiff)
+
+
+def _stiffness_args(m, pars, u0):
+    from codegen.build.extension import extension_for_model
+
+    p = np.ascontiguousarray(m.param_vector(m.resolve(pars)), dtype=float)
+    return extension_for_model(m), m.name, p, np.ascontiguousarray(u0, float), len(m.delays), m.n
 
 
 def test_auto_accuracy_check_only_for_very_stiff_runs():
-    """P0 (sigma0 = 1e3) and sigma0 = 1e5 are not checked by default (the cost stays one run)."""
-    for sigma0 in (1e3, 1e5):
+    """P0 (sigma0 = 1e3) and sigma0 = 1e5 are not checked by default (the cost stays one run);
+    sigma0 = 1e8 is, and passes."""
+    from codegen.simulate.integrate import CHECK_STIFFNESS, stiffness_ratio
+    for sigma0 in (1e3, 1e5, 1e8):
         m, pars, _, u0 = _stiff_stick_slip(sigma0)
         auto = codegen.integrate(m, pars, (0, 5), u0, t_eval=[5.0])
         off = codegen.integrate(m, pars, (0, 5), u0, t_eval=[5.0], check_accuracy=False)
-        assert auto.status == 0 and auto.nfev == off.nfev
+        assert auto.status == 0 and off.status == 0 and auto.y[0, -1] == off.y[0, -1]
+        checked = codegen.integrate(m, pars, (0, 5), u0, t_eval=[5.0], check_accuracy=True)
+        assert checked.status == 0
+        # the check's second run is not counted in nfev; it shows in the time only, so compare
+        # with what the stiffness rule says
+        assert (sigma0 > 1e6) == (stiffness_ratio(*_stiffness_args(m, pars, u0)) > CHECK_STIFFNESS)
     with pytest.raises(ValueError, match="check_accuracy"):
         codegen.integrate(m, pars, (0, 5), u0, check_accuracy="yes")

@@ -28,7 +28,10 @@ def test_shortcuts_keep_every_number(method, params):
     np.testing.assert_array_equal(a.sol.c, b.sol.c)
     assert (a.nsteps, a.nreject, a.nfev) == (b.nsteps, b.nreject, b.nfev)
     if method == "rodas4":
-        assert b.njev == b.nsteps + b.nreject and a.njev == a.nsteps
+        # J at every step's end (the break-away check, kept for the next step) on both paths;
+        # the reference path evaluates it again at every retry (and after a step as long as
+        # the delay, where it looks the delayed states up and the default at Kc = 0 does not)
+        assert a.njev >= a.nsteps + 1 and b.njev >= a.njev + a.nreject
         assert a.nreject == 0 or a.njev < b.njev
 
 

@@ -114,7 +114,9 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     method : {"auto", "dopri5", "rodas4"}
         ``dopri5``: explicit Dormand–Prince 5(4) (Hairer, Nørsett & Wanner I).
         ``rodas4``: L-stable Rosenbrock method of order 4 (Hairer & Wanner II),
-        for stiff problems such as LuGre friction.  ``auto`` picks ``rodas4``
+        for stiff problems such as LuGre friction; a step over which a real
+        eigenvalue of the Jacobian crosses ``1/(h gamma)`` (a fast mode turning
+        unstable: the break-away that ends a stick phase) is rejected and halved.  ``auto`` picks ``rodas4``
         when the Jacobian at the start has modes 50x faster than the others.
     rtol, atol : float or array (n,)
         Tolerances, as in SciPy (error norm: RMS of ``err / (atol + rtol |y|)``).
@@ -126,8 +128,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         A fixed ``atol`` above a state's scale leaves that state without error control.
         Measured (``tests/test_integrate.py::test_default_tolerances_converge_for_stiff_lugre``):
         with the defaults, ``x(20)`` of stick-slip LuGre is within ``10 rtol`` of the
-        converged value at sigma0 = 1e5; at sigma0 = 1e8 stick phases need
-        ``rtol <= 1e-7``, and the default ``check_accuracy="auto"`` says so.
+        converged value at sigma0 = 1e5, 1e8 and 1e10 (rtol 1e-5 and 1e-6).
     t_eval : array, optional
         Output times in ``[t0, t1]``, increasing; default: every accepted step.
     max_step : float
@@ -157,9 +158,8 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         message gives the estimated error.  Doubles (or more) the cost.  ``"auto"``
         (default): only for very stiff runs, where the Jacobian at the start has a mode
         ``CHECK_STIFFNESS`` (1e6) times faster than the others (LuGre with sigma0
-        above about 1e6): there the step control of a linearly implicit method can
-        step over the end of a slow phase (a stick phase and its break-away) with an
-        error estimate that does not see it.  The automatic check compares at ``t_eval``,
+        above about 1e6), where the error estimate of a linearly implicit method is
+        least reliable.  The automatic check compares at ``t_eval``,
         or at ``t_span[1]`` when the output is every step (the times of fast fronts
         shift by rounding-level amounts between runs); ``True`` compares at every
         output time.

@@ -883,8 +883,10 @@ static void test_stiff(void)
           "[rodas4] stiff 2-state (lambda=-1e5)",
           "rodas4 steps=%ld rej=%ld njev=%ld nlu=%ld err=%.1e; dopri5 "
           "steps=%ld", rr.nsteps, rr.nreject, rr.njev, rr.nlu, e, rd.nsteps);
-    check(rr.njev == rr.nsteps && rr.nlu == rr.nsteps + rr.nreject,
-          "[rodas4] one njev per step, one LU per attempt",
+    /* J at the start, then at each step's end (the check before acceptance, kept
+     * for the next step); an LU per attempt and one for each check */
+    check(rr.njev == rr.nsteps + 1 && rr.nlu == 2 * rr.nsteps + rr.nreject,
+          "[rodas4] one njev per step, one LU per attempt and per check",
           "njev=%ld nlu=%ld steps=%ld attempts=%ld", rr.njev, rr.nlu,
           rr.nsteps, rr.nsteps + rr.nreject);
     dde_result_free(&rr);
@@ -1207,8 +1209,13 @@ static void test_reuse(void)
             dde_solve(&lg, p, 0.0, 20.0, &hs, &o, &b);
             char lbl[80];
             snprintf(lbl, sizeof lbl, "[%s] kd=%g same as the reference path", name, p[L_KD]);
+            /* rodas4: J at each step's end (the check, kept for the next step) on both
+             * paths; the reference path evaluates it again for every retry */
             int njev_ok = mi == 1 ? a.njev == 0 && b.njev == 0
-                                  : b.njev == b.nsteps + b.nreject && a.njev == a.nsteps;
+                                  : a.njev >= a.nsteps + 1 && (gain ? b.njev == a.njev + a.nreject
+                                    /* kd = 0: the reference path also looks the delayed states up,
+                                     * so a step as long as the delay does not keep its J */
+                                                                    : b.njev >= a.njev + a.nreject);
             check(a.status == DDE_OK && same_result(&a, &b) && a.nfev == b.nfev && njev_ok, lbl,
                   "steps=%ld rej=%ld njev %ld vs %ld (reference), nlu %ld vs %ld", a.nsteps,
                   a.nreject, a.njev, b.njev, a.nlu, b.nlu);
