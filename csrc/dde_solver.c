@@ -590,6 +590,10 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
      * histories: no shortcut */
     if (!opt->reference && nd > 0 && aug == NULL)
         st.no_delay = dde_delays_off(model, p);
+    /* the delayed states the kernels then see: looked up once, at t0 (they are
+     * multiplied by an exact zero, but must not be uninitialised memory) */
+    if (st.no_delay && (rc = dde_stepper_delayed(&st, t0, 0)) != 0)
+        goto kernel_or_history;
     if ((rc = dde_stepper_rhs(&st, t0, y, f)) != 0)
         goto kernel_or_history;
     if (!all_finite(n, f)) {
