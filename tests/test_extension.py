@@ -80,21 +80,39 @@ def test_info_and_methods():
         EXT.info("nope")
 
 
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
-def test_c_core_test_program(tmp_path):
-    """The core is testable from C alone (no Python headers): tests/c/test_dde_core.c."""
-    exe = tmp_path / "test_dde_core"
+@pytest.fixture(scope="module")
+def c_core_program(tmp_path_factory):
+    """The core's C test program (tests/c/test_dde_core.c), built without Python headers."""
+    if shutil.which("gcc") is None:
+        pytest.skip("needs gcc")
+    exe = tmp_path_factory.mktemp("c_core") / "test_dde_core"
     srcs = [str(REPO / "csrc" / f) for f in
             ("dde_solver.c", "dde_history.c", "dde_linalg.c", "dde_dopri5.c", "dde_rodas.c",
              "dde_char.c", "dde_hopf.c", "dde_chart.c", "dde_dense.c",
              "dde_tangent.c", "dde_settle.c")]
     # the test models leave the optional trailing kernels of dde_model unset (zero)
-    flags = ["-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-missing-field-initializers"]
+    flags = ["-O2", "-g", "-std=c99", "-Wall", "-Wextra", "-Werror", "-Wno-missing-field-initializers"]
     subprocess.run(["gcc", *flags, f"-I{REPO / 'csrc'}", *srcs,
                     str(REPO / "tests" / "c" / "test_dde_core.c"), "-lm", "-o", str(exe)], check=True)
-    r = subprocess.run([str(exe)], capture_output=True, text=True,
+    return exe
+
+
+def test_c_core_test_program(c_core_program):
+    """The core is testable from C alone (no Python headers): tests/c/test_dde_core.c."""
+    r = subprocess.run([str(c_core_program)], capture_output=True, text=True,
                        env=dict(os.environ, DDE_TEST_QUICK="1"))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-2000:]
+    assert "FAIL" not in r.stdout
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="needs valgrind")
+def test_c_core_reads_no_uninitialised_memory(c_core_program):
+    """Under valgrind: no invalid or uninitialised read, no leak (found: the delayed states
+    passed to the kernels with the delay gate closed were never written)."""
+    r = subprocess.run(["valgrind", "-q", "--error-exitcode=9", "--leak-check=full",
+                        "--errors-for-leak-kinds=definite", str(c_core_program)],
+                       capture_output=True, text=True, env=dict(os.environ, DDE_TEST_QUICK="1"))
+    assert r.returncode == 0, r.stderr[-3000:]
     assert "FAIL" not in r.stdout
 
 
