@@ -386,3 +386,30 @@ def test_mesh_points_on_the_switching_times(lugre, stick_slip_orbit):
     mesh = uniform_mesh(10)
     np.testing.assert_array_equal(snap_mesh(mesh, [0.33]), np.r_[mesh[:3], 0.33, mesh[4:]])
     np.testing.assert_array_equal(snap_mesh(mesh, [0.01, 0.999]), mesh)
+
+
+def test_danger_fractions_exact_along_rows(lugre):
+    """The region shares of the danger chart come from exact row lengths, not the label grid.
+
+    On a row Kc = const the unstable interval ends at the Hopf point (hopf_points, Newton: to
+    1e-8) and the bistable one runs from there to the fold of cycles (a branch at that Kc,
+    30 intervals; the chart's fold curve has 12 here, and the two folds differ by up to 3e-4
+    in v_b, measured)."""
+    from codegen.analysis.charts import stability_chart
+    from codegen.analysis.hopf import hopf_points
+    from codegen.analysis.orbits.danger import danger_zone, region_fractions
+    from codegen.analysis.raster import chart_raster
+    box = (("v_b", 0.3, 1.2), ("Kc", 0.0, 0.5))
+    ch = danger_zone(lugre, {"T": 1.0}, *box, labels=8, intervals=12)
+    vals = lugre.resolve({"T": 1.0})
+    r = chart_raster(lugre, vals, stability_chart(lugre, vals, *box, labels=8), nx=8, ny=100)
+    frac, rows = region_fractions(r, ch.fold_curves, rows=True)
+    assert sum(frac.values()) == pytest.approx(1.0, abs=1e-12)
+    assert frac["bistable"] == pytest.approx(ch.fractions["bistable"], rel=1e-2)   # 100 vs 400 rows
+    for j in (0, 30):
+        y = float(r.ys[j])
+        hp = hopf_points(lugre, dict(vals, Kc=y), "v_b", (0.6, 0.9))
+        assert len(hp) == 1
+        assert rows[j, 2] == pytest.approx(hp[0].value - 0.3, abs=1e-8)
+        fold = codegen.orbit_branch(lugre, dict(vals, Kc=y), "v_b", (0.5, 1.2), intervals=30).folds()[0]
+        assert rows[j, 1] == pytest.approx(fold.value - hp[0].value, abs=1e-3)

@@ -25,10 +25,11 @@ from ...models import as_model as _as_model
 from ..charfun import HopfPoint
 from ..charts import stability_chart
 from ..criticality import criticality_along
+from ..raster import chart_raster
 from .branch import orbit_branch
 from .fold_curves import FoldCurve, fold_curve
 
-__all__ = ["DangerChart", "danger_zone", "REGIONS"]
+__all__ = ["DangerChart", "danger_zone", "region_fractions", "REGIONS"]
 
 REGIONS = {0: "equilibrium", 1: "bistable", 2: "unstable"}
 
@@ -46,6 +47,7 @@ class DangerChart:
     gx: np.ndarray
     gy: np.ndarray
     regions: np.ndarray          # (len(gy), len(gx)) codes of REGIONS
+    fractions: dict | None = None   # share of the box per region (exact along rows, see region_fractions)
 
     def to_json(self) -> dict:
         def clean(a):
@@ -56,7 +58,8 @@ class DangerChart:
                 "generalised_hopf": [{"x": g.x, "y": g.y, "omega": g.omega} for g in self.generalised_hopf],
                 "grid_x": clean(self.gx), "grid_y": clean(self.gy),
                 "regions": [[REGIONS[int(v)] for v in row] for row in self.regions],
-                "region_fractions": {REGIONS[k]: float(np.mean(self.regions == k)) for k in REGIONS}}
+                "region_fractions": self.fractions if self.fractions is not None else
+                {REGIONS[k]: float(np.mean(self.regions == k)) for k in REGIONS}}
 
     def plot(self, ax=None, title: str | None = None):
         import matplotlib.pyplot as plt
@@ -98,9 +101,39 @@ def _crossings(xs: np.ndarray, ys: np.ndarray, yv: float) -> list[float]:
     return out
 
 
+def region_fractions(raster, folds: list, rows: bool = False):
+    """Share of the box taken by each region, from the exact crossings along raster rows.
+
+    Along each row of ``raster`` (:func:`~codegen.analysis.raster.chart_raster`:
+    the Hopf crossings with their count steps) the fold-of-cycles crossings are
+    merged in; an interval where the equilibrium is stable (count 0) and that
+    runs from a Hopf crossing to a fold crossing is bistable, as in the labels
+    of :func:`danger_zone`.  Interval lengths are exact in ``x`` (Newton-polished
+    Hopf crossings, fold crossings on the fold polyline); rows are weighted
+    equally (midpoint rule in ``y``).  Returns ``{region name: fraction}``, and
+    with ``rows`` also the per-row lengths, shape ``(ny, 3)``, in units of ``x``.
+    """
+    xlo, xhi = raster.extent[:2]
+    per_row = np.zeros((len(raster.ys), 3))
+    for j, (yv, c0, row) in enumerate(zip(raster.ys, raster.left, raster.crossings)):
+        ev = [(min(max(x, xlo), xhi), "H", st) for x, st in row]
+        ev += [(min(max(x, xlo), xhi), "F", 0) for f in folds for x in _crossings(f.x, f.y, yv)]
+        ev.sort(key=lambda e: e[0])
+        pts = [(xlo, None, 0)] + ev + [(xhi, None, 0)]
+        c = int(c0)
+        for k in range(len(pts) - 1):
+            (xa, ta, _), (xb, tb, _) = pts[k], pts[k + 1]
+            code = 2 if c > 0 else (1 if {ta, tb} == {"H", "F"} else 0)
+            per_row[j, code] += xb - xa
+            if tb == "H":
+                c += pts[k + 1][2]
+    frac = {REGIONS[k]: float(np.mean(per_row[:, k]) / (xhi - xlo)) for k in REGIONS}
+    return (frac, per_row) if rows else frac
+
+
 def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v_b", 0.3, 1.2),
                 y: tuple = ("Kc", 0.0, 0.5), *, labels: int = 40, intervals: int = 30,
-                offset: float = 0.04) -> DangerChart:
+                offset: float = 0.04, fraction_rows: int = 400) -> DangerChart:
     """Compute the danger-zone chart of ``model`` in the plane ``x`` x ``y``.
 
     Parameters
@@ -116,6 +149,9 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     offset : float
         Distance (fraction of the ``y`` range) from a generalised Hopf point,
         on its subcritical side, of the Hopf point whose branch seeds the fold curve.
+    fraction_rows : int
+        Rows of the raster on which the region fractions are measured
+        (:func:`region_fractions`: exact along each row).
 
     Returns
     -------
@@ -165,5 +201,6 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
                 continue
             inside = (ch.gx > xa) & (ch.gx < xb) & (ch.unstable[j] == 0)
             reg[j, inside] = 1
+    fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds)
     return DangerChart(x[0], y[0], {k: v for k, v in vals.items() if k not in (x[0], y[0])}, ch.curves, folds,
-                       ghs, ch.gx, ch.gy, reg)
+                       ghs, ch.gx, ch.gy, reg, fractions)
