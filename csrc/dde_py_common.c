@@ -219,6 +219,23 @@ int dde_py_pending_raise(dde_py_pending *pend)
     return -1;
 }
 
+int dde_py_integration_args(const char *name, const char *method_name, PyObject *ohist,
+                            const dde_model **m, int *method, const char **kind)
+{
+    if ((*m = dde_py_model_or_raise(name)) == NULL)
+        return -1;
+    if ((*method = dde_method_lookup(method_name)) < 0) {
+        PyErr_Format(PyExc_ValueError, "unknown method %s", method_name);
+        return -1;
+    }
+    if (!PyTuple_Check(ohist) || PyTuple_GET_SIZE(ohist) < 2) {
+        PyErr_SetString(PyExc_ValueError, "history must be a (kind, data...) tuple");
+        return -1;
+    }
+    *kind = PyUnicode_AsUTF8(PyTuple_GET_ITEM(ohist, 0));
+    return *kind == NULL ? -1 : 0;
+}
+
 void dde_py_release_history_args(dde_py_history_args *a)
 {
     for (int k = 0; k < 3; ++k)

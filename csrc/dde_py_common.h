@@ -65,6 +65,12 @@ int dde_py_interrupt_poll(void *ctx);
 void dde_py_pending_keep(dde_py_pending *pend);  /* GIL held, exception set */
 int dde_py_pending_raise(dde_py_pending *pend);
 
+/* The common arguments of an integration call (solve, lyapunov, settle): the model,
+ * the method index and the kind of the history tuple (kind, data...).  Returns 0,
+ * or -1 with ValueError set. */
+int dde_py_integration_args(const char *name, const char *method_name, PyObject *ohist,
+                            const dde_model **m, int *method, const char **kind);
+
 /* The array forms of a history argument: ("constant", u0) or ("samples", ts,
  * us, dus or None), validated against the model and held until released.
  * Returns 0 with *hs filled, 1 when `kind` is neither (nothing held, the

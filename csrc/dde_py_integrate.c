@@ -137,20 +137,10 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args)
                           &first_step, &max_step, &max_steps, &method_name, &dense, &disc_order,
                           &oteval, &reference, &max_output_bytes))
         return NULL;
-    const dde_model *m = dde_py_model_or_raise(name);
-    if (m == NULL)
-        return NULL;
-    int method = dde_method_lookup(method_name);
-    if (method < 0) {
-        PyErr_Format(PyExc_ValueError, "unknown method %s", method_name);
-        return NULL;
-    }
-    if (!PyTuple_Check(ohist) || PyTuple_GET_SIZE(ohist) < 2) {
-        PyErr_SetString(PyExc_ValueError, "history must be a (kind, data...) tuple");
-        return NULL;
-    }
-    const char *kind = PyUnicode_AsUTF8(PyTuple_GET_ITEM(ohist, 0));
-    if (kind == NULL)
+    const dde_model *m;
+    int method;
+    const char *kind;
+    if (dde_py_integration_args(name, method_name, ohist, &m, &method, &kind) != 0)
         return NULL;
 
     Py_buffer bp = {0}, batol = {0}, bteval = {0};

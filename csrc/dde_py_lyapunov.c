@@ -29,25 +29,15 @@ PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
                           &first_step, &max_step, &max_steps, &method_name, &disc_order, &nvec,
                           &interval))
         return NULL;
-    const dde_model *m = dde_py_model_or_raise(name);
-    if (m == NULL)
+    const dde_model *m;
+    int method;
+    const char *kind;
+    if (dde_py_integration_args(name, method_name, ohist, &m, &method, &kind) != 0)
         return NULL;
-    int method = dde_method_lookup(method_name);
-    if (method < 0) {
-        PyErr_Format(PyExc_ValueError, "unknown method %s", method_name);
-        return NULL;
-    }
     if (nvec < 1 || nvec > 4096) {
         PyErr_Format(PyExc_ValueError, "n must be in [1, 4096], got %d", nvec);
         return NULL;
     }
-    if (!PyTuple_Check(ohist) || PyTuple_GET_SIZE(ohist) < 2) {
-        PyErr_SetString(PyExc_ValueError, "history must be a (kind, data...) tuple");
-        return NULL;
-    }
-    const char *kind = PyUnicode_AsUTF8(PyTuple_GET_ITEM(ohist, 0));
-    if (kind == NULL)
-        return NULL;
 
     Py_buffer bp = {0}, batol = {0};
     dde_py_history_args hbufs;

@@ -28,20 +28,10 @@ PyObject *dde_py_settle(PyObject *self, PyObject *args)
                           &max_steps, &max_output_bytes, &so.t_settle, &so.window, &so.t_max, &so.tol,
                           &so.amp_tol, &so.dt_eval, &so.dt_hist, &so.measure, &poll))
         return NULL;
-    const dde_model *m = dde_py_model_or_raise(name);
-    if (m == NULL)
-        return NULL;
-    int method = dde_method_lookup(method_name);
-    if (method < 0) {
-        PyErr_Format(PyExc_ValueError, "unknown method %s", method_name);
-        return NULL;
-    }
-    if (!PyTuple_Check(ohist) || PyTuple_GET_SIZE(ohist) < 2) {
-        PyErr_SetString(PyExc_ValueError, "history must be a (kind, data...) tuple");
-        return NULL;
-    }
-    const char *kind = PyUnicode_AsUTF8(PyTuple_GET_ITEM(ohist, 0));
-    if (kind == NULL)
+    const dde_model *m;
+    int method;
+    const char *kind;
+    if (dde_py_integration_args(name, method_name, ohist, &m, &method, &kind) != 0)
         return NULL;
     Py_buffer bp, batol;
     if (dde_py_get_doubles(op, &bp, m->np, "params") != 0)

@@ -80,21 +80,36 @@ static size_t rodas_work(int n, int nd)
            + (size_t)2 * n * n + 2 + (size_t)n;
 }
 
-/* the accept-check part of the work array, after the step's own part */
+/* The work array, in one layout for the step and its accept check. */
 typedef struct {
-    double *Jn, *Wn, *valid, *tkey, *ykey;
-} rodas_next;
+    double *k1, *k2, *k3, *k4, *k5, *k6, *yt, *F, *ft, *tmp, *W, *Jd, *J, *hlu;
+    double *Jn, *Wn, *valid, *tkey, *ykey;  /* the check, and the key of its J for the next step */
+} rodas_layout;
 
-static rodas_next next_part(dde_stepper *ctx)
+static rodas_layout layout(dde_stepper *ctx)
 {
-    const int n = ctx->n, nd = ctx->nd;
-    rodas_next r;
-    r.Jn = ctx->work + (size_t)10 * n + (size_t)2 * n * n + (size_t)nd * n * n + 1;
-    r.Wn = r.Jn + (size_t)n * n;
-    r.valid = r.Wn + (size_t)n * n;
-    r.tkey = r.valid + 1;
-    r.ykey = r.tkey + 1;
-    return r;
+    const size_t n = (size_t)ctx->n, nd = (size_t)ctx->nd;
+    rodas_layout w;
+    w.k1 = ctx->work;
+    w.k2 = w.k1 + n;
+    w.k3 = w.k2 + n;
+    w.k4 = w.k3 + n;
+    w.k5 = w.k4 + n;
+    w.k6 = w.k5 + n;
+    w.yt = w.k6 + n;
+    w.F = w.yt + n;
+    w.ft = w.F + n;
+    w.tmp = w.ft + n;
+    w.W = w.tmp + n;
+    w.Jd = w.W + n * n;
+    w.J = w.Jd + nd * n * n;
+    w.hlu = w.J + n * n;
+    w.Jn = w.hlu + 1;
+    w.Wn = w.Jn + n * n;
+    w.valid = w.Wn + n * n;
+    w.tkey = w.valid + 1;
+    w.ykey = w.tkey + 1;
+    return w;
 }
 
 /* sign of det(LU) with the row swaps piv, 0 when singular */
@@ -118,10 +133,9 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
                       double *err, double *coef)
 {
     const int n = ctx->n, nd = ctx->nd;
-    double *k1 = ctx->work, *k2 = k1 + n, *k3 = k2 + n, *k4 = k3 + n,
-           *k5 = k4 + n, *k6 = k5 + n, *yt = k6 + n, *F = yt + n,
-           *ft = F + n, *tmp = ft + n, *W = tmp + n, *Jd = W + (size_t)n * n,
-           *J = Jd + (size_t)nd * n * n, *hlu = J + (size_t)n * n;
+    const rodas_layout w = layout(ctx);
+    double *k1 = w.k1, *k2 = w.k2, *k3 = w.k3, *k4 = w.k4, *k5 = w.k5, *k6 = w.k6, *yt = w.yt,
+           *F = w.F, *ft = w.ft, *tmp = w.tmp, *W = w.W, *Jd = w.Jd, *J = w.J, *hlu = w.hlu;
     const double fac = 1.0 / (h * gam), hinv = 1.0 / h;
     int i, j, k, rc;
     (void)fnew; /* not FSAL: the solver evaluates f(t+h, ynew) */
@@ -132,17 +146,16 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
         return rc;
     if (fresh) {
         /* J at the end of the last accepted step, when it was kept for this (t, y) */
-        rodas_next nx = next_part(ctx);
-        int i2, hit = *nx.valid == 1.0 && *nx.tkey == t;
+        int i2, hit = *w.valid == 1.0 && *w.tkey == t;
         for (i2 = 0; hit && i2 < n; ++i2)
-            hit = nx.ykey[i2] == y[i2];
+            hit = w.ykey[i2] == y[i2];
         if (hit) {
             for (i2 = 0; i2 < n * n; ++i2)
-                J[i2] = nx.Jn[i2];
+                J[i2] = w.Jn[i2];
         } else if ((rc = dde_stepper_jac_u(ctx, t, y, J)) != 0) {
             return rc;
         }
-        *nx.valid = 0.0;
+        *w.valid = 0.0;
     }
     if (fresh)
         for (i = 0; i < n; ++i)
@@ -262,8 +275,8 @@ static int rodas_step(dde_stepper *ctx, double t, double h, const double *y,
 static int rodas_accept(dde_stepper *ctx, double t, double h, double tnew, const double *ynew)
 {
     const int n = ctx->n, nd = ctx->nd;
-    double *W = ctx->work + (size_t)10 * n, *hlu = W + (size_t)2 * n * n + (size_t)nd * n * n;
-    rodas_next nx = next_part(ctx);
+    const rodas_layout nx = layout(ctx);
+    double *W = nx.W, *hlu = nx.hlu;
     int i, rc;
     *nx.valid = 0.0;
     if (!(*hlu == h))

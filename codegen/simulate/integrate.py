@@ -24,6 +24,9 @@ from .validate import check_span, finite_array, positive
 __all__ = ["CHECK_STIFFNESS", "DDEResult", "DenseSolution", "DEFAULT_MAX_OUTPUT_BYTES", "STATUS", "integrate",
            "METHODS"]
 
+#: Default work limit of :func:`integrate` (accepted steps).
+DEFAULT_MAX_STEPS = 10_000_000
+
 #: Default cap on the stored output of :func:`integrate` (bytes).
 DEFAULT_MAX_OUTPUT_BYTES = float(2**30)
 #: Largest ``max_steps`` (a C ``long`` of 64 bits holds it with room to spare).
@@ -59,39 +62,56 @@ def stiffness_ratio(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: i
     return float(fast / slow)
 
 
-def _auto_method(ext, name: str, p: np.ndarray, u0: np.ndarray, nd: int, n: int) -> str:
-    """rodas4 when the Jacobian at the start is stiff (fast decaying modes), else dopri5."""
-    return "rodas4" if stiffness_ratio(ext, name, p, u0, nd, n) > 50.0 else "dopri5"
+#: Stiffness ratio above which ``method="auto"`` picks ``rodas4``.
+AUTO_STIFFNESS = 50.0
+
+
+def parse_atol(atol, n: int) -> np.ndarray | None:
+    """``atol`` as a contiguous array (n,) of positive values (None stays None: the default)."""
+    if atol is None:
+        return None
+    arr = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (n,))
+                       if np.ndim(atol) == 0 else atol, "atol", (n,))
+    if np.any(arr <= 0):
+        raise ValueError(f"atol must be > 0, got {atol}")
+    return np.ascontiguousarray(arr, dtype=float)
+
 
 def solver_setup(m: DDEModel, vals: Mapping[str, float], p: np.ndarray, history, t0: float,
-                 rtol: float, atol_arr: np.ndarray | None, method: str):
+                 rtol: float, atol_arr: np.ndarray | None, method: str, want_stiffness: bool = False):
     """The history in the extension's form, the extension, the absolute tolerances, the method
-    and the initial state.
+    and the stiffness ratio at the initial state.
 
     ``atol_arr`` None: the per-state default ``1e-3 rtol`` times the state scales;
-    ``method`` ``"auto"``: chosen from the Jacobian at the initial state.
+    ``method`` ``"auto"``: chosen from the stiffness ratio (:func:`stiffness_ratio`), which is
+    returned when it was computed for that or ``want_stiffness`` asked for it (else None).
     """
     n = m.n
     max_delay = max((vals[d] for d in m.delays), default=0.0)
     hist = convert_history(history, n, t0, max_delay)
     ext = extension_for_model(m)
-    u0 = hist[1] if hist[0] == "constant" else (
-        hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
-    u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
-                              if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
-    if atol_arr is None:
-        atol_arr = np.ascontiguousarray(1e-3 * rtol * state_scales(m, vals, u0), dtype=float)
-        atol_arr = np.maximum(atol_arr, 1e-300)
-    if method == "auto":
-        method = _auto_method(ext, m.name, p, u0, len(m.delays), n)
-    return hist, ext, atol_arr, method, u0
+    ratio = None
+    if method == "auto" or atol_arr is None or want_stiffness:
+        u0 = hist[1] if hist[0] == "constant" else (
+            hist[2][-1] if hist[0] == "samples" else np.asarray(history(t0), float))
+        u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float).ravel(), (n,))
+                                  if np.size(u0) in (1, n) else np.zeros(n), dtype=float)
+        if atol_arr is None:
+            atol_arr = np.ascontiguousarray(1e-3 * rtol * state_scales(m, vals, u0), dtype=float)
+            atol_arr = np.maximum(atol_arr, 1e-300)
+        if method == "auto" or want_stiffness:
+            ratio = stiffness_ratio(ext, m.name, p, u0, len(m.delays), n)
+        if method == "auto":
+            method = "rodas4" if ratio > AUTO_STIFFNESS else "dopri5"
+    return hist, ext, atol_arr, method, ratio
+
 
 def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
               t_span: Sequence[float] = (0.0, 100.0),
               history: np.ndarray | Sequence[float] | tuple | Callable | None = None, *,
               method: str = "auto", rtol: float = 1e-6, atol: float | Sequence[float] | None = None,
               t_eval: Sequence[float] | None = None, max_step: float = math.inf,
-              first_step: float | None = None, max_steps: int = 10_000_000,
+              first_step: float | None = None, max_steps: int = DEFAULT_MAX_STEPS,
               dense_output: bool = False, disc_order: int | None = None,
               max_output_bytes: float = DEFAULT_MAX_OUTPUT_BYTES,
               check_accuracy: bool | str = "auto", shortcuts: bool = True) -> DDEResult:
@@ -116,8 +136,9 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         ``rodas4``: L-stable Rosenbrock method of order 4 (Hairer & Wanner II),
         for stiff problems such as LuGre friction; a step over which a real
         eigenvalue of the Jacobian crosses ``1/(h gamma)`` (a fast mode turning
-        unstable: the break-away that ends a stick phase) is rejected and halved.  ``auto`` picks ``rodas4``
-        when the Jacobian at the start has modes 50x faster than the others.
+        unstable: the break-away that ends a stick phase) is rejected and halved.
+        ``auto`` picks ``rodas4`` when the Jacobian at the start has modes 50x
+        faster than the others.
     rtol, atol : float or array (n,)
         Tolerances, as in SciPy (error norm: RMS of ``err / (atol + rtol |y|)``).
         Default ``atol`` (None): per component, ``1e-3 rtol s_i`` with ``s_i`` the
@@ -194,11 +215,7 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
     t0, t1 = check_span(t_span)
     rtol = positive(rtol, "rtol")
     n = m.n
-    if atol is not None:
-        atol_arr = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (n,))
-                                if np.ndim(atol) == 0 else atol, "atol", (n,))
-        if np.any(atol_arr <= 0):
-            raise ValueError(f"atol must be > 0, got {atol}")
+    atol_arr = parse_atol(atol, n)
     max_step = positive(max_step, "max_step", allow_inf=True)
     fs = 0.0 if first_step is None else positive(first_step, "first_step")
     if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) \
@@ -232,11 +249,12 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         need = 8.0 * (1 + n) * len(te)
         if need > cap:
             raise ValueError(f"t_eval needs {need:.3g} bytes of output, above max_output_bytes={cap:.3g}")
-    hist, ext, atol_arr, method, u0 = solver_setup(m, vals, p, history, t0, rtol,
-                                                   None if atol is None else atol_arr, method)
+    auto_check = check_accuracy == "auto"
+    hist, ext, atol_arr, method, ratio = solver_setup(m, vals, p, history, t0, rtol, atol_arr, method,
+                                                      want_stiffness=auto_check)
     every_output = check_accuracy is not True and te is None
-    if check_accuracy == "auto":
-        check_accuracy = stiffness_ratio(ext, m.name, p, u0, len(m.delays), n) > CHECK_STIFFNESS
+    if auto_check:
+        check_accuracy = ratio > CHECK_STIFFNESS
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
                   int(bool(dense_output)), disc, te, not shortcuts, 0.0 if math.isinf(cap) else cap)
     tout = np.frombuffer(r["t"], dtype=float).copy()

@@ -15,14 +15,11 @@ from typing import Any
 import numpy as np
 
 from ..model import DDEModel
-from .integrate import DEFAULT_MAX_OUTPUT_BYTES, integrate, solver_setup
+from .integrate import DEFAULT_MAX_OUTPUT_BYTES, DEFAULT_MAX_STEPS, integrate, parse_atol, solver_setup
 from .measures import dense_eval, window_measures, window_times
+from .validate import positive
 
 __all__ = ["settle", "settle_python"]
-
-#: Work limit of each integration of a point (as :func:`integrate`'s default).
-MAX_STEPS = 10_000_000
-
 
 def _failed(t_used: float, status: int) -> dict[str, Any]:
     res = window_measures(np.zeros(0), np.zeros(0), None, None)
@@ -32,9 +29,8 @@ def _failed(t_used: float, status: int) -> dict[str, Any]:
 
 def _setup(m: DDEModel, vals: Mapping[str, float], history, rtol: float, atol, method: str):
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-    atol_arr = None if atol is None else np.ascontiguousarray(
-        np.broadcast_to(np.asarray(atol, dtype=float), (m.n,)), dtype=float)
-    hist, ext, atol_arr, method, _ = solver_setup(m, vals, p, history, 0.0, rtol, atol_arr, method)
+    hist, ext, atol_arr, method, _ = solver_setup(m, vals, p, history, 0.0, positive(rtol, "rtol"),
+                                                  parse_atol(atol, m.n), method)
     return p, hist, ext, atol_arr, method
 
 
@@ -75,7 +71,7 @@ def settle(m: DDEModel, vals: Mapping[str, float], history, *, t_settle: float, 
         after a failure.
     """
     p, hist, ext, atol_arr, method = _setup(m, vals, history, rtol, atol, method)
-    r = ext.settle(m.name, p, hist, float(rtol), atol_arr, method, MAX_STEPS,
+    r = ext.settle(m.name, p, hist, float(rtol), atol_arr, method, DEFAULT_MAX_STEPS,
                    float(DEFAULT_MAX_OUTPUT_BYTES), float(t_settle), float(window), float(t_max),
                    float(tol), float(amp_tol), float(dt_eval), float(dt_hist), 0,
                    threading.current_thread() is threading.main_thread())
