@@ -10,6 +10,7 @@ exports the public API documented in the README.
 from . import models
 from .analysis import (
     DangerChart,
+    DangerVerification,
     FoldCurve,
     HopfCurve,
     HopfPoint,
@@ -31,6 +32,7 @@ from .analysis import (
     rightmost_roots,
     stability_chart,
     stability_surface,
+    verify_danger,
 )
 from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 from .models import FrictionLaw, friction_oscillator, get_model
@@ -49,3 +51,4 @@ __all__ = [
     "mms_coefficients", "models", "param_symbol", "rightmost_roots", "run_sweep", "stability_chart",
     "stability_surface", "state_symbol",
 ]
+__all__ += ["DangerVerification", "verify_danger"]

@@ -23,6 +23,7 @@ from .curves import delay_switches, gain_delay_curves, hopf_curves
 from .hopf import hopf_points
 from .orbits import (
            DangerChart,
+           DangerVerification,
            FoldCurve,
            Orbit,
            OrbitBranch,
@@ -31,6 +32,7 @@ from .orbits import (
            fold_curve,
            from_simulation,
            orbit_branch,
+           verify_danger,
 )
 from .spectrum import count_unstable, crossing_direction, linearization, rightmost_roots
 
@@ -40,3 +42,4 @@ __all__ = ["Criticality", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "O
            "criticality_along", "crossing_direction", "delay_switches", "gain_delay_curves", "hopf_curves",
            "hopf_points", "linearization", "lyapunov_coefficient", "mms_coefficients", "rightmost_roots",
            "stability_chart", "stability_surface"]
+__all__ += ["DangerVerification", "verify_danger"]

@@ -1,4 +1,5 @@
-"""Periodic orbits of DDEs: collocation (C core), Floquet multipliers, branches, folds, danger zones.
+"""Periodic orbits of DDEs: collocation (C core), Floquet multipliers, branches, folds, danger zones
+(and their check by simulation, ``verify``).
 
 May import the simulation room (integrate, equilibrium), the stability
 analysis (Hopf points, MMS) and the extension loader; nothing above.
@@ -8,6 +9,8 @@ from .branch import BranchPoint, OrbitBranch, SpecialPoint, from_simulation, orb
 from .collocation import Orbit, OrbitSolveError
 from .danger import DangerChart, danger_zone
 from .fold_curves import FoldCurve, fold_curve
+from .verify import DangerVerification, verify_danger
 
 __all__ = ["BranchPoint", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "OrbitSolveError",
            "SpecialPoint", "danger_zone", "fold_curve", "from_simulation", "orbit_at", "orbit_branch"]
+__all__ += ["DangerVerification", "verify_danger"]
