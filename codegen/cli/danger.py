@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import time
 
@@ -21,6 +22,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--x", nargs=3, required=True, metavar=("NAME", "LO", "HI"))
     ap.add_argument("--y", nargs=3, required=True, metavar=("NAME", "LO", "HI"))
     ap.add_argument("--labels", type=int, default=40, help="grid points per axis for the regions")
+    ap.add_argument("--verify", type=int, default=0, metavar="N",
+                    help="check the labels by simulation at N points per region and N points just "
+                         "beyond the equilibrium region's boundary (0: no check)")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--out", default=None, help="figure (PNG/PDF)")
     args = ap.parse_args(argv)
@@ -29,11 +33,15 @@ def main(argv: list[str] | None = None) -> int:
     for ax, flag in ((x, "--x"), (y, "--y")):
         if ax[0] not in model.param_names:
             raise ValueError(f"{flag}: model {model.name} has no parameter {ax[0]!r}")
+    if args.verify < 0:
+        raise ValueError(f"--verify must be an integer >= 0, got {args.verify}")
     if args.out is not None:
         check_output_file(args.out, "--out")
     t0 = time.perf_counter()
-    ch = danger_zone(model, params, x, y, labels=args.labels)
+    ch, ver = _chart(danger_zone, model, params, x, y, args.labels, args.verify)
     out = {"model": model.name, **ch.to_json(), "wall_time_s": time.perf_counter() - t0}
+    if ver is not None:
+        out["verification"] = ver.to_json()
     if args.out:
         import matplotlib
         matplotlib.use("Agg")
@@ -57,4 +65,26 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  generalised Hopf: {x[0]} = {g.x:.8g}, {y[0]} = {g.y:.8g}")
         for k, v in out["region_fractions"].items():
             print(f"  {k}: {100 * v:.1f} % of the box")
+        if ver is not None:
+            s = ver.settings
+            print(f"verification by simulation ({s['n']} point(s) per region, {s['edge']} at the edge of the "
+                  f"equilibrium region; t_max = {s['t_max']:.4g}, rtol = {s['rtol']:g}; "
+                  f"{ver.wall_time_s:.2f} s):")
+            print("\n".join(ver.lines()))
+            print("  all checked labels agree with the simulations" if ver.ok else
+                  f"  {len(ver.disagreements)} disagreement(s), {len(ver.false_safe)} false safe")
     return 0
+
+
+def _chart(danger_zone, model, params, x, y, labels: int, verify: int):
+    """The chart and its verification (by ``danger_zone(verify=)`` where it has the keyword)."""
+    from ..analysis.orbits.verify import verify_danger
+
+    if verify and "verify" in inspect.signature(danger_zone).parameters:
+        ch = danger_zone(model, params, x, y, labels=labels, verify=verify)
+        ver = getattr(ch, "verification", None)
+        if ver is not None:
+            return ch, ver
+    else:
+        ch = danger_zone(model, params, x, y, labels=labels)
+    return ch, (verify_danger(model, ch, verify) if verify else None)
