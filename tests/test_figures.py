@@ -209,8 +209,9 @@ def test_danger_raster_bistable_band_runs_from_hopf_point_to_fold(danger):
         kc = float(r.ys[j])
         band = r.xs[codes[j] == 1]
         hopf = [h.value for h in hopf_points(M, {"T": 1.0, "Kc": kc}, "v_b", (0.3, 1.2))]
-        order = np.argsort(fold.y)                          # the fold curve is monotone in Kc here
-        xf = np.interp(kc, fold.y[order], fold.x[order])
+        pts = fold.at(y=kc)                                 # Newton on the fold system at this Kc
+        assert len(pts) == 1 and pts[0].converged           # the fold curve is monotone in Kc here
+        xf = pts[0].x
         assert min(abs(band[0] - h) for h in hopf) <= dx   # starts at a Hopf point
         assert abs(band[-1] - xf) <= dx                     # ends at the fold of cycles
         assert np.all(np.diff(band) < 1.5 * dx)             # one contiguous band

@@ -184,10 +184,11 @@ def danger_raster(danger, model, raster: tuple[int, int] = (600, 400)) -> tuple[
 
     The unstable-root counts come from :func:`~codegen.analysis.raster.chart_raster`
     on the stability chart of the same plane (computed again, exactly as
-    :func:`codegen.danger_zone` computes it).  Along each raster row, the
-    stable pixels between a Hopf crossing and the next fold-of-cycles crossing
-    (or the reverse) are bistable: the rule of :func:`codegen.danger_zone`,
-    applied at every pixel instead of a coarse grid.
+    :func:`codegen.danger_zone` computes it).  The stable pixels are labelled
+    bistable or not by the rule of :func:`codegen.danger_zone`
+    (:func:`codegen.analysis.orbits.danger_rows.danger_codes`: the claims of
+    the subcritical Hopf crossings and of the dense fold curves along each
+    row), applied at every pixel instead of a coarse grid.
 
     Returns
     -------
@@ -196,21 +197,14 @@ def danger_raster(danger, model, raster: tuple[int, int] = (600, 400)) -> tuple[
         2 equilibrium unstable).
     """
     from ..analysis.charts import stability_chart
+    from ..analysis.orbits.danger_rows import danger_codes
 
     gx, gy = danger.gx, danger.gy
     chart = stability_chart(model, danger.params, (danger.x_name, float(gx[0]), float(gx[-1])),
                             (danger.y_name, float(gy[0]), float(gy[-1])), labels=len(gx))
     r = chart_raster(model, danger.params, chart, *raster)
-    codes = np.where(r.counts > 0, 2, 0)
-    for j, yv in enumerate(r.ys):
-        cross = [(x, "H") for x, _ in r.crossings[j]]
-        cross += [(x, "F") for f in danger.fold_curves for x in _polyline_crossings(f.x, f.y, yv)]
-        cross.sort()
-        for (xa, ta), (xb, tb) in zip(cross[:-1], cross[1:]):
-            if {ta, tb} == {"H", "F"}:
-                inside = (r.xs > xa) & (r.xs < xb) & (codes[j] == 0)
-                codes[j, inside] = 1
-    return r, codes
+    claims = getattr(danger, "hopf_claims", None) or None
+    return r, danger_codes(r, danger.fold_curves, danger.hopf_curves if claims else None, claims)
 
 
 def draw_danger_chart(ax, danger, model, *, raster: tuple[int, int] = (600, 400), labels: bool = True,
@@ -247,7 +241,8 @@ def draw_danger_chart(ax, danger, model, *, raster: tuple[int, int] = (600, 400)
         ax.plot(c.x, c.y, "-", color="k", lw=1.2, zorder=2)
     colour_criticality(ax, model, danger.params, danger.hopf_curves)
     for f in danger.fold_curves:
-        ax.plot(f.x, f.y, "--", color="k", lw=1.6, zorder=3)
+        fx, fy = f.dense(8)                # the Hermite interpolant through the Newton points
+        ax.plot(fx, fy, "--", color="k", lw=1.6, zorder=3)
     for g in danger.generalised_hopf:
         ax.plot(g.x, g.y, "k*", ms=11, zorder=5, markeredgecolor="w", markeredgewidth=0.6)
     coded = ChartRaster(r.xs, r.ys, codes, r.left, r.crossings, r.extent)

@@ -420,7 +420,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
                  bounds: Sequence[float] = (0.05, 3.0), start="hopf", *, intervals: int = 60,
                  degree: int = 4, step: float = 0.02, max_step: float = 0.25, min_step: float = 1e-5,
                  max_dvalue: float | None = None, max_points: int = 400, adapt: bool = True,
-                 max_period: float | None = None, direction: int | None = None) -> OrbitBranch:
+                 max_period: float | None = None, direction: int | None = None,
+                 stop_at_fold: bool = False) -> OrbitBranch:
     """Continue a branch of periodic orbits in the parameter ``vary`` over ``bounds``.
 
     Parameters
@@ -455,6 +456,9 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         Initial direction of the parameter for an orbit start (default +1;
         from a Hopf point the branch always leaves towards the side where
         the cycle exists).
+    stop_at_fold : bool
+        End the branch at its first located fold of cycles (the last point
+        of ``points`` is then the one before the fold).
 
     Returns
     -------
@@ -598,6 +602,9 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
             sp_ = _locate(ctx, orb, t, h, "fold", None)
             if sp_ is not None:
                 specials.append(sp_)
+                if stop_at_fold:
+                    reason = "stopped at the first fold of cycles"
+                    break
         elif nun_new != nun:
             kind, mu = classify_crossing(rest, rest_new)
             if kind in ("period_doubling", "torus"):
@@ -634,7 +641,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
     return OrbitBranch(m.name, vary, {k: v for k, v in vals.items() if k != vary}, start_info, points,
                        specials, status, reason,
                        {"intervals": intervals, "degree": degree, "adapt": adapt,
-                        "natural_steps": natural_steps})
+                        "stop_at_fold": stop_at_fold, "natural_steps": natural_steps})
 
 
 def _natural_step(ctx: _Ctx, orb: Orbit, t: np.ndarray, dvmax: float):

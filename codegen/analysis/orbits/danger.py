@@ -1,23 +1,33 @@
 """The danger-zone chart: Hopf curves, fold-of-cycles curves and the regions they bound.
 
 In a parameter plane (e.g. ``(v_b, Kc)`` at ``T = 1``): the Hopf curves and
-the unstable-root counts come from :func:`stability_chart`; the generalised
-Hopf points from :func:`criticality_along`; from each of them the fold-of-
-cycles curve is found by continuing the cycle branch of a nearby subcritical
-Hopf point to its fold (:func:`orbit_branch`) and continuing that fold in two
-parameters (:func:`fold_curve`).  Labels per grid point:
+the unstable-root counts come from :func:`stability_chart`; ``Re beta`` and
+the generalised Hopf (GH) points along them from :func:`criticality_along`.
+From every subcritical segment of a Hopf curve (``Re beta > 0``) a cycle
+branch is started at one of its points (varying the parameter the curve is
+more transverse to, within a margin around the box) and followed to its
+first fold of cycles (:func:`orbit_branch`); that fold is continued in two
+parameters across the box to its ends (:func:`fold_curves`: a GH point, where
+it stops, or the box edge, or a reported failure).  A fold already on a
+traced curve is not traced again.  Labels (:mod:`.danger_rows`, one rule for
+grid, fractions and figures):
 
 * ``"unstable"`` -- the equilibrium is unstable;
-* ``"bistable"`` -- the equilibrium is stable and lies between a subcritical
-  Hopf crossing and the fold crossing of the same row: a stable cycle
-  coexists with it (the danger zone);
+* ``"bistable"`` -- the equilibrium is stable and a stable cycle coexists:
+  on the cycles' side of a fold curve, or beside a subcritical Hopf crossing
+  whose segment has a fold (the danger zone);
 * ``"equilibrium"`` -- the equilibrium is stable and no stable cycle was found.
+
+What could not be computed is listed in ``DangerChart.notes`` (and
+``incomplete`` is True): a segment whose branch has no fold, a fold curve
+that ends in a failure.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -27,16 +37,25 @@ from ..charts import stability_chart
 from ..criticality import criticality_along
 from ..raster import chart_raster
 from .branch import orbit_branch
-from .fold_curves import FoldCurve, fold_curve
+from .collocation import OrbitSolveError, check_mesh_size
+from .danger_rows import REGIONS, hopf_events, region_fractions, row_pieces
+from .fold_curves import FoldCurve, fold_curves
 
 __all__ = ["DangerChart", "danger_zone", "region_fractions", "REGIONS"]
-
-REGIONS = {0: "equilibrium", 1: "bistable", 2: "unstable"}
 
 
 @dataclass
 class DangerChart:
-    """Hopf curves, fold curves, generalised Hopf points and region labels on a grid."""
+    """Hopf curves, fold curves, generalised Hopf points and region labels on a grid.
+
+    ``regions`` has shape ``(len(gy), len(gx))`` with the codes of
+    :data:`REGIONS`; ``hopf_re_beta[i]`` is ``Re beta`` at the points of
+    ``hopf_curves[i]`` and ``hopf_claims[i]`` the same where the point's
+    subcritical segment has a fold of cycles (nan elsewhere: see
+    :func:`~.danger_rows.hopf_events`); ``segments`` describes each
+    subcritical segment and what was found from it; ``notes`` says where the
+    chart is incomplete.
+    """
 
     x_name: str
     y_name: str
@@ -48,18 +67,36 @@ class DangerChart:
     gy: np.ndarray
     regions: np.ndarray          # (len(gy), len(gx)) codes of REGIONS
     fractions: dict | None = None   # share of the box per region (exact along rows, see region_fractions)
+    hopf_re_beta: list = field(default_factory=list, repr=False)
+    hopf_claims: list = field(default_factory=list, repr=False)
+    segments: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    verification: object | None = None
+
+    @property
+    def incomplete(self) -> bool:
+        return bool(self.notes)
 
     def to_json(self) -> dict:
         def clean(a):
             return [None if not np.isfinite(v) else float(v) for v in np.asarray(a, float)]
         return {"x": self.x_name, "y": self.y_name, "params": self.params,
-                "hopf_curves": [{"x": clean(c.x), "y": clean(c.y)} for c in self.hopf_curves],
-                "fold_curves": [{"x": clean(f.x), "y": clean(f.y), "ends": f.ends} for f in self.fold_curves],
+                "hopf_curves": [{"x": clean(c.x), "y": clean(c.y), "re_beta": clean(rb)}
+                                for c, rb in zip(self.hopf_curves, self.hopf_re_beta or
+                                                 [np.full(len(c.x), np.nan) for c in self.hopf_curves])],
+                "fold_curves": [{"x": clean(f.x), "y": clean(f.y), "period": clean(f.period),
+                                 "peak_to_peak": clean(f.peak_to_peak), "ends": f.ends,
+                                 "end_kinds": f.end_kinds, "complete": f.complete,
+                                 "dense_error": None if not math.isfinite(f.dense_error) else f.dense_error}
+                                for f in self.fold_curves],
                 "generalised_hopf": [{"x": g.x, "y": g.y, "omega": g.omega} for g in self.generalised_hopf],
+                "subcritical_segments": self.segments,
                 "grid_x": clean(self.gx), "grid_y": clean(self.gy),
                 "regions": [[REGIONS[int(v)] for v in row] for row in self.regions],
                 "region_fractions": self.fractions if self.fractions is not None else
-                {REGIONS[k]: float(np.mean(self.regions == k)) for k in REGIONS}}
+                {REGIONS[k]: float(np.mean(self.regions == k)) for k in REGIONS},
+                "incomplete": self.incomplete, "notes": list(self.notes),
+                "verification": self.verification.to_json() if self.verification is not None else None}
 
     def plot(self, ax=None, title: str | None = None):
         import matplotlib.pyplot as plt
@@ -90,50 +127,64 @@ class DangerChart:
         return ax
 
 
-def _crossings(xs: np.ndarray, ys: np.ndarray, yv: float) -> list[float]:
-    out = []
-    for k in range(len(xs) - 1):
-        a, b = ys[k] - yv, ys[k + 1] - yv
-        if not (np.isfinite(a) and np.isfinite(b)) or a * b > 0 or a == b:
-            continue
-        f = a / (a - b)
-        out.append(float(xs[k] + f * (xs[k + 1] - xs[k])))
+
+def _segments(rb: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs ``[i, j]`` of points with ``Re beta > 0``."""
+    sub = np.isfinite(rb) & (rb > 0)
+    out, k = [], 0
+    while k < len(sub):
+        if sub[k]:
+            j = k
+            while j + 1 < len(sub) and sub[j + 1]:
+                j += 1
+            out.append((k, j))
+            k = j + 1
+        else:
+            k += 1
     return out
 
 
-def region_fractions(raster, folds: list, rows: bool = False):
-    """Share of the box taken by each region, from the exact crossings along raster rows.
+def _seed_order(c, i: int, j: int, ghs, widths, offset: float) -> list[int]:
+    """Points of the segment ``[i, j]`` to start a branch from: the middle first, then the quarters."""
+    idx = []
+    for f in (0.5, 0.25, 0.75, 0.1, 0.9):
+        k = int(round(i + f * (j - i)))
+        if k in idx:
+            continue
+        d = [math.hypot((c.x[k] - g.x) / widths[0], (c.y[k] - g.y) / widths[1]) for g in ghs]
+        if all(v > offset for v in d):
+            idx.append(k)
+    return idx
 
-    Along each row of ``raster`` (:func:`~codegen.analysis.raster.chart_raster`:
-    the Hopf crossings with their count steps) the fold-of-cycles crossings are
-    merged in; an interval where the equilibrium is stable (count 0) and that
-    runs from a Hopf crossing to a fold crossing is bistable, as in the labels
-    of :func:`danger_zone`.  Interval lengths are exact in ``x`` (Newton-polished
-    Hopf crossings, fold crossings on the fold polyline); rows are weighted
-    equally (midpoint rule in ``y``).  Returns ``{region name: fraction}``, and
-    with ``rows`` also the per-row lengths, shape ``(ny, 3)``, in units of ``x``.
-    """
-    xlo, xhi = raster.extent[:2]
-    per_row = np.zeros((len(raster.ys), 3))
-    for j, (yv, c0, row) in enumerate(zip(raster.ys, raster.left, raster.crossings)):
-        ev = [(min(max(x, xlo), xhi), "H", st) for x, st in row]
-        ev += [(min(max(x, xlo), xhi), "F", 0) for f in folds for x in _crossings(f.x, f.y, yv)]
-        ev.sort(key=lambda e: e[0])
-        pts = [(xlo, None, 0)] + ev + [(xhi, None, 0)]
-        c = int(c0)
-        for k in range(len(pts) - 1):
-            (xa, ta, _), (xb, tb, _) = pts[k], pts[k + 1]
-            code = 2 if c > 0 else (1 if {ta, tb} == {"H", "F"} else 0)
-            per_row[j, code] += xb - xa
-            if tb == "H":
-                c += pts[k + 1][2]
-    frac = {REGIONS[k]: float(np.mean(per_row[:, k]) / (xhi - xlo)) for k in REGIONS}
-    return (frac, per_row) if rows else frac
+
+def _branch_bounds(lo: float, hi: float, margin: float) -> tuple[float, float]:
+    # beyond the box by a margin, but a positive parameter stays positive
+    w = margin * (hi - lo)
+    return (max(lo - w, 0.5 * lo) if lo > 0 else lo - w), hi + w
+
+
+def _on_curves(xf: float, yf: float, folds: list[FoldCurve], widths, tol: float = 2e-3) -> bool:
+    for f in folds:
+        dx, dy = f.dense(8)
+        if len(dx) and np.min(np.hypot((dx - xf) / widths[0], (dy - yf) / widths[1])) < tol:
+            return True
+    return False
+
+
+def _check_args(labels, intervals, offset, fraction_rows, verify, margin) -> None:
+    check_mesh_size(intervals, 4)
+    for nm, v, lo in (("labels", labels, 2), ("fraction_rows", fraction_rows, 1), ("verify", verify, 0)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValueError(f"{nm} must be an integer >= {lo}, got {v!r}")
+    for nm, v, lo, hi in (("offset", offset, 0.0, 0.5), ("margin", margin, 0.0, 2.0)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo < v < hi):
+            raise ValueError(f"{nm} must be a number in ({lo:g}, {hi:g}), got {v!r}")
 
 
 def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v_b", 0.3, 1.2),
                 y: tuple = ("Kc", 0.0, 0.5), *, labels: int = 40, intervals: int = 30,
-                offset: float = 0.04, fraction_rows: int = 400) -> DangerChart:
+                offset: float = 0.04, fraction_rows: int = 400, margin: float = 0.25,
+                verify: int = 0) -> DangerChart:
     """Compute the danger-zone chart of ``model`` in the plane ``x`` x ``y``.
 
     Parameters
@@ -145,62 +196,109 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     labels : int
         Grid points per axis for the region labels.
     intervals : int
-        Collocation intervals of the fold-curve orbits.
+        Collocation intervals of the cycle branches and fold curves.
     offset : float
-        Distance (fraction of the ``y`` range) from a generalised Hopf point,
-        on its subcritical side, of the Hopf point whose branch seeds the fold curve.
+        Smallest distance (box units) from a generalised Hopf point of the
+        Hopf point that starts a branch (the fold is too close to the Hopf
+        point there to be found).
     fraction_rows : int
         Rows of the raster on which the region fractions are measured
         (:func:`region_fractions`: exact along each row).
+    margin : float
+        How far (fraction of the box) beyond the box a branch may run to find
+        its fold, and a fold curve that starts outside may run to enter it.
+    verify : int
+        When > 0, spot-check the chart by that many simulations
+        (``codegen.analysis.orbits.verify.verify_danger``) into ``verification``.
 
     Returns
     -------
     DangerChart
     """
     m = _as_model(model)
+    _check_args(labels, intervals, offset, fraction_rows, verify, margin)
     vals = m.resolve(params)
     ch = stability_chart(m, vals, x, y, labels=labels)
-    ghs = []
-    seeds = []
-    for c in ch.curves:
-        rb, gh = criticality_along(m, vals, c)
-        ghs += gh
-        for g in gh:
-            # a Hopf point of this curve on the subcritical side, offset along y
-            ok = np.isfinite(rb) & (rb > 0)
-            if not np.any(ok):
-                continue
-            d = np.hypot((c.x - g.x) / (x[2] - x[1]), (c.y - g.y) / (y[2] - y[1]))
-            cand = np.where(ok & (d > offset))[0]
-            if len(cand) == 0:
-                continue
-            k = cand[np.argmin(d[cand])]
-            seeds.append((float(c.x[k]), float(c.y[k]), float(c.omega[k])))
+    box = ((float(x[1]), float(x[2])), (float(y[1]), float(y[2])))
+    widths = (box[0][1] - box[0][0], box[1][1] - box[1][0])
+    crit = [criticality_along(m, vals, c) for c in ch.curves]
+    ghs = [g for _, gh in crit for g in gh]
     folds: list[FoldCurve] = []
-    for xs, ys, w in seeds:
-        prm = dict(vals, **{y[0]: ys})
-        hp = HopfPoint(x[0], xs, w, "+", 0.0, dict(prm, **{x[0]: xs}))
-        try:
-            b = orbit_branch(m, prm, x[0], (x[1], x[2]), start=hp, intervals=intervals, max_points=150)
-        except ValueError:
-            continue
-        for f in b.folds()[:1]:
-            fc = fold_curve(m, f.orbit, x, y)
-            dup = any(np.min(np.hypot((g.x - fc.x[0]) / (x[2] - x[1]), (g.y - fc.y[0]) / (y[2] - y[1])))
-                      < 1e-3 for g in folds)
-            if len(fc.x) > 1 and not dup:
-                folds.append(fc)
-    # labels
-    reg = np.where(ch.unstable > 0, 2, 0)
-    for j, yv in enumerate(ch.gy):
-        cross = [(xc, "H") for c in ch.curves for xc in _crossings(c.x, c.y, yv)]
-        cross += [(xc, "F") for f in folds for xc in _crossings(f.x, f.y, yv)]
-        cross.sort()
-        for (xa, ta), (xb, tb) in zip(cross[:-1], cross[1:]):
-            if {ta, tb} != {"H", "F"}:
+    notes: list[str] = []
+    segments: list[dict] = []
+    claims = []
+    for ci, (c, (rb, _)) in enumerate(zip(ch.curves, crit)):
+        cl = np.full(len(c.x), np.nan)
+        for i, j in _segments(rb):
+            seg = {"curve": ci, "from": [float(c.x[i]), float(c.y[i])], "to": [float(c.x[j]), float(c.y[j])]}
+            found, tried = None, []
+            for k in _seed_order(c, i, j, ghs, widths, offset):
+                kk = min(max(k, 1), len(c.x) - 2)
+                dxk, dyk = (c.x[kk + 1] - c.x[kk - 1]) / widths[0], (c.y[kk + 1] - c.y[kk - 1]) / widths[1]
+                steep = abs(dyk) > abs(dxk)
+                ax, other = (x, y) if steep else (y, x)
+                prm = dict(vals, **{other[0]: float(c.y[k] if steep else c.x[k])})
+                v0 = float(c.x[k] if steep else c.y[k])
+                hp = HopfPoint(ax[0], v0, float(c.omega[k]), "+", 0.0, dict(prm, **{ax[0]: v0}))
+                try:
+                    b = orbit_branch(m, prm, ax[0], _branch_bounds(box[0 if steep else 1][0],
+                                                                   box[0 if steep else 1][1], margin),
+                                     start=hp, intervals=intervals, max_points=150, stop_at_fold=True)
+                except (ValueError, OrbitSolveError) as e:
+                    tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) failed to start ({e})")
+                    continue
+                if not b.folds():
+                    tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) in {ax[0]}: no fold of cycles "
+                                 f"({b.status}: {b.reason})")
+                    continue
+                found = (k, ax[0], b, b.folds()[0])
+                break
+            if found is None:
+                seg["fold"] = None
+                notes.append(f"subcritical segment of Hopf curve {ci} from ({c.x[i]:.6g}, {c.y[i]:.6g}) to "
+                             f"({c.x[j]:.6g}, {c.y[j]:.6g}): no fold of cycles found; " + "; ".join(tried))
+                segments.append(seg)
                 continue
-            inside = (ch.gx > xa) & (ch.gx < xb) & (ch.unstable[j] == 0)
-            reg[j, inside] = 1
-    fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds)
-    return DangerChart(x[0], y[0], {k: v for k, v in vals.items() if k not in (x[0], y[0])}, ch.curves, folds,
-                       ghs, ch.gx, ch.gy, reg, fractions)
+            k, vary, b, f = found
+            cl[i:j + 1] = rb[i:j + 1]
+            xf, yf = float(f.orbit.params[x[0]]), float(f.orbit.params[y[0]])
+            seg.update({"seed": [float(c.x[k]), float(c.y[k])], "vary": vary, "fold": [xf, yf]})
+            segments.append(seg)
+            if _on_curves(xf, yf, folds, widths):
+                seg["fold_curve"] = "already traced"
+                continue
+            side = int(np.sign(b.points[-1].value - f.value)) or None
+            try:
+                new = fold_curves(m, f.orbit, x, y, generalised_hopf=ghs, margin=margin,
+                                  cycles={vary: side} if side else None)
+            except (ValueError, OrbitSolveError) as e:
+                notes.append(f"fold curve from ({xf:.6g}, {yf:.6g}): {e}")
+                continue
+            for fc in new:
+                if len(fc.x) < 2:
+                    notes.append(f"fold curve from ({xf:.6g}, {yf:.6g}): {fc.ends[0]}")
+                    continue
+                folds.append(fc)
+                for kind, why in zip(fc.end_kinds, fc.ends):
+                    if kind not in ("generalised_hopf", "box_edge"):
+                        notes.append(f"fold curve from ({xf:.6g}, {yf:.6g}) is incomplete: {why} "
+                                     f"(at ({fc.x[-1] if why == fc.ends[-1] else fc.x[0]:.6g}, "
+                                     f"{fc.y[-1] if why == fc.ends[-1] else fc.y[0]:.6g}))")
+            seg["fold_curve"] = len(folds) - 1 if new else None
+        claims.append(cl)
+    # labels on the grid, by the rule of danger_rows
+    reg = np.where(ch.unstable > 0, 2, 0)
+    for jy, yv in enumerate(ch.gy):
+        fev = [(xc, sd) for fc in folds for xc, _, sd in fc.crossings(y=float(yv))]
+        for xa, xb, bi in row_pieces(box[0][0], box[0][1], hopf_events(ch.curves, claims, float(yv)), fev):
+            if bi:
+                inside = (ch.gx >= xa) & (ch.gx <= xb) & (ch.unstable[jy] == 0)
+                reg[jy, inside] = 1
+    fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds,
+                                 curves=ch.curves, claims=claims)
+    out = DangerChart(x[0], y[0], {k: v for k, v in vals.items() if k not in (x[0], y[0])}, ch.curves, folds,
+                      ghs, ch.gx, ch.gy, reg, fractions, [rb for rb, _ in crit], claims, segments, notes)
+    if verify > 0:
+        from .verify import verify_danger
+        out.verification = verify_danger(m, out, verify)
+    return out

@@ -1,49 +1,104 @@
-"""Two-parameter curves of folds of cycles, by continuation of the extended system.
+"""Two-parameter curves of folds of cycles: continuation of the fold extended system, dense output.
 
-Unknowns ``x = (profile, period)``, the two parameters ``(p1, p2)`` and a null
-vector ``q`` of ``G_x``, where ``G = (collocation, phase)``:
+The extended system and its Newton are in :mod:`.fold_system`.  A curve is
+continued by pseudo-arclength from a located fold (``SpecialPoint.orbit``)
+both ways and ends
 
-    G(x, p) = 0,   G_x(x, p) q = 0,   <q_ref, q> = 1,
+* at a generalised Hopf point (``generalised_hopf``, from
+  :func:`~codegen.analysis.criticality.criticality_along`): the fold's
+  amplitude vanishes and the extended system is singular there, so the curve
+  stops when it comes within ``gh_tol`` of the point, when it starts to move
+  away from it again (it has passed through), or when the corrector fails
+  close to it; the point itself closes the curve (``orbits[-1] is None``);
+* on the box edge: the last point is a Newton solution with that parameter
+  held at the edge value;
+* or with a reported failure (``end_kinds`` ``"failed"``, ``"max_points"``).
 
-plus the pseudo-arclength plane in ``(x, p1, p2)`` (the standard extended
-system for folds, as in DDE-BIFTOOL's ``POfold``).  ``G``, ``G_x`` and
-``G_p`` are exact (C kernels).  The second-derivative blocks ``d(G_x q)/dx``
-and ``d(G_x q)/dp`` are central differences of the exact Jacobian along
-``q`` and along each parameter (two and four extra assemblies); the residual
-is exact, so the fold is located to the Newton tolerance and only Newton's
-rate depends on the difference step.
+A start outside the box is continued within a margin around it until the
+curve enters the box; only the parts inside the box are kept.
+
+Dense output: between two points the curve is the cubic Hermite interpolant
+of the points and their unit tangents (box-scaled coordinates, chord-length
+parametrisation).  After tracing, the interpolant's midpoint of every
+segment is compared with a Newton solution of the extended system at the
+same parameter value; where they differ by more than ``dense_tol`` (box
+units) that solution is inserted and both halves are checked again.
+``dense_error`` is the largest remaining difference, so reading the curve at
+any ``y`` is right to about that (the Hermite error is ``O(h^4)``, the
+midpoint is where it is largest).  :meth:`FoldCurve.at` gives Newton points.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
-from ...build.extension import extension_for_model
 from ...models import as_model as _as_model
-from .collocation import (
-    Orbit,
-    OrbitSolveError,
-    adapt_mesh,
-    assemble,
-    interpolate_orbit,
-    phase_row,
-    profile_weights,
-    sparse_newton_step,
-)
+from .collocation import Orbit, OrbitSolveError, adapt_mesh, phase_row
+from .fold_system import FoldSystem, null_vector
 from .special import switching_times
 
-__all__ = ["FoldCurve", "fold_curve"]
+__all__ = ["FoldCurve", "FoldPoint", "fold_curve", "fold_curves"]
+
+_FAIL = (OrbitSolveError, RuntimeError, FloatingPointError)
+
+
+@dataclass
+class FoldPoint:
+    """A fold of cycles solved by Newton at one fixed parameter value (:meth:`FoldCurve.at`)."""
+
+    x: float
+    y: float
+    period: float
+    peak_to_peak: float
+    orbit: Orbit | None = field(repr=False)
+    converged: bool = True
+    message: str = ""
+
+
+@dataclass
+class _Rec:
+    """One point of a curve with what Newton needs to restart from it (``fs is None`` at a GH end)."""
+
+    x: float
+    y: float
+    period: float
+    ptp: float
+    orbit: Orbit | None
+    fs: FoldSystem | None = None
+    z: np.ndarray | None = None
+    t: np.ndarray | None = None
+    ref: tuple | None = None          # (prow, qref, yref)
 
 
 @dataclass
 class FoldCurve:
-    """A curve of folds of cycles in the plane ``(x_name, y_name)``."""
+    """A curve of folds of cycles in the plane ``(x_name, y_name)``.
+
+    Attributes
+    ----------
+    x, y, period, peak_to_peak : ndarray, shape (n,)
+        Points of the curve (peak-to-peak of the first state; 0 at a
+        generalised Hopf end).
+    ends : list of str
+        How the curve ends at its first and at its last point.
+    end_kinds : list of str
+        The same as ``"generalised_hopf"``, ``"box_edge"``, ``"failed"`` or
+        ``"max_points"``.
+    orbits : list of Orbit or None
+        The fold orbit of each point (``None`` at a generalised Hopf end).
+    tangent : ndarray, shape (n, 2)
+        Unit tangents in box-scaled coordinates (``x / width_x``, ``y / width_y``).
+    cycle_side : int
+        +1 when the two cycles of the fold exist on the left of the curve's
+        direction (normal ``(-t_y, t_x)``), -1 on its right, 0 unknown.
+    dense_error : float
+        Largest difference (box units) between the Hermite interpolant and
+        a Newton point, over the segments checked (see the module docstring).
+    """
 
     x_name: str
     y_name: str
@@ -53,135 +108,415 @@ class FoldCurve:
     peak_to_peak: np.ndarray        # of the first state
     ends: list[str] = field(default_factory=list)
     orbits: list = field(default_factory=list, repr=False)
+    end_kinds: list[str] = field(default_factory=list)
+    tangent: np.ndarray | None = field(default=None, repr=False)
+    widths: tuple[float, float] = (1.0, 1.0)
+    cycle_side: int = 0
+    dense_error: float = math.nan
+    _recs: list = field(default_factory=list, repr=False)
+
+    @property
+    def complete(self) -> bool:
+        """Both ends natural: a generalised Hopf point or the box edge."""
+        return all(k in ("generalised_hopf", "box_edge") for k in self.end_kinds)
 
     def to_json(self) -> dict:
         return {"x": [float(v) for v in self.x], "y": [float(v) for v in self.y],
                 "period": [float(v) for v in self.period],
-                "peak_to_peak": [float(v) for v in self.peak_to_peak], "ends": self.ends}
+                "peak_to_peak": [float(v) for v in self.peak_to_peak], "ends": self.ends,
+                "end_kinds": self.end_kinds, "complete": self.complete, "cycle_side": self.cycle_side,
+                "dense_error": None if not math.isfinite(self.dense_error) else float(self.dense_error)}
+
+    # ---- dense output
+    def _hermite(self, k: int):
+        """Coefficients (4, 2) of the cubic of segment ``k`` in box-scaled coordinates, theta in [0, 1]."""
+        wx, wy = self.widths
+        p0 = np.array([self.x[k] / wx, self.y[k] / wy])
+        p1 = np.array([self.x[k + 1] / wx, self.y[k + 1] / wy])
+        c = float(np.hypot(*(p1 - p0)))
+        m0, m1 = c * self.tangent[k], c * self.tangent[k + 1]
+        # p(th) = a + b th + c th^2 + d th^3
+        return np.array([p0, m0, 3 * (p1 - p0) - 2 * m0 - m1, 2 * (p0 - p1) + m0 + m1])
+
+    def dense(self, per_segment: int = 16) -> tuple[np.ndarray, np.ndarray]:
+        """The Hermite interpolant sampled ``per_segment`` times per segment: ``(x, y)``."""
+        if len(self.x) < 2:
+            return self.x.copy(), self.y.copy()
+        th = np.arange(per_segment) / per_segment
+        V = np.vander(th, 4, increasing=True)
+        pts = [V @ self._hermite(k) for k in range(len(self.x) - 1)]
+        pts.append(np.array([[self.x[-1] / self.widths[0], self.y[-1] / self.widths[1]]]))
+        p = np.vstack(pts)
+        return p[:, 0] * self.widths[0], p[:, 1] * self.widths[1]
+
+    def crossings(self, *, y: float | None = None, x: float | None = None) -> list[tuple[float, int, int]]:
+        """Where the dense curve crosses ``y = const`` (or ``x = const``).
+
+        Returns a list of ``(other coordinate, segment, side)`` sorted by the
+        coordinate, where ``side`` is +1 when the fold's cycles lie towards
+        larger values of the other coordinate, -1 towards smaller, 0 unknown.
+        """
+        if (x is None) == (y is None):
+            raise ValueError("give exactly one of x= and y=")
+        axis, val = (1, y) if y is not None else (0, x)
+        val = float(val) / self.widths[axis]
+        out = []
+        n = len(self.x)
+        for k in range(n - 1):
+            C = self._hermite(k)
+            ends = (C[0, axis] - val, C.sum(axis=0)[axis] - val)
+            lo, hi = min(C[0, axis], C.sum(axis=0)[axis]), max(C[0, axis], C.sum(axis=0)[axis])
+            # a cubic can cross without its ends bracketing only by bulging: check the extremes cheaply
+            ext = np.abs(C[1:, axis]).sum()
+            if not (lo - ext <= val <= hi + ext):
+                continue
+            roots = np.roots(C[::-1, axis] - np.array([0, 0, 0, val]))
+            for r in roots:
+                if abs(r.imag) > 1e-9:
+                    continue
+                th = float(r.real)
+                if not (0.0 <= th < 1.0 or (k == n - 2 and th <= 1.0 + 1e-12)):
+                    continue
+                th = min(max(th, 0.0), 1.0)
+                V = np.array([1.0, th, th * th, th ** 3])
+                D = np.array([0.0, 1.0, 2 * th, 3 * th * th])
+                p, d = V @ C, D @ C
+                other = 1 - axis
+                # the cycles lie on cycle_side * (-d_y, d_x); its component along the other axis
+                nrm = (-d[1], d[0])[other]
+                side = int(np.sign(self.cycle_side * nrm)) if self.cycle_side else 0
+                out.append((float(p[other] * self.widths[other]), k, side))
+            del ends
+        out.sort(key=lambda e: e[0])
+        # a root at a shared vertex counts once
+        dedup = []
+        for e in out:
+            if not dedup or abs(e[0] - dedup[-1][0]) > 1e-12 * max(1.0, abs(e[0])):
+                dedup.append(e)
+        return dedup
+
+    def at(self, *, y: float | None = None, x: float | None = None) -> list[FoldPoint]:
+        """Newton-corrected folds where the curve crosses ``y = const`` (or ``x = const``).
+
+        Each crossing of the dense curve seeds Newton on the extended system
+        with that parameter held fixed (from the nearer stored point and its
+        tangent).  A point whose Newton fails is returned with
+        ``converged=False`` and the interpolated position.
+        """
+        axis = 1 if y is not None else 0
+        val = float(y if y is not None else x)
+        out = []
+        for other, k, _ in self.crossings(y=y, x=x):
+            cand = sorted((k, k + 1), key=lambda j: abs((self.y if axis else self.x)[j] - val))
+            pt = None
+            msg = "no stored state to start from"
+            for j in cand:
+                r = self._recs[j] if j < len(self._recs) else None
+                if r is None or r.fs is None:
+                    continue
+                try:
+                    rec = _solve_fixed(r, axis, val)
+                    pt = FoldPoint(rec.x, rec.y, rec.period, rec.ptp, rec.orbit, True)
+                    break
+                except _FAIL as e:
+                    msg = str(e)
+            if pt is None:
+                xy = (other, val) if axis else (val, other)
+                pt = FoldPoint(xy[0], xy[1], math.nan, math.nan, None, False, msg)
+            out.append(pt)
+        return out
 
 
-class _FoldSystem:
-    def __init__(self, model, names: tuple[str, str], mesh, degree, base: dict):
-        self.m = model
-        self.ext = extension_for_model(model)
-        self.i1 = model.param_names.index(names[0])
-        self.i2 = model.param_names.index(names[1])
-        self.names = names
-        self.mesh, self.d = mesh, degree
-        self.base = dict(base)
-        n = model.n
-        self.Ld = (len(mesh) - 1) * degree
-        self.N = self.Ld * n
-        self.W = profile_weights(mesh, degree, n)
+# ---------------------------------------------------------------- points
 
-    def split(self, z):
-        N = self.N
-        return z[:N], z[N], z[N + 1], z[N + 2], z[N + 3:N + 3 + N], z[2 * N + 3]
-
-    def pvec(self, p1, p2):
-        vals = dict(self.base)
-        vals[self.names[0]], vals[self.names[1]] = p1, p2
-        return np.array([vals[k] for k in self.m.param_names], float), vals
-
-    def gx(self, y, P, p, iv):
-        a = assemble(self.ext, self.m, p, self.mesh, self.d, y.reshape(self.Ld, -1), P, iv)
-        J = a.periodic_matrix(self.Ld, self.m.n)
-        return a, sps.hstack([J, sps.csc_matrix(a.dP.reshape(-1, 1))]).tocsc()
-
-    def system(self, z, prow, qref, yref):
-        """Residual and Jacobian of the extended system (without the arclength row)."""
-        N = self.N
-        y, P, p1, p2, qy, qP = self.split(z)
-        p, _ = self.pvec(p1, p2)
-        a1, Gx = self.gx(y, P, p, self.i1)
-        a2 = assemble(self.ext, self.m, p, self.mesh, self.d, y.reshape(self.Ld, -1), P, self.i2, False)
-        q = np.concatenate([qy, [qP]])
-        Gxq = Gx @ q
-        # second-derivative blocks by central differences of the exact Jacobian
-        qs = math.sqrt(float(np.sum(self.W * qy * qy)) + qP * qP)
-        eps = 1e-6 / max(qs, 1e-300)
-        _, Gp = self.gx(y + eps * qy, P + eps * qP, p, -1)
-        _, Gm = self.gx(y - eps * qy, P - eps * qP, p, -1)
-        K = (Gp - Gm) / (2 * eps)
-        cols = []
-        for i in (self.i1, self.i2):
-            h = 1e-6 * max(1.0, abs(p[i]))
-            pp, pm = p.copy(), p.copy()
-            pp[i] += h
-            pm[i] -= h
-            cols.append(((self.gx(y, P, pp, -1)[1] @ q) - (self.gx(y, P, pm, -1)[1] @ q)) / (2 * h))
-        ph = float(prow @ (y - yref))
-        res = np.concatenate([a1.res, [ph], Gxq, [float(prow @ qy)],
-                              [float(qref @ np.concatenate([qy, [qP]])) - 1.0]])
-        Z = sps.csc_matrix((N, N + 1))
-        zc = sps.csc_matrix((N, 1))
-        prow_x = sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])
-        top = sps.hstack([Gx, sps.csc_matrix(a1.dpar.reshape(-1, 1)), sps.csc_matrix(a2.dpar.reshape(-1, 1)),
-                          Z])
-        r_ph = sps.hstack([prow_x, sps.csc_matrix((1, 2)), sps.csc_matrix((1, N + 1))])
-        mid = sps.hstack([K, sps.csc_matrix(cols[0].reshape(-1, 1)), sps.csc_matrix(cols[1].reshape(-1, 1)),
-                          Gx])
-        r_qph = sps.hstack([sps.csc_matrix((1, N + 1)), sps.csc_matrix((1, 2)), prow_x])
-        r_norm = sps.hstack([sps.csc_matrix((1, N + 3)), sps.csc_matrix(qref[None, :])])
-        del zc
-        A = sps.vstack([top, r_ph, mid, r_qph, r_norm]).tocsc()
-        return res, A
-
-    def weights(self):
-        return np.concatenate([self.W, [1.0, 1.0, 1.0], np.zeros(self.N + 1)])
-
-    def correct(self, z0, plane, prow, qref, yref, tol=1e-10, maxiter=10):
-        z = z0.copy()
-        zp, t = plane
-        w = self.weights() * t
-        last = math.inf
-        for it in range(1, maxiter + 1):
-            res, A = self.system(z, prow, qref, yref)
-            A = sps.vstack([A, sps.csc_matrix(w[None, :])]).tocsc()
-            rhs = -np.concatenate([res, [float(w @ (z - zp))]])
-            dz = sparse_newton_step(A, rhs, "fold system", "fold Newton step")
-            z += dz
-            N = self.N
-            step = (math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1])
-                    + abs(dz[N + 2]))
-            if step < tol:
-                return z, it
-            if it > 3 and step > 2 * last:
-                raise OrbitSolveError("fold Newton diverges")
-            last = step
-        raise OrbitSolveError(f"fold Newton did not converge in {maxiter} iterations")
-
-    def tangent(self, z, prow, qref, yref, prev):
-        _, A = self.system(z, prow, qref, yref)
-        w = self.weights()
-        A = sps.vstack([A, sps.csc_matrix((w * prev)[None, :])]).tocsc()
-        rhs = np.zeros(A.shape[0])
-        rhs[-1] = 1.0
-        t = spla.splu(A).solve(rhs)
-        t /= math.sqrt(float(np.sum(w * t * t)))
-        if float(np.sum(w * t * prev)) < 0:
-            t = -t
-        return t
+def _record(fs: FoldSystem, z, t, ref) -> _Rec:
+    o = fs.orbit(z)
+    _, u = o.samples(8)
+    return _Rec(float(z[fs.N + 1]), float(z[fs.N + 2]), float(z[fs.N]), float(np.ptp(u[:, 0])), o, fs,
+                z.copy(), t.copy(), ref)
 
 
-def _null_vector(fs: _FoldSystem, orb: Orbit, prow) -> np.ndarray:
-    p, _ = fs.pvec(orb.params[fs.names[0]], orb.params[fs.names[1]])
-    _, Gx = fs.gx(orb.profile.ravel(), orb.period, p, -1)
-    N = fs.N
-    A = sps.vstack([Gx, sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])]).tocsc()
-    # smallest singular direction of the (N+1)x(N+1) matrix by inverse iteration
-    lu = spla.splu(A)
-    v = np.random.default_rng(0).standard_normal(N + 1)
-    for _ in range(6):
-        v = lu.solve(v)
-        v /= np.linalg.norm(v)
-    return v
+def _solve_fixed(r: _Rec, axis: int, value: float, guess: np.ndarray | None = None) -> _Rec:
+    """Newton on the extended system of ``r`` with parameter ``axis`` (0: x, 1: y) held at ``value``."""
+    fs = r.fs
+    idx = fs.N + 1 + axis
+    if guess is None:
+        ta = r.t[idx]
+        s = (value - r.z[idx]) / ta if abs(ta) > 1e-12 else 0.0
+        guess = r.z + s * r.t
+    guess = guess.copy()
+    guess[idx] = value
+    e = np.zeros_like(guess)
+    e[idx] = 1.0
+    z, _ = fs.correct(guess, (guess, e), *r.ref)
+    t = fs.tangent(z, *r.ref, r.t)
+    return _record(fs, z, t, r.ref)
 
 
-def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int = 0, step: float = 0.02,
-               max_step: float = 0.1, max_points: int = 200, adapt_every: int = 5,
-               params: Mapping[str, float] | None = None) -> FoldCurve:
-    """Continue a fold of cycles in two parameters from a located fold (``SpecialPoint.orbit``).
+def _inside(x, y, box, pad=0.0) -> bool:
+    (xl, xh), (yl, yh) = box
+    px, py = pad * (xh - xl), pad * (yh - yl)
+    return xl - px <= x <= xh + px and yl - py <= y <= yh + py
+
+
+def _edge_point(a: _Rec, b: _Rec, box) -> _Rec | None:
+    """The Newton point on the box edge crossed between ``a`` and ``b`` (same mesh: ``b`` before remesh)."""
+    best = None
+    for axis, (lo, hi) in enumerate(box):
+        va, vb = (a.x, b.x) if axis == 0 else (a.y, b.y)
+        for edge in (lo, hi):
+            if (va - edge) * (vb - edge) < 0:
+                f = (edge - va) / (vb - va)
+                if best is None or f < best[0]:
+                    best = (f, axis, edge)
+    if best is None:
+        return None
+    f, axis, edge = best
+    guess = a.z + f * (b.z - a.z) if b.fs is a.fs else None
+    try:
+        return _solve_fixed(a, axis, edge, guess)
+    except _FAIL:
+        return None
+
+
+def _gh_end(last: _Rec, gh, widths) -> _Rec:
+    return _Rec(float(gh.x), float(gh.y), 2 * math.pi / float(gh.omega), 0.0, None)
+
+
+def _sdist(r: _Rec, gh, widths) -> float:
+    return float(np.hypot((r.x - gh.x) / widths[0], (r.y - gh.y) / widths[1]))
+
+
+# ---------------------------------------------------------------- tracing
+
+def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec], str, str, bool]:
+    """One way from ``start``: the records inside the box (in order), end kind, message, start kept."""
+    widths = (box[0][1] - box[0][0], box[1][1] - box[1][0])
+    ghs = opts["ghs"]
+    fs, z, ref = start.fs, start.z, start.ref
+    prev = np.zeros_like(z)
+    prev[fs.N + 2] = direction
+    t = fs.tangent(z, *ref, prev)
+    cur = _Rec(start.x, start.y, start.period, start.ptp, start.orbit, fs, z, t, ref)
+    inside = _inside(cur.x, cur.y, box)
+    recs = [cur] if inside else []
+    kept_start = inside
+    h = opts["step"]
+    steps = 0
+    amax = cur.ptp
+    dmin = {id(g): _sdist(cur, g, widths) for g in ghs}
+    while True:
+        if len(recs) >= opts["max_points"]:
+            return recs, "max_points", f"reached max_points = {opts['max_points']}", kept_start
+        # cap the change of the parameters per step (box units)
+        dp = math.hypot(cur.t[fs.N + 1] / widths[0], cur.t[fs.N + 2] / widths[1])
+        if dp * h > opts["max_dp"]:
+            h = opts["max_dp"] / dp
+        try:
+            zp = cur.z + h * cur.t
+            zn, its = fs.correct(zp, (zp, cur.t), *ref, maxiter=8)
+            tn = fs.tangent(zn, *ref, cur.t)
+            new = _record(fs, zn, tn, ref)
+        except _FAIL as e:
+            h *= 0.5
+            if h < opts["min_step"]:
+                near = [g for g in ghs if _sdist(cur, g, widths) < opts["gh_near"]]
+                if near and inside:
+                    g = min(near, key=lambda g: _sdist(cur, g, widths))
+                    recs.append(_gh_end(cur, g, widths))
+                    return recs, "generalised_hopf", (
+                        f"at the generalised Hopf point ({g.x:.6g}, {g.y:.6g}): the extended system "
+                        f"degenerates there (corrector failed {_sdist(cur, g, widths):.2g} box units "
+                        "before it)"), kept_start
+                return recs, "failed", f"corrector failed at the minimum step ({e})", kept_start
+            continue
+        # ---- box: leaving it ends the curve on the edge; entering it starts the kept part
+        new_in = _inside(new.x, new.y, box)
+        if inside and not new_in:
+            ep = _edge_point(cur, new, box)
+            recs.append(ep if ep is not None else new)
+            msg = "reached the box edge" + ("" if ep is not None else
+                                            " (Newton on the edge failed: the last point is outside)")
+            return recs, "box_edge", msg, kept_start
+        if not inside and new_in:
+            ep = _edge_point(cur, new, box)
+            recs = [ep] if ep is not None else []
+        if not new_in and not _inside(new.x, new.y, box, opts["margin"]):
+            return recs, "failed", "left the box margin without entering the box", kept_start
+        # ---- generalised Hopf points: stop there, never continue through
+        hit = None
+        for g in ghs:
+            d = _sdist(new, g, widths)
+            if d < opts["gh_tol"]:
+                hit = (g, "came within the tolerance of it")
+            elif dmin[id(g)] < opts["gh_near"] and d > dmin[id(g)] and new.ptp > cur.ptp:
+                hit = (g, "the curve turned away from it (passed through)")
+                new = None
+            if hit:
+                break
+            dmin[id(g)] = min(dmin[id(g)], d)
+        if new is not None and new.ptp < opts["amp_frac"] * amax and hit is None:
+            near = [g for g in ghs if _sdist(new, g, widths) < opts["gh_near"]]
+            if near:
+                hit = (min(near, key=lambda g: _sdist(new, g, widths)), "the fold's amplitude vanishes")
+            elif new_in:
+                recs.append(new)
+                return recs, "failed", ("the fold's amplitude vanishes away from every known generalised "
+                                        "Hopf point"), kept_start
+        if hit is not None:
+            g, why = hit
+            if new is not None and new_in:
+                recs.append(new)
+            if new_in or inside:
+                recs.append(_gh_end(cur, g, widths))
+            return recs, "generalised_hopf", f"at the generalised Hopf point ({g.x:.6g}, {g.y:.6g}): {why}", \
+                kept_start
+        amax = max(amax, new.ptp)
+        cur, inside = new, new_in
+        steps += 1
+        if opts["adapt_every"] and steps % opts["adapt_every"] == 0:
+            cur, fs, ref = _remesh(m, cur, names)
+        else:
+            # the new reference orbit for the phase condition and the null vector's scale
+            ref = _refs(fs, cur.z)
+            cur.ref = ref
+        if inside:
+            recs.append(cur)
+        h = min(opts["max_step"], h * (1.4 if its <= 3 else (1.0 if its <= 5 else 0.7)))
+
+
+def _refs(fs: FoldSystem, z: np.ndarray) -> tuple:
+    prow = phase_row(fs.mesh, fs.d, z[:fs.N].reshape(fs.Ld, -1))
+    qref = z[fs.N + 3:].copy()
+    qref /= float(qref @ qref)
+    return prow, qref, z[:fs.N].copy()
+
+
+def _remesh(m, cur: _Rec, names) -> tuple[_Rec, FoldSystem, tuple]:
+    """Adapt the mesh to the current fold orbit and correct on it (kept as is when that fails)."""
+    fs = cur.fs
+    try:
+        new_mesh = adapt_mesh(cur.orbit, snap=switching_times(m, cur.orbit))
+        nfs = FoldSystem(m, names, new_mesh, fs.d, fs.base)
+        zz, tt = fs.transfer(cur.z, new_mesh), fs.transfer(cur.t, new_mesh)
+        ref = _refs(nfs, zz)
+        zz, _ = nfs.correct(zz, (zz, tt), *ref)
+        tt = nfs.tangent(zz, *ref, tt)
+        ref = _refs(nfs, zz)
+        return _record(nfs, zz, tt, ref), nfs, ref
+    except _FAIL:
+        ref = _refs(fs, cur.z)
+        cur.ref = ref
+        return cur, fs, ref
+
+
+def _refine(recs: list[_Rec], curve: FoldCurve, tol: float, budget: int) -> float:
+    """Check every segment's Hermite midpoint against Newton; insert solutions where they differ."""
+    worst = 0.0
+    k = 0
+    while k < len(curve.x) - 1:
+        a, b = recs[k], recs[k + 1]
+        if a.fs is None or b.fs is None or budget <= 0:
+            k += 1
+            continue
+        C = curve._hermite(k)
+        mid = np.array([1.0, 0.5, 0.25, 0.125]) @ C
+        dx, dy = abs(b.x - a.x) / curve.widths[0], abs(b.y - a.y) / curve.widths[1]
+        axis = 0 if dx >= dy else 1
+        val = mid[axis] * curve.widths[axis]
+        budget -= 1
+        try:
+            r = _solve_fixed(a, axis, val)
+        except _FAIL:
+            k += 1
+            continue
+        other = 1 - axis
+        got = (r.x, r.y)[other] / curve.widths[other]
+        err = abs(got - mid[other])
+        if err > tol and min(dx, dy) + max(dx, dy) > 1e-9:
+            recs.insert(k + 1, r)
+            _fill(curve, recs)
+            continue                       # check the first half again
+        worst = max(worst, err)
+        k += 1
+    return worst
+
+
+def _fill(curve: FoldCurve, recs: list[_Rec]) -> None:
+    curve.x = np.array([r.x for r in recs])
+    curve.y = np.array([r.y for r in recs])
+    curve.period = np.array([r.period for r in recs])
+    curve.peak_to_peak = np.array([r.ptp for r in recs])
+    curve.orbits = [r.orbit for r in recs]
+    wx, wy = curve.widths
+    T = []
+    for k, r in enumerate(recs):
+        if r.t is not None:
+            N = r.fs.N
+            v = np.array([r.t[N + 1] / wx, r.t[N + 2] / wy])
+        else:                              # a generalised Hopf end: the chord from its neighbour
+            j = k - 1 if k > 0 else k + 1
+            v = np.array([(r.x - recs[j].x) / wx, (r.y - recs[j].y) / wy]) * (1 if k > 0 else -1)
+        nv = float(np.hypot(*v))
+        T.append(v / nv if nv > 0 else np.array([1.0, 0.0]))
+    # tangents follow the curve's order
+    for k in range(len(T) - 1):
+        ch = np.array([(recs[k + 1].x - recs[k].x) / wx, (recs[k + 1].y - recs[k].y) / wy])
+        if k == 0 and float(T[0] @ ch) < 0:
+            T[0] = -T[0]
+        if float(T[k + 1] @ T[k]) < 0:
+            T[k + 1] = -T[k + 1]
+    curve.tangent = np.array(T).reshape(-1, 2)
+    curve._recs = recs
+
+
+# ---------------------------------------------------------------- public
+
+def _check(m, fold_orbit, x, y, step, max_step, max_points, adapt_every, params, margin, dense_tol):
+    if not isinstance(fold_orbit, Orbit):
+        raise ValueError("fold_orbit must be an Orbit (SpecialPoint.orbit of a fold), "
+                         f"got {type(fold_orbit).__name__}")
+    for nm, ax in (("x", x), ("y", y)):
+        if not (isinstance(ax, (tuple, list)) and len(ax) == 3 and ax[0] in m.param_names):
+            raise ValueError(f"{nm} must be (parameter, lo, hi) with a parameter of {m.name}, got {ax!r}")
+        try:
+            lo, hi = float(ax[1]), float(ax[2])
+        except (TypeError, ValueError):
+            raise ValueError(f"{nm}: lo and hi must be numbers, got {ax[1:]!r}") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ValueError(f"{nm}: need finite lo < hi, got {ax[1:]!r}")
+    if x[0] == y[0]:
+        raise ValueError(f"x and y must be two different parameters, got {x[0]!r} twice")
+    for nm, v in (("step", step), ("max_step", max_step), ("dense_tol", dense_tol)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{nm} must be a number > 0, got {v!r}")
+    if step > max_step:
+        raise ValueError(f"step must be <= max_step, got step = {step} > max_step = {max_step}")
+    if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not (0 <= margin <= 10):
+        raise ValueError(f"margin must be a number in [0, 10], got {margin!r}")
+    for nm, v, lo in (("max_points", max_points, 2), ("adapt_every", adapt_every, 1)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ValueError(f"{nm} must be an integer >= {lo}, got {v!r}")
+    base = dict(fold_orbit.params)
+    if params is not None:
+        if not isinstance(params, Mapping):
+            raise ValueError(f"params must be a mapping of parameter values, got {params!r}")
+        vals = m.resolve(params)
+        for k in params:
+            if k in (x[0], y[0]):
+                continue
+            if not math.isclose(vals[k], base.get(k, math.nan), rel_tol=1e-12, abs_tol=1e-14):
+                raise ValueError(f"params: {k} = {vals[k]:g} differs from the fold orbit's {k} = "
+                                 f"{base.get(k)!r}; start from a fold located at those parameters")
+    return base
+
+
+def fold_curves(model, fold_orbit: Orbit, x: tuple, y: tuple, *, step: float = 0.02, max_step: float = 0.1,
+                max_points: int = 200, adapt_every: int = 5, params: Mapping[str, float] | None = None,
+                generalised_hopf: Sequence = (), cycles: Mapping[str, int] | None = None,
+                margin: float = 0.25, dense_tol: float = 1e-7, gh_tol: float = 2e-3,
+                max_dp: float = 0.04) -> list[FoldCurve]:
+    """Continue a fold of cycles in two parameters both ways; the parts of the curve inside the box.
 
     Parameters
     ----------
@@ -189,116 +524,138 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
     fold_orbit : Orbit
         The orbit at a located fold (e.g. ``branch.folds()[0].orbit``).
     x, y : (name, lo, hi)
-        The two parameters and the box; the curve ends where it leaves the
-        box, where its amplitude vanishes (a generalised Hopf point) or when
-        the corrector fails at the smallest step.
+        The two parameters and the box.
+    step, max_step : float
+        Pseudo-arclength steps (weighted norm of profile, period and parameters).
+    max_points : int
+        Points per direction.
+    adapt_every : int
+        Adapt the mesh after this many points.
+    params : mapping, optional
+        The other parameters; they must be those of ``fold_orbit`` (checked).
+    generalised_hopf : sequence of GeneralisedHopf
+        Where the curve may end (:func:`~codegen.analysis.criticality.criticality_along`).
+    cycles : mapping, optional
+        ``{name: +1 or -1}``: at the start fold, the two cycles exist towards
+        larger (+1) or smaller (-1) values of ``name`` (one of ``x``, ``y``;
+        from the branch that located the fold).  Sets ``cycle_side``.
+    margin : float
+        A start outside the box is continued within this fraction of the box
+        around it until the curve enters the box.
+    dense_tol : float
+        Tolerance (box units) of the dense output (see the module docstring).
+    gh_tol : float
+        Distance (box units) to a generalised Hopf point at which the curve stops.
+    max_dp : float
+        Largest change of the parameters per step (box units).
+
+    Returns
+    -------
+    list of FoldCurve
+        One curve when the start is inside the box; with a start outside it,
+        one per way that enters the box (possibly none).
+    """
+    m = _as_model(model)
+    base = _check(m, fold_orbit, x, y, step, max_step, max_points, adapt_every, params, margin, dense_tol)
+    if cycles is not None and not (isinstance(cycles, Mapping) and len(cycles) == 1
+                                   and next(iter(cycles)) in (x[0], y[0])
+                                   and next(iter(cycles.values())) in (1, -1)):
+        raise ValueError(f"cycles must be {{{x[0]!r} or {y[0]!r}: +1 or -1}}, got {cycles!r}")
+    names = (x[0], y[0])
+    box = ((float(x[1]), float(x[2])), (float(y[1]), float(y[2])))
+    widths = (box[0][1] - box[0][0], box[1][1] - box[1][0])
+    opts = {"step": step, "max_step": max_step, "min_step": 1e-6, "max_points": max_points,
+            "adapt_every": adapt_every, "ghs": list(generalised_hopf), "margin": margin, "gh_tol": gh_tol,
+            "gh_near": 0.05, "amp_frac": 0.02, "max_dp": max_dp}
+    orb = fold_orbit
+    fs = FoldSystem(m, names, orb.mesh, orb.degree, base)
+    prow = phase_row(orb.mesh, orb.degree, orb.profile)
+    q = null_vector(fs, orb, prow)
+    z = np.concatenate([orb.profile.ravel(), [orb.period, orb.params[names[0]], orb.params[names[1]]], q])
+    ref = (prow, q.copy(), orb.profile.ravel().copy())
+    fix = np.zeros_like(z)
+    fix[fs.N + 2] = 1.0                      # the first correction at the fold's own y
+    try:
+        z, _ = fs.correct(z, (z.copy(), fix), *ref)
+        ref = _refs(fs, z)
+        t0 = fs.tangent(z, *ref, fix)
+    except _FAIL as e:
+        o = fs.orbit(z)
+        r = _Rec(float(orb.params[names[0]]), float(orb.params[names[1]]), o.period, 0.0, orb)
+        c = FoldCurve(names[0], names[1], np.array([r.x]), np.array([r.y]), np.array([orb.period]),
+                      np.array([math.nan]), [f"the fold did not converge on the extended system ({e})"] * 2,
+                      [orb], ["failed", "failed"], np.zeros((1, 2)), widths)
+        return [c]
+    start = _record(fs, z, t0, ref)
+    halves = [_trace(m, start, d, names, box, opts) for d in (-1, 1)]
+    pieces: list[tuple[list[_Rec], list[str], list[str]]] = []
+    (ra, ka, ma, sa), (rb, kb, mb, sb) = halves
+    if sa and sb:
+        pieces.append((ra[::-1] + rb[1:], [ma, mb], [ka, kb]))
+    else:
+        for rr, kk, mm in ((ra, ka, ma), (rb, kb, mb)):
+            if len(rr) >= 2:
+                pieces.append((rr, ["entered the box (Newton point on the edge)", mm], ["box_edge", kk]))
+    out = []
+    for recs, ends, kinds in pieces:
+        c = FoldCurve(names[0], names[1], np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), ends, [], kinds,
+                      None, widths)
+        _fill(c, recs)
+        if cycles:
+            # the side of the start fold where its cycles are, relative to the curve's normal
+            (nm, sgn), = cycles.items()
+            k0 = min(range(len(recs)), key=lambda k: math.hypot((recs[k].x - start.x) / widths[0],
+                                                                  (recs[k].y - start.y) / widths[1]))
+            tx, ty = c.tangent[k0]
+            nrm = -ty if nm == names[0] else tx
+            c.cycle_side = int(np.sign(nrm * sgn))
+        c.dense_error = _refine(recs, c, dense_tol, budget=4 * len(recs) + 20)
+        out.append(c)
+    return out
+
+
+def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int = 0, step: float = 0.02,
+               max_step: float = 0.1, max_points: int = 200, adapt_every: int = 5,
+               params: Mapping[str, float] | None = None, generalised_hopf: Sequence = (),
+               cycles: Mapping[str, int] | None = None, margin: float = 0.25,
+               dense_tol: float = 1e-7) -> FoldCurve:
+    """Continue a fold of cycles in two parameters from a located fold (``SpecialPoint.orbit``).
+
+    The curve ends at a generalised Hopf point of ``generalised_hopf`` (it
+    stops there), on the box edge (a Newton point on the edge) or with a
+    reported failure; see :func:`fold_curves` for the arguments.
+
+    Parameters
+    ----------
     direction : int
-        +1 or -1: one way from the start (the sign of the first step in
-        ``y``); 0: both ways, joined into one curve.
+        +1 or -1: keep only the way from the start towards larger (+1) or
+        smaller (-1) ``y``; 0: both ways, joined into one curve.
 
     Returns
     -------
     FoldCurve
+        The curve through the start (the longest part inside the box when
+        the start lies outside it).
     """
-    m = _as_model(model)
-    for ax in (x, y):
-        if len(ax) != 3 or ax[0] not in m.param_names:
-            raise ValueError(f"x and y must be (parameter, lo, hi) with a parameter of {m.name}, got {ax!r}")
-        if not float(ax[1]) < float(ax[2]):
-            raise ValueError(f"{ax[0]}: need lo < hi, got {ax[1:]}")
-    if direction not in (-1, 0, 1):
+    if direction not in (-1, 0, 1) or isinstance(direction, bool):
         raise ValueError(f"direction must be -1, 0 or +1, got {direction!r}")
-    if direction == 0:
-        a = fold_curve(m, fold_orbit, x, y, direction=-1, step=step, max_step=max_step,
-                       max_points=max_points, adapt_every=adapt_every)
-        b = fold_curve(m, fold_orbit, x, y, direction=1, step=step, max_step=max_step,
-                       max_points=max_points, adapt_every=adapt_every)
-        return FoldCurve(a.x_name, a.y_name, np.concatenate([a.x[::-1], b.x[1:]]),
-                         np.concatenate([a.y[::-1], b.y[1:]]), np.concatenate([a.period[::-1], b.period[1:]]),
-                         np.concatenate([a.peak_to_peak[::-1], b.peak_to_peak[1:]]), a.ends[::-1] + b.ends,
-                         a.orbits[::-1] + b.orbits[1:])
-    names = (x[0], y[0])
-    box = ((float(x[1]), float(x[2])), (float(y[1]), float(y[2])))
-    orb = fold_orbit
-    fs = _FoldSystem(m, names, orb.mesh, orb.degree, orb.params)
-    prow = phase_row(orb.mesh, orb.degree, orb.profile)
-    q = _null_vector(fs, orb, prow)
-    qref = q.copy()
-    z = np.concatenate([orb.profile.ravel(), [orb.period, orb.params[names[0]], orb.params[names[1]]], q])
-    yref = orb.profile.ravel().copy()
-    fix = np.zeros_like(z)
-    fix[fs.N + 2] = 1.0                      # first correction at the fold's own y
-    z, _ = fs.correct(z, (z.copy(), fix), prow, qref, yref)
-    prev = np.zeros_like(z)
-    prev[fs.N + 2] = direction
-    t = fs.tangent(z, prow, qref, yref, prev)
-    xs, ys, pers, ptps, orbs = [], [], [], [], []
-    ends: list[str] = []
-    h = step
-    amp0 = None
-
-    def record(z):
-        yy, P, p1, p2, _, _ = fs.split(z)
-        o = Orbit(dict(fs.base, **{names[0]: float(p1), names[1]: float(p2)}), fs.mesh, fs.d,
-                  yy.reshape(fs.Ld, -1).copy(), float(P))
-        _, u = o.samples(8)
-        xs.append(float(p1))
-        ys.append(float(p2))
-        pers.append(float(P))
-        ptps.append(float(np.ptp(u[:, 0])))
-        orbs.append(o)
-    record(z)
-    amp0 = ptps[0]
-    steps = 0
-    while len(xs) < max_points:
-        try:
-            zn, its = fs.correct(z + h * t, (z + h * t, t), prow, qref, yref, maxiter=8)
-            tn = fs.tangent(zn, prow, qref, yref, t)
-        except (OrbitSolveError, RuntimeError) as e:
-            h *= 0.5
-            if h < 1e-6:
-                if ptps[-1] < 0.05 * max(ptps):
-                    ends.append("amplitude vanishing: at a generalised Hopf point (the extended system "
-                                "is singular there)")
-                else:
-                    ends.append(f"corrector failed at the minimum step ({e})")
-                break
-            continue
-        z, t = zn, tn
-        record(z)
-        steps += 1
-        p1, p2 = xs[-1], ys[-1]
-        if not (box[0][0] <= p1 <= box[0][1] and box[1][0] <= p2 <= box[1][1]):
-            ends.append("left the box")
-            break
-        if ptps[-1] < 1e-3 * max(amp0, max(ptps)):
-            ends.append("amplitude vanished: a generalised Hopf point")
-            break
-        # the new reference orbit for the phase condition and the null vector
-        prow = phase_row(fs.mesh, fs.d, z[:fs.N].reshape(fs.Ld, -1))
-        yref = z[:fs.N].copy()
-        qref = z[fs.N + 3:].copy()
-        qref /= float(qref @ qref)
-        if adapt_every and steps % adapt_every == 0:
-            o = orbs[-1]
-            new_mesh = adapt_mesh(o, snap=switching_times(m, o))
-            nfs = _FoldSystem(m, names, new_mesh, fs.d, fs.base)
-            def ip(v, o=o, fs=fs, new_mesh=new_mesh):
-                return interpolate_orbit(Orbit(o.params, fs.mesh, fs.d, v.reshape(fs.Ld, -1), 1.0),
-                                         new_mesh).ravel()
-            zz = np.concatenate([ip(z[:fs.N]), z[fs.N:fs.N + 3], ip(z[fs.N + 3:2 * fs.N + 3]), [z[-1]]])
-            tt = np.concatenate([ip(t[:fs.N]), t[fs.N:fs.N + 3], ip(t[fs.N + 3:2 * fs.N + 3]), [t[-1]]])
-            try:
-                prow2 = phase_row(new_mesh, fs.d, zz[:nfs.N].reshape(nfs.Ld, -1))
-                qref2 = zz[nfs.N + 3:].copy()
-                qref2 /= float(qref2 @ qref2)
-                zz, _ = nfs.correct(zz, (zz, tt), prow2, qref2, zz[:nfs.N].copy())
-                tt = nfs.tangent(zz, prow2, qref2, zz[:nfs.N].copy(), tt)
-                fs, z, t, prow, qref, yref = nfs, zz, tt, prow2, qref2, zz[:nfs.N].copy()
-            except (OrbitSolveError, RuntimeError):
-                pass
-        h = min(max_step, h * (1.4 if its <= 3 else (1.0 if its <= 5 else 0.7)))
-    else:
-        ends.append(f"reached max_points = {max_points}")
-    return FoldCurve(names[0], names[1], np.array(xs), np.array(ys), np.array(pers), np.array(ptps), ends,
-                     orbs)
+    cs = fold_curves(model, fold_orbit, x, y, step=step, max_step=max_step, max_points=max_points,
+                     adapt_every=adapt_every, params=params, generalised_hopf=generalised_hopf,
+                     cycles=cycles, margin=margin, dense_tol=dense_tol)
+    if not cs:
+        orb = fold_orbit
+        return FoldCurve(x[0], y[0], np.array([float(orb.params[x[0]])]), np.array([float(orb.params[y[0]])]),
+                         np.array([orb.period]), np.array([math.nan]),
+                         ["the curve from this fold never enters the box"] * 2, [orb], ["failed", "failed"],
+                         np.zeros((1, 2)))
+    c = max(cs, key=lambda c: len(c.x))
+    if direction and len(c.x) > 1:
+        x0, y0 = float(fold_orbit.params[x[0]]), float(fold_orbit.params[y[0]])
+        k0 = int(np.argmin(np.hypot((c.x - x0) / c.widths[0], (c.y - y0) / c.widths[1])))
+        up = (c.y[-1] - c.y[k0]) * direction >= 0 if k0 < len(c.x) - 1 else (c.y[0] - c.y[k0]) * direction < 0
+        keep = c._recs[k0:] if up else c._recs[:k0 + 1][::-1]
+        i = 1 if up else 0
+        c.ends, c.end_kinds = ["the start fold", c.ends[i]], ["start", c.end_kinds[i]]
+        _fill(c, list(keep))
+        c.cycle_side = -c.cycle_side if not up else c.cycle_side
+    return c

@@ -1,0 +1,152 @@
+"""The one rule that labels the danger zone along a line of a chart.
+
+Along a row ``y = const`` the Hopf crossings and the fold-of-cycles
+crossings cut ``[xlo, xhi]`` into pieces.  Each crossing *claims* what lies
+on either side of it while the equilibrium is stable there:
+
+* a subcritical Hopf crossing (``Re beta > 0``) whose segment has a fold of
+  cycles claims both sides bistable: on its stable side the unstable cycle
+  born there separates the equilibrium from the stable large cycle it meets
+  at the fold (on the unstable side the code is "unstable" anyway);
+* a fold crossing claims bistable the side where its two cycles exist
+  (``FoldCurve.cycle_side``) and not bistable the other side;
+* a supercritical Hopf crossing claims nothing.
+
+A piece is bistable when a crossing at one of its ends claims it.  Because
+the claims are made by each curve on its own, a piece is labelled right when
+the other curve bounding the danger zone lies outside the box (a fold curve
+that leaves through an edge, a Hopf curve that does).  Grid labels
+(:func:`~.danger.danger_zone`), exact row lengths (:func:`region_fractions`)
+and the shading of the figures (``codegen.paper.figures.danger_raster``) all
+use :func:`row_pieces`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["REGIONS", "danger_codes", "hopf_events", "region_fractions", "row_pieces"]
+
+REGIONS = {0: "equilibrium", 1: "bistable", 2: "unstable"}
+
+
+def row_pieces(lo: float, hi: float, hopf: list[tuple[float, bool]],
+               folds: list[tuple[float, int]]) -> list[tuple[float, float, bool]]:
+    """Cut ``[lo, hi]`` at the crossings; each piece with whether it is bistable (where stable).
+
+    Parameters
+    ----------
+    lo, hi : float
+        The line's extent.
+    hopf : list of (x, claims)
+        Hopf crossings; ``claims`` is True for a subcritical crossing whose
+        segment has a fold of cycles.
+    folds : list of (x, side)
+        Fold crossings; ``side`` +1 when the fold's cycles lie towards larger
+        ``x``, -1 towards smaller, 0 unknown (no claim).
+
+    Returns
+    -------
+    list of (xa, xb, bistable)
+        Consecutive pieces covering ``[lo, hi]``.
+    """
+    ev = []          # (x, claim on the left, claim on the right); None: no claim
+    for x, sub in hopf:
+        ev.append((x, True if sub else None, True if sub else None))
+    for x, side in folds:
+        ev.append((x, {1: False, -1: True}.get(side), {1: True, -1: False}.get(side)))
+    ev = sorted((e for e in ev if lo <= e[0] <= hi), key=lambda e: e[0])
+    cuts = [(lo, None, None)] + ev + [(hi, None, None)]
+    out = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        out.append((a[0], b[0], a[2] is True or b[1] is True))
+    return out
+
+
+def _polyline_crossings(xs: np.ndarray, ys: np.ndarray, yv: float) -> list[tuple[float, int, float]]:
+    """``(x, segment, fraction)`` where the polyline crosses ``y = yv`` (a shared vertex counts once)."""
+    out = []
+    d = np.asarray(ys, float) - yv
+    for k in range(len(d) - 1):
+        a, b = d[k], d[k + 1]
+        if not (np.isfinite(a) and np.isfinite(b)) or a == b or a * b > 0 or (b == 0 and k < len(d) - 2):
+            continue
+        f = a / (a - b)
+        out.append((float(xs[k] + f * (xs[k + 1] - xs[k])), k, float(f)))
+    return out
+
+
+def hopf_events(curves, claims, yv: float) -> list[tuple[float, bool]]:
+    """Hopf crossings of the row ``y = yv`` with their claims (see :func:`row_pieces`).
+
+    ``claims[i]`` is an array over the points of ``curves[i]``: ``Re beta``
+    where the point's subcritical segment has a fold of cycles, else a
+    non-positive number (or nan); the sign is interpolated along the segment
+    crossed (the generalised Hopf point lies between two points of opposite sign).
+    """
+    out = []
+    for c, cl in zip(curves, claims):
+        for x, k, f in _polyline_crossings(c.x, c.y, yv):
+            a, b = cl[k], cl[k + 1]
+            v = (1 - f) * a + f * b if np.isfinite(a) and np.isfinite(b) else (a if f < 0.5 else b)
+            out.append((x, bool(np.isfinite(v) and v > 0)))
+    return out
+
+
+def _match(exact: list[tuple[float, int]], approx: list[tuple[float, bool]]) -> list[tuple[float, bool]]:
+    """The claims of the polyline crossings given to the exact (Newton) crossings of the same row."""
+    out = []
+    for x, _ in exact:
+        if approx:
+            j = int(np.argmin([abs(x - a[0]) for a in approx]))
+            out.append((x, approx[j][1]))
+        else:
+            out.append((x, False))
+    return out
+
+
+def _fold_events(folds, yv: float, lo: float, hi: float) -> list[tuple[float, int]]:
+    return [(min(max(x, lo), hi), side) for f in folds if len(f.x) > 1 for x, _, side in f.crossings(y=yv)]
+
+
+def danger_codes(raster, folds, curves=None, claims=None) -> np.ndarray:
+    """Region codes (0 equilibrium, 1 bistable, 2 unstable) at the pixels of ``raster``, shape (ny, nx).
+
+    ``raster`` is a :class:`~codegen.analysis.raster.ChartRaster` (counts and
+    exact Hopf crossings per row); ``curves`` and ``claims`` (as in
+    :func:`hopf_events`) give the Hopf crossings their claims, without them
+    only the fold curves claim.
+    """
+    xlo, xhi = raster.extent[:2]
+    codes = np.where(raster.counts > 0, 2, 0)
+    for j, yv in enumerate(raster.ys):
+        hop = _match(raster.crossings[j], hopf_events(curves, claims, yv) if curves else [])
+        for xa, xb, bi in row_pieces(xlo, xhi, hop, _fold_events(folds, yv, xlo, xhi)):
+            if bi:
+                inside = (raster.xs >= xa) & (raster.xs < xb) & (codes[j] == 0)
+                codes[j, inside] = 1
+    return codes
+
+
+def region_fractions(raster, folds: list, rows: bool = False, curves=None, claims=None):
+    """Share of the box taken by each region, from the exact crossings along raster rows.
+
+    Along each row of ``raster`` (:func:`~codegen.analysis.raster.chart_raster`:
+    Newton-polished Hopf crossings with their count steps) the fold-of-cycles
+    crossings (the dense fold curve) are merged in and the pieces labelled by
+    :func:`row_pieces` (``curves``, ``claims``: see :func:`danger_codes`).
+    Interval lengths are exact in ``x``; rows are weighted equally (midpoint
+    rule in ``y``).  Returns ``{region name: fraction}``, and with ``rows``
+    also the per-row lengths, shape ``(ny, 3)``, in units of ``x``.
+    """
+    xlo, xhi = raster.extent[:2]
+    per_row = np.zeros((len(raster.ys), 3))
+    for j, (yv, c0, row) in enumerate(zip(raster.ys, raster.left, raster.crossings)):
+        hop = _match(row, hopf_events(curves, claims, yv) if curves else [])
+        steps = sorted((min(max(x, xlo), xhi), st) for x, st in row)
+        for xa, xb, bi in row_pieces(xlo, xhi, hop, _fold_events(folds, yv, xlo, xhi)):
+            xm = 0.5 * (xa + xb)
+            c = int(c0) + sum(st for x, st in steps if x < xm)
+            per_row[j, 2 if c > 0 else (1 if bi else 0)] += xb - xa
+    frac = {REGIONS[k]: float(np.mean(per_row[:, k]) / (xhi - xlo)) for k in REGIONS}
+    return (frac, per_row) if rows else frac
