@@ -71,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"equilibrium region; t_max = {s['t_max']:.4g}, rtol = {s['rtol']:g}; "
                   f"{ver.wall_time_s:.2f} s):")
             print("\n".join(ver.lines()))
-            print("  all checked labels agree with the simulations" if ver.ok else
+            n_inc = sum(p.verdict == "inconclusive" for p in ver.points)
+            print(f"  no checked label disagrees with the simulations ({n_inc} inconclusive)" if ver.ok else
                   f"  {len(ver.disagreements)} disagreement(s), {len(ver.false_safe)} false safe")
     return 0
 

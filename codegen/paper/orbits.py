@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
-from ..analysis.orbits import danger_zone, orbit_branch
+from ..analysis.orbits import danger_zone, orbit_branch, verify_danger
 from .figures import draw_danger_chart
 from .report import Report, save_figure
 
-__all__ = ["SUBCRITICAL_CONTROLLED", "compute_branches", "compute_danger", "draw_danger", "report_bistable",
-           "report_danger"]
+__all__ = ["DANGER_VERIFY", "SUBCRITICAL_CONTROLLED", "compute_branches", "compute_danger", "draw_danger",
+           "report_bistable", "report_danger", "report_verification"]
 
 # a controlled case below the generalised Hopf point of (v_b, Kc) at T = 1: still subcritical
 SUBCRITICAL_CONTROLLED = {"Kc": 0.1, "T": 1.0}
@@ -52,9 +53,20 @@ def report_bistable(rep: Report, title: str, branches) -> tuple[float, float] | 
     return iv
 
 
+#: points per region (and at the edge of the equilibrium region) checked by simulation
+DANGER_VERIFY = {True: 2, False: 4}
+
+
 def compute_danger(m, quick: bool):
-    return danger_zone(m, {"T": 1.0}, ("v_b", 0.3, 1.2), ("Kc", 0.0, 0.5), labels=16 if quick else 40,
-                       intervals=20)
+    """The P0 danger zone in ``(v_b, Kc)`` at ``T = 1``, checked by simulation (``ch.verification``)."""
+    n = DANGER_VERIFY[bool(quick)]
+    kw = dict(labels=16 if quick else 40, intervals=20)
+    if "verify" in inspect.signature(danger_zone).parameters:
+        kw["verify"] = n
+    ch = danger_zone(m, {"T": 1.0}, ("v_b", 0.3, 1.2), ("Kc", 0.0, 0.5), **kw)
+    if getattr(ch, "verification", None) is None:
+        ch.verification = verify_danger(m, ch, n)
+    return ch
 
 
 def draw_danger(ch, out: Path, files: list[str], model=None) -> None:
@@ -90,3 +102,26 @@ def report_danger(rep: Report, ch) -> None:
                                   "fold_curves": [{"x": f.x.tolist(), "y": f.y.tolist()}
                                                   for f in ch.fold_curves],
                                   "region_fractions": fr}
+    ver = getattr(ch, "verification", None)
+    if ver is not None:
+        report_verification(rep, ver)
+
+
+def report_verification(rep: Report, ver) -> None:
+    """The danger zone's labels against simulations: agreement per region, every disagreement."""
+    s = ver.settings
+    n_inc = sum(p.verdict == "inconclusive" for p in ver.points)
+    rep.p(f"- labels checked by simulation ({s['n']} points per region, {s['edge']} just beyond the boundary "
+          f"of the equilibrium region; from the equilibrium plus a small and several large offsets of "
+          f"{s['perturbed_state']} as constant past, t_max = {s['t_max']:.0f}, rtol = {s['rtol']:g}): "
+          + "; ".join(f"{k} {v['agree']}/{v['checked']} agree" for k, v in ver.summary.items())
+          + (" -- no checked label disagrees" + (f" ({n_inc} inconclusive)." if n_inc else ".") if ver.ok else
+             f" -- **{len(ver.disagreements)} disagreement(s), {len(ver.false_safe)} false safe**."))
+    for line in ver.lines():             # the points that do not agree, each with its runs
+        if not line.lstrip().startswith(tuple(ver.summary)):
+            rep.p(("    - " if line.startswith("      ") else "  - ") + line.strip())
+    rep.numbers["danger_zone"]["verification"] = {
+        "summary": ver.summary, "ok": ver.ok, "false_safe": len(ver.false_safe),
+        "not_agreeing": [{"x": p.x, "y": p.y, "label": p.label, "verdict": p.verdict, "reason": p.reason}
+                         for p in ver.points if p.verdict != "agree"],
+        "settings": ver.to_json()["settings"]}

@@ -31,6 +31,7 @@ import numpy as np
 
 from ...models import as_model as _as_model
 from ...simulate.equilibrium import equilibrium
+from ...simulate.integrate import METHODS, parse_atol
 from ...simulate.result import STATUS
 from ...simulate.settle import settle
 from .select import boundary_distance, edge_mask, farthest_points
@@ -172,7 +173,7 @@ def _fold_amplitude(chart, xn: float, yn: float, span) -> float:
             continue
         d = np.hypot((np.asarray(f.x, float) - span[0]) / span[1] - xn,
                      (np.asarray(f.y, float) - span[2]) / span[3] - yn)
-        d[~np.isfinite(d) | ~np.isfinite(a)] = np.inf
+        d[~np.isfinite(d) | ~(a > 0)] = np.inf     # NaN or zero amplitude (the generalised Hopf end)
         if len(d) and d.min() < best:
             best, amp = float(d.min()), float(a[np.argmin(d)])
     return amp
@@ -310,6 +311,16 @@ def verify_danger(model, chart, n: int = 3, *, edge: int | None = None, seed: in
     tol, decay, rtol = _positive(tol, "tol"), _positive(decay, "decay"), _positive(rtol, "rtol")
     if decay >= 1:
         raise ValueError(f"decay must be below 1, got {decay!r}")
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    try:
+        parse_atol(atol, m.n)           # a bad atol is refused here, not in every run
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"atol: {exc}") from None
+    missing = [a for a in ("x_name", "y_name", "params", "gx", "gy", "regions", "hopf_curves", "fold_curves")
+               if not hasattr(chart, a)]
+    if missing:
+        raise ValueError(f"chart must be a DangerChart (danger_zone), missing {', '.join(missing)}")
     gx, gy = np.asarray(chart.gx, float), np.asarray(chart.gy, float)
     reg = np.asarray(chart.regions)
     if reg.shape != (len(gy), len(gx)) or len(gx) < 2 or len(gy) < 2:
@@ -359,7 +370,8 @@ def verify_danger(model, chart, n: int = 3, *, edge: int | None = None, seed: in
         near = _fold_amplitude(chart, (p.x - span[0]) / span[1], (p.y - span[2]) / span[3], span)
         amps = [small * scale]
         if p.label != "unstable":
-            big = sorted({f * near for f in large if np.isfinite(near)} | {f * scale for f in amplitudes})
+            big = sorted({f * near for f in large if np.isfinite(near) and near > 0}
+                         | {f * scale for f in amplitudes})
             amps += [a for k, a in enumerate(big) if k == 0 or a > 1.1 * big[k - 1]]
         rng = np.random.default_rng([seed, j, i])
         for k, a in enumerate(amps):
