@@ -11,6 +11,7 @@ from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
 from .charfun import HopfCurve, check_range, crossing_rate, pq_coefficients
+from .chart_check import ChartCertificate, certify_chart
 from .curves import gain_delay_curves, hopf_curves
 from .hopf import check_engine
 from .spectrum import count_unstable
@@ -20,7 +21,26 @@ __all__ = ["StabilityChart", "stability_chart", "stability_surface"]
 
 @dataclass
 class StabilityChart:
-    """Hopf curves of a plane plus the number of unstable roots on a grid (region labels)."""
+    """Hopf curves of a plane plus the number of unstable roots on a grid (region labels).
+
+    Attributes
+    ----------
+    x_name, y_name : str
+        The chart's parameters.
+    curves : list of HopfCurve
+        The Hopf curves (those reseeded by the certification included).
+    gx, gy : ndarray
+        The label grid, shapes ``(nx,)`` and ``(ny,)``; the box is
+        ``gx[0]..gx[-1]`` by ``gy[0]..gy[-1]``.
+    unstable : ndarray of int, shape ``(ny, nx)``
+        Row ``j`` is ``y = gy[j]``, column ``i`` is ``x = gx[i]``: the number
+        of characteristic roots with positive real part there.
+    unresolved : ndarray of bool, shape ``(ny, nx)``, optional
+        Grid points whose count the curves do not explain (labelled by the
+        count at the point itself); None when the chart was not certified.
+    certificate : ChartCertificate, optional
+        What the certification checked (:func:`~codegen.analysis.chart_check.certify_chart`).
+    """
 
     x_name: str
     y_name: str
@@ -28,13 +48,35 @@ class StabilityChart:
     gx: np.ndarray
     gy: np.ndarray
     unstable: np.ndarray   # shape (len(gy), len(gx))
+    unresolved: np.ndarray | None = None
+    certificate: ChartCertificate | None = None
+
+    @property
+    def certified(self) -> bool:
+        """Whether every label is a direct count and every change of count is explained by a curve."""
+        return self.certificate is not None and self.certificate.certified
 
     def to_json(self) -> dict:
+        """The chart as JSON-ready data.
+
+        Keys: ``x``, ``y`` (parameter names); ``curves`` (list of ``{x, y,
+        omega, message}``, NaN as null); ``grid_x`` (nx), ``grid_y`` (ny);
+        ``unstable_roots``: ny lists of nx ints, **rows are y**
+        (``unstable_roots[j][i]`` at ``x = grid_x[i], y = grid_y[j]``);
+        ``unresolved``: the same layout, booleans (all false when certified;
+        null when not certified); ``certificate``: the checks
+        (:meth:`ChartCertificate.to_json`: counts, regions, lines scanned,
+        edges checked, curves traced and added, disagreements found and left,
+        unresolved points, rounds, ``certified`` and notes), or null.
+        """
+        unres = None if self.unresolved is None else np.asarray(self.unresolved, dtype=bool).tolist()
         return {"x": self.x_name, "y": self.y_name,
                 "curves": [{"x": _clean(c.x), "y": _clean(c.y), "omega": _clean(c.omega),
                             "message": c.message} for c in self.curves],
                 "grid_x": self.gx.tolist(), "grid_y": self.gy.tolist(),
-                "unstable_roots": self.unstable.tolist()}
+                "unstable_roots": np.asarray(self.unstable).astype(int).tolist(),
+                "unresolved": unres,
+                "certificate": None if self.certificate is None else self.certificate.to_json()}
 
     def plot(self, ax=None, title: str | None = None):
         import matplotlib.pyplot as plt
@@ -115,28 +157,36 @@ _NEED_REF = -43  # DDE_CHART_NEED_REF (csrc/dde_chart.h)
 
 def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = None,
                     x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
-                    labels: int = 20, engine: str = "compiled", **kw) -> StabilityChart:
+                    labels: int = 20, engine: str = "compiled", certify: bool = True,
+                    rounds: int = 4, **kw) -> StabilityChart:
     """Hopf curves (continuation) and region labels: the number of unstable roots on a grid.
 
-    Labels are exact counts, not samples of a brute-force spectrum: along each
-    grid row (fixed ``y``) the count at ``x = lo`` is computed once (from the
-    roots of ``P`` when the delayed term vanishes there, as at ``Kc = 0``; else
-    from the pseudospectral rightmost roots), then updated by ``±2`` where the
-    row crosses a Hopf curve (the crossing polished by Newton, its direction
-    the sign of ``Re dlam/dx``).
-    Real roots crossing at ``lam = 0`` are not tracked (they do not occur at a
-    sliding equilibrium of the friction oscillator, where ``D(0) != 0``).
+    With ``certify=True`` (the default) the chart checks itself
+    (:func:`~codegen.analysis.chart_check.certify_chart`): every label is the
+    pseudospectral count of unstable roots at a point of its region (grid
+    points joined by grid edges no curve crosses), cross-checked at a second
+    interior point; along every grid edge a curve crosses, the counts must
+    differ by the sum of the crossing steps (``±2``, the sign of
+    ``Re dlam/dq``); along the grid lines where the Hopf points are complete
+    and cheap (one delay; a delay entering linearly) every Hopf point must lie
+    on a traced curve.  A disagreement is located on one grid edge, that edge
+    is scanned for Hopf points and each new point continued into a curve; the
+    check is repeated (up to ``rounds`` times).  What still disagrees is
+    flagged in ``unresolved`` and counted in ``certificate``, never silently
+    labelled.  Curve ends on the box edge are Newton points on the edge.
 
-    With ``engine="compiled"`` (the default) curves and labels are two C
-    calls (``dde_hopf_chart``, ``dde_chart_label``), and the reference count
-    is computed once per region of the left column ``x = lo``, not once per
-    row: the Hopf points along that column (:func:`hopf_points`) split it
-    into regions; a region's count is exact from the roots of ``P`` where
-    the delayed term vanishes, else carried by ``±2`` across the Hopf point
-    below it, and the one pseudospectral count needed (at ``(x lo, y lo)``,
-    only when the delayed term does not vanish there) is computed once.
-    ``engine="python"`` is the reference implementation (a count per row);
-    both give the same labels.
+    With ``certify=False`` the labels are propagated (the previous, cheaper
+    method): along each grid row (fixed ``y``) the count at ``x = lo`` is
+    computed once (from the roots of ``P`` when the delayed term vanishes
+    there, as at ``Kc = 0``; else from the pseudospectral rightmost roots),
+    then updated by ``±2`` where the row crosses a Hopf curve; they are only
+    as good as the curves are complete.  There ``engine="compiled"`` computes
+    the labels in C (``dde_chart_label``) and ``engine="python"`` is the
+    reference implementation (a count per row).
+    Real roots crossing at ``lam = 0`` are not traced (they do not occur at a
+    sliding equilibrium of the friction oscillator, where ``D(0) != 0``);
+    where they change a count the certified chart reports the points as
+    unresolved.
 
     Parameters
     ----------
@@ -146,31 +196,57 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     labels : int
         Grid points per axis (>= 2).
     engine : {"compiled", "python"}
+        Of the first trace of the curves (:func:`hopf_curves`).
+    certify : bool
+        Labels by direct counts with the completeness check (default), or
+        propagated labels.
+    rounds : int
+        Rounds of check and reseed of the certification (>= 1).
     **kw
-        Passed to :func:`hopf_curves`.
+        Passed to :func:`hopf_curves` (``lines``, ``h``, ``hmax``, ``tol``,
+        ``maxpts``; the continuation options also serve the reseeded curves).
+
+    Returns
+    -------
+    StabilityChart
+        ``unstable`` has shape ``(labels, labels)``, rows ``y``; certified
+        charts also carry ``unresolved`` and ``certificate``.
+
+    References
+    ----------
+    D. Breda, S. Maset, R. Vermiglio, SIAM J. Sci. Comput. 27 (2005) 482-495.
     """
     m = as_model(model)
     if len(m.delays) != 1:
         check_engine(engine)
         engine = "python"  # the chart core is one-delay: labels counted per row
     curves = hopf_curves(m, params, x, y, engine=engine, **kw)
-    if not isinstance(labels, int) or labels < 2:
+    if not isinstance(labels, int) or isinstance(labels, bool) or labels < 2:
         raise ValueError(f"labels must be an integer >= 2, got {labels!r}")
+    if not isinstance(certify, bool):
+        raise ValueError(f"certify must be True or False, got {certify!r}")
+    if isinstance(rounds, bool) or not isinstance(rounds, (int, np.integer)) or not 1 <= rounds <= 50:
+        raise ValueError(f"rounds must be an integer in [1, 50], got {rounds!r}")
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
     ix = m.param_names.index(x[0])
     iy = m.param_names.index(y[0])
     gx = np.linspace(float(x[1]), float(x[2]), labels)
     gy = np.linspace(float(y[1]), float(y[2]), labels)
+    if certify:
+        cont = (kw.get("h", 0.01), kw.get("hmax", 0.03), kw.get("tol", 1e-12), kw.get("maxpts", 20000))
+        curves, cnt, unres, cert = certify_chart(m, ext, vals, ix, iy, curves, gx, gy, cont=cont,
+                                                 rounds=int(rounds))
+        return StabilityChart(x[0], y[0], curves, gx, gy, cnt, unres, cert)
     if engine == "compiled":
         cnt = _compiled_labels(ext, m, vals, ix, iy, curves, gx, gy)
-        return StabilityChart(x[0], y[0], curves, gx, gy, cnt)
-    cnt = np.zeros((labels, labels))
+        return StabilityChart(x[0], y[0], curves, gx, gy, cnt.astype(int))
+    cnt = np.zeros((labels, labels), dtype=int)
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     for j, yv in enumerate(gy):
         row = dict(vals, **{y[0]: yv})
         ref = _reference_count(ext, m, dict(row, **{x[0]: gx[0]}))
-        steps = np.zeros(labels)
+        steps = np.zeros(labels, dtype=int)
         for xc, wc in _row_crossings(curves, yv):
             p = base.copy()
             p[ix], p[iy] = xc, yv

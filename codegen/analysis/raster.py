@@ -23,7 +23,7 @@ from ..model import DDEModel
 from ..models import as_model
 from .charfun import HopfCurve, crossing_rate
 
-__all__ = ["ChartRaster", "chart_raster", "line_crossings"]
+__all__ = ["ChartRaster", "chart_raster", "line_crossings", "polish_crossing"]
 
 
 @dataclass
@@ -112,17 +112,21 @@ def line_crossings(curves: list[HopfCurve], axis: int, value: float,
     return out
 
 
-def _polished(ext, name: str, p: np.ndarray, ivary: int, omega: float,
-              span: float) -> tuple[float, float, int]:
-    """Newton on parameter ``ivary`` from ``p`` (the crossing seed); returns (value, omega, step).
+def polish_crossing(ext, name: str, p: np.ndarray, ivary: int, omega: float,
+                    span: float) -> tuple[float, float, int, bool]:
+    """Newton on parameter ``ivary`` from ``p`` (a crossing seed): ``(value, omega, step, polished)``.
 
-    A Newton result farther than ``span`` from the seed (another crossing) is not taken."""
+    ``step`` is ``+2`` or ``-2``, the sign of ``Re dlam/d(ivary)`` at the
+    crossing.  A Newton result farther than ``span`` from the seed (another
+    crossing) is not taken: the seed is kept and ``polished`` is False.
+    """
     r = ext.hopf_newton(name, p, ivary, omega, 1e-13, 20)
     q = p.copy()
-    if r["status"] == 0 and abs(r["value"] - p[ivary]) <= span:   # the same crossing, polished
+    ok = r["status"] == 0 and abs(r["value"] - p[ivary]) <= span
+    if ok:   # the same crossing, polished
         q[ivary], omega = r["value"], r["omega"]
     rate = crossing_rate(ext, name, q, omega, ivary)
-    return float(q[ivary]), float(omega), 2 if rate > 0 else -2
+    return float(q[ivary]), float(omega), 2 if rate > 0 else -2, bool(ok)
 
 
 def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, chart, nx: int = 600,
@@ -171,7 +175,7 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
     for yc, wc in line_crossings(chart.curves, 0, xlo, tol=1e-9 * (xhi - xlo)):
         p = base.copy()
         p[ix], p[iy] = xlo, yc
-        edge.append(_polished(ext, m.name, p, iy, wc, 0.01 * (yhi - ylo))[::2])
+        edge.append(polish_crossing(ext, m.name, p, iy, wc, 0.01 * (yhi - ylo))[:3:2])
     left = np.zeros(ny, dtype=int)
     for j, yv in enumerate(ys):
         k = int(np.argmin(np.abs(chart.gy - yv)))
@@ -188,7 +192,7 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
         for xc, wc in line_crossings(chart.curves, 1, yv):
             p = base.copy()
             p[ix], p[iy] = xc, yv
-            x, _, st = _polished(ext, m.name, p, ix, wc, 0.01 * (xhi - xlo))
+            x, _, st, _ = polish_crossing(ext, m.name, p, ix, wc, 0.01 * (xhi - xlo))
             row.append((x, st))
         row.sort()
         rows.append(row)
