@@ -38,7 +38,7 @@ from ..criticality import criticality_along
 from ..raster import chart_raster
 from .branch import orbit_branch
 from .collocation import OrbitSolveError, check_mesh_size
-from .danger_rows import REGIONS, hopf_events, region_fractions, row_pieces
+from .danger_rows import REGIONS, DangerRule, region_fractions
 from .fold_curves import FoldCurve, fold_curves
 
 __all__ = ["DangerChart", "danger_zone", "region_fractions", "REGIONS"]
@@ -288,9 +288,9 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
         claims.append(cl)
     # labels on the grid, by the rule of danger_rows
     reg = np.where(ch.unstable > 0, 2, 0)
+    rule = DangerRule(box, ch.curves, claims, folds)
     for jy, yv in enumerate(ch.gy):
-        fev = [(xc, sd) for fc in folds for xc, _, sd in fc.crossings(y=float(yv))]
-        for xa, xb, bi in row_pieces(box[0][0], box[0][1], hopf_events(ch.curves, claims, float(yv)), fev):
+        for xa, xb, bi in rule.pieces(float(yv)):
             if bi:
                 inside = (ch.gx >= xa) & (ch.gx <= xb) & (ch.unstable[jy] == 0)
                 reg[jy, inside] = 1

@@ -15,7 +15,9 @@ on either side of it while the equilibrium is stable there:
 A piece is bistable when a crossing at one of its ends claims it.  Because
 the claims are made by each curve on its own, a piece is labelled right when
 the other curve bounding the danger zone lies outside the box (a fold curve
-that leaves through an edge, a Hopf curve that does).  Grid labels
+that leaves through an edge, a Hopf curve that does); a row that crosses
+neither takes the state of its ends from the same rule along the box's left
+and right edges (:class:`DangerRule`).  Grid labels
 (:func:`~.danger.danger_zone`), exact row lengths (:func:`region_fractions`)
 and the shading of the figures (``codegen.paper.figures.danger_raster``) all
 use :func:`row_pieces`.
@@ -25,13 +27,14 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["REGIONS", "danger_codes", "hopf_events", "region_fractions", "row_pieces"]
+__all__ = ["REGIONS", "DangerRule", "danger_codes", "hopf_events", "region_fractions", "row_pieces"]
 
 REGIONS = {0: "equilibrium", 1: "bistable", 2: "unstable"}
 
 
 def row_pieces(lo: float, hi: float, hopf: list[tuple[float, bool]],
-               folds: list[tuple[float, int]]) -> list[tuple[float, float, bool]]:
+               folds: list[tuple[float, int]], left: bool = False,
+               right: bool = False) -> list[tuple[float, float, bool]]:
     """Cut ``[lo, hi]`` at the crossings; each piece with whether it is bistable (where stable).
 
     Parameters
@@ -44,6 +47,9 @@ def row_pieces(lo: float, hi: float, hopf: list[tuple[float, bool]],
     folds : list of (x, side)
         Fold crossings; ``side`` +1 when the fold's cycles lie towards larger
         ``x``, -1 towards smaller, 0 unknown (no claim).
+    left, right : bool
+        Claims of the line's ends (the state on the box edge there, from the
+        crossings of that edge: a row that lies wholly between the curves).
 
     Returns
     -------
@@ -56,7 +62,7 @@ def row_pieces(lo: float, hi: float, hopf: list[tuple[float, bool]],
     for x, side in folds:
         ev.append((x, {1: False, -1: True}.get(side), {1: True, -1: False}.get(side)))
     ev = sorted((e for e in ev if lo <= e[0] <= hi), key=lambda e: e[0])
-    cuts = [(lo, None, None)] + ev + [(hi, None, None)]
+    cuts = [(lo, None, True if left else None)] + ev + [(hi, True if right else None, None)]
     out = []
     for a, b in zip(cuts[:-1], cuts[1:]):
         out.append((a[0], b[0], a[2] is True or b[1] is True))
@@ -93,6 +99,48 @@ def hopf_events(curves, claims, yv: float) -> list[tuple[float, bool]]:
     return out
 
 
+class DangerRule:
+    """The labelling rule of one chart: its Hopf curves with their claims and its fold curves.
+
+    ``pieces(yv)`` labels the row ``y = yv`` (:func:`row_pieces`); the state
+    at the row's ends comes from the same rule applied along the box's left
+    and right edges (columns), so a row that crosses no curve but lies
+    between a fold curve and a subcritical Hopf curve is bistable.
+    """
+
+    def __init__(self, box, curves, claims, folds):
+        (self.xlo, self.xhi), (self.ylo, self.yhi) = box
+        self.curves = list(curves or [])
+        self.claims = list(claims or [])
+        self.folds = [f for f in folds if len(f.x) > 1]
+        self.edges = [self._column(xe) for xe in (self.xlo, self.xhi)]
+
+    def _column(self, xe: float) -> list[tuple[float, float, bool]]:
+        hop = []
+        for c, cl in zip(self.curves, self.claims):
+            for yc, k, f in _polyline_crossings(c.y, c.x, xe):
+                a, b = cl[k], cl[k + 1]
+                v = (1 - f) * a + f * b if np.isfinite(a) and np.isfinite(b) else (a if f < 0.5 else b)
+                hop.append((yc, bool(np.isfinite(v) and v > 0)))
+        fev = [(min(max(yc, self.ylo), self.yhi), side) for fc in self.folds
+               for yc, _, side in fc.crossings(x=xe)]
+        return row_pieces(self.ylo, self.yhi, hop, fev)
+
+    def _edge(self, i: int, yv: float) -> bool:
+        for ya, yb, bi in self.edges[i]:
+            if ya <= yv <= yb:
+                return bi
+        return False
+
+    def pieces(self, yv: float, exact: list | None = None) -> list[tuple[float, float, bool]]:
+        """The pieces of the row ``y = yv``; ``exact``: its Newton Hopf crossings ``(x, step)`` to use."""
+        hop = hopf_events(self.curves, self.claims, yv) if self.curves else []
+        if exact is not None:
+            hop = _match(exact, hop)
+        return row_pieces(self.xlo, self.xhi, hop, _fold_events(self.folds, yv, self.xlo, self.xhi),
+                          self._edge(0, yv), self._edge(1, yv))
+
+
 def _match(exact: list[tuple[float, int]], approx: list[tuple[float, bool]]) -> list[tuple[float, bool]]:
     """The claims of the polyline crossings given to the exact (Newton) crossings of the same row."""
     out = []
@@ -117,11 +165,11 @@ def danger_codes(raster, folds, curves=None, claims=None) -> np.ndarray:
     :func:`hopf_events`) give the Hopf crossings their claims, without them
     only the fold curves claim.
     """
-    xlo, xhi = raster.extent[:2]
+    e = raster.extent
+    rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds)
     codes = np.where(raster.counts > 0, 2, 0)
     for j, yv in enumerate(raster.ys):
-        hop = _match(raster.crossings[j], hopf_events(curves, claims, yv) if curves else [])
-        for xa, xb, bi in row_pieces(xlo, xhi, hop, _fold_events(folds, yv, xlo, xhi)):
+        for xa, xb, bi in rule.pieces(float(yv), raster.crossings[j]):
             if bi:
                 inside = (raster.xs >= xa) & (raster.xs < xb) & (codes[j] == 0)
                 codes[j, inside] = 1
@@ -139,12 +187,13 @@ def region_fractions(raster, folds: list, rows: bool = False, curves=None, claim
     rule in ``y``).  Returns ``{region name: fraction}``, and with ``rows``
     also the per-row lengths, shape ``(ny, 3)``, in units of ``x``.
     """
-    xlo, xhi = raster.extent[:2]
+    e = raster.extent
+    xlo, xhi = e[:2]
+    rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds)
     per_row = np.zeros((len(raster.ys), 3))
     for j, (yv, c0, row) in enumerate(zip(raster.ys, raster.left, raster.crossings)):
-        hop = _match(row, hopf_events(curves, claims, yv) if curves else [])
         steps = sorted((min(max(x, xlo), xhi), st) for x, st in row)
-        for xa, xb, bi in row_pieces(xlo, xhi, hop, _fold_events(folds, yv, xlo, xhi)):
+        for xa, xb, bi in rule.pieces(float(yv), row):
             xm = 0.5 * (xa + xb)
             c = int(c0) + sum(st for x, st in steps if x < xm)
             per_row[j, 2 if c > 0 else (1 if bi else 0)] += xb - xa

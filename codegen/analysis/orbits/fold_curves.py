@@ -175,7 +175,8 @@ class FoldCurve:
                 if abs(r.imag) > 1e-9:
                     continue
                 th = float(r.real)
-                if not (0.0 <= th < 1.0 or (k == n - 2 and th <= 1.0 + 1e-12)):
+                # an end exactly on the line (a Newton point on the box edge) counts
+                if not (-1e-9 <= th < 1.0 or (k == n - 2 and th <= 1.0 + 1e-9)):
                     continue
                 th = min(max(th, 0.0), 1.0)
                 V = np.array([1.0, th, th * th, th ** 3])
