@@ -6,10 +6,12 @@ picks a few grid points inside each region, as far as the grid allows from the
 Hopf and fold curves and from the other regions, and simulates the model there
 from the equilibrium plus a small and several large offsets of the first state
 (constant past).  Each run ends as ``"decays"`` (back to the equilibrium),
-``"cycle"`` (peak-to-peak and period of the first state stable over windows,
-checked twice), ``"unsettled"`` (neither within ``t_max``), ``"elsewhere"``
-(at rest away from the equilibrium) or ``"failed"`` (the integration failed, or
-the point could not be set up: the message is kept).  The label is then
+``"decaying"`` (capped by ``t_max`` below its offset but falling geometrically:
+a slow focus near a Hopf curve, counted as a decay), ``"cycle"`` (peak-to-peak
+and period of the first state stable over windows, checked twice),
+``"unsettled"`` (neither within ``t_max``), ``"elsewhere"`` (at rest away from
+the equilibrium) or ``"failed"`` (the integration failed, or the point could
+not be set up: the message is kept).  The label is then
 checked against the outcomes:
 
 * ``"unstable"``: the small perturbation must not decay;
@@ -47,7 +49,7 @@ class RunCheck:
 
     kind: str                  # "small" or "large"
     amplitude: float           # signed offset of the first state
-    outcome: str               # decays | cycle | unsettled | elsewhere | failed
+    outcome: str               # decays | decaying | cycle | unsettled | elsewhere | failed
     ptp: float = math.nan      # peak-to-peak of the first state over the last window
     period: float = math.nan
     t_used: float = 0.0
@@ -179,6 +181,30 @@ def _fold_amplitude(chart, xn: float, yn: float, span) -> float:
     return amp
 
 
+def _slow_decay(m, vals, hist, ptp: float, opt: dict, kw: dict):
+    """``(ptp, time)`` after four more windows if the motion decays geometrically (a slow focus), else None.
+
+    Near a Hopf curve the equilibrium attracts slowly: the run is capped below
+    its offset.  It counts as decaying when the peak-to-peak falls over each of
+    two further pairs of windows by the same factor (to 10 % of the decrement), clearly
+    more than the settling tolerance: the linear regime of a stable focus.
+    """
+    amps, used = [ptp], 0.0
+    try:
+        for _ in range(2):
+            meas, hist = settle(m, vals, hist, t_settle=0.0, t_max=2 * opt["window"], **kw)
+            if meas["status"] != 0 or hist is None:
+                return None
+            amps.append(float(meas["ptp_x"]))
+            used += float(meas["t_used"])
+    except Exception:                   # the capped run stands as it is
+        return None
+    r1, r2 = amps[1] / amps[0], amps[2] / max(amps[1], 1e-300)
+    if r1 < 1 - 10 * opt["tol"] and r2 < 1 - 10 * opt["tol"] and abs(r1 - r2) <= 0.1 * (1 - r1):
+        return amps[2], used
+    return None
+
+
 def _run(m, vals, u0, ueq, a: float, kind: str, opt: dict) -> RunCheck:
     """Simulate from the constant past ``u0`` and classify the end of the motion."""
     amp_tol = opt["decay"] * abs(a)
@@ -192,9 +218,13 @@ def _run(m, vals, u0, ueq, a: float, kind: str, opt: dict) -> RunCheck:
     if meas["status"] != 0 or hist is None:
         return RunCheck(kind, a, "failed", ptp, per, used, int(meas["status"]),
                         STATUS.get(int(meas["status"]), "integration failed"))
-    if meas["capped"]:
-        return RunCheck(kind, a, "unsettled", ptp, per, used)
     end = np.asarray(hist[1][:, -1] if isinstance(hist, tuple) else hist, float)
+    if meas["capped"]:
+        below = ptp < abs(a) and abs(end[0] - ueq[0]) <= ptp
+        slow = _slow_decay(m, vals, hist, ptp, opt, kw) if below else None
+        if slow is not None:
+            return RunCheck(kind, a, "decaying", slow[0], per, used + slow[1])
+        return RunCheck(kind, a, "unsettled", ptp, per, used)
     if ptp <= amp_tol:
         near = abs(end[0] - ueq[0]) <= max(amp_tol, 1e-9 * (1 + abs(ueq[0])))
         return RunCheck(kind, a, "decays" if near else "elsewhere", ptp, per, used)
@@ -210,8 +240,8 @@ def _run(m, vals, u0, ueq, a: float, kind: str, opt: dict) -> RunCheck:
 
 
 def _judge(p: PointCheck, a_small: float) -> None:
-    small = p.runs[0].outcome
-    large = [r.outcome for r in p.runs[1:]]
+    # a slow decay is a decay; the run keeps its own outcome for the report
+    small, *large = ("decays" if r.outcome == "decaying" else r.outcome for r in p.runs)
     if p.label == "unstable":
         grows = small == "unsettled" and p.runs[0].ptp > 2 * abs(a_small)
         if small == "cycle" or grows:
