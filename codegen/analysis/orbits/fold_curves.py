@@ -12,7 +12,9 @@ both ways and ends
   close to it; the point itself closes the curve (``orbits[-1] is None``);
 * on the box edge: the last point is a Newton solution with that parameter
   held at the edge value;
-* or with a reported failure (``end_kinds`` ``"failed"``, ``"max_points"``).
+* or with a reported failure (``end_kinds`` ``"failed"``, ``"max_points"``,
+  ``"turned_back"``: the curve turned back where its amplitude is small, a
+  generalised Hopf point that was not given).
 
 A start outside the box is continued within a margin around it until the
 curve enters the box; only the parts inside the box are kept.
@@ -86,8 +88,8 @@ class FoldCurve:
     ends : list of str
         How the curve ends at its first and at its last point.
     end_kinds : list of str
-        The same as ``"generalised_hopf"``, ``"box_edge"``, ``"failed"`` or
-        ``"max_points"``.
+        The same as ``"generalised_hopf"``, ``"box_edge"``, ``"failed"``,
+        ``"turned_back"`` or ``"max_points"`` (``"start"`` for a one-way curve).
     orbits : list of Orbit or None
         The fold orbit of each point (``None`` at a generalised Hopf end).
     tangent : ndarray, shape (n, 2)
@@ -176,7 +178,7 @@ class FoldCurve:
                     continue
                 th = float(r.real)
                 # an end exactly on the line (a Newton point on the box edge) counts
-                if not (-1e-9 <= th < 1.0 or (k == n - 2 and th <= 1.0 + 1e-9)):
+                if not (-1e-9 <= th and (th < 1.0 or (k == n - 2 and th <= 1.0 + 1e-9))):
                     continue
                 th = min(max(th, 0.0), 1.0)
                 V = np.array([1.0, th, th * th, th ** 3])
@@ -297,7 +299,10 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
     fs, z, ref = start.fs, start.z, start.ref
     prev = np.zeros_like(z)
     prev[fs.N + 2] = direction
-    t = fs.tangent(z, *ref, prev)
+    try:
+        t = fs.tangent(z, *ref, prev)
+    except _FAIL as e:
+        return [], "failed", f"no tangent at the start fold ({e})", False
     cur = _Rec(start.x, start.y, start.period, start.ptp, start.orbit, fs, z, t, ref)
     inside = _inside(cur.x, cur.y, box)
     recs = [cur] if inside else []
@@ -306,8 +311,10 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
     steps = 0
     amax = cur.ptp
     dmin = {id(g): _sdist(cur, g, widths) for g in ghs}
+    total = 0
+    prev_xy = (cur.x, cur.y)
     while True:
-        if len(recs) >= opts["max_points"]:
+        if total >= opts["max_points"]:
             return recs, "max_points", f"reached max_points = {opts['max_points']}", kept_start
         # cap the change of the parameters per step (box units)
         dp = math.hypot(cur.t[fs.N + 1] / widths[0], cur.t[fs.N + 2] / widths[1])
@@ -331,6 +338,7 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
                         "before it)"), kept_start
                 return recs, "failed", f"corrector failed at the minimum step ({e})", kept_start
             continue
+        total += 1
         # ---- box: leaving it ends the curve on the edge; entering it starts the kept part
         new_in = _inside(new.x, new.y, box)
         if inside and not new_in:
@@ -364,6 +372,14 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
                 recs.append(new)
                 return recs, "failed", ("the fold's amplitude vanishes away from every known generalised "
                                         "Hopf point"), kept_start
+        if hit is None and new is not None and new.ptp < 0.2 * amax:
+            # turning back where the amplitude is small: through a generalised Hopf point nobody gave
+            c0 = np.array([(cur.x - prev_xy[0]) / widths[0], (cur.y - prev_xy[1]) / widths[1]])
+            c1 = np.array([(new.x - cur.x) / widths[0], (new.y - cur.y) / widths[1]])
+            if float(c0 @ c1) < 0:
+                return recs, "turned_back", (
+                    f"turned back at ({cur.x:.6g}, {cur.y:.6g}) where the fold's amplitude is small "
+                    f"({cur.ptp:.3g}): a generalised Hopf point not among the given ones"), kept_start
         if hit is not None:
             g, why = hit
             if new is not None and new_in:
@@ -373,6 +389,7 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
             return recs, "generalised_hopf", f"at the generalised Hopf point ({g.x:.6g}, {g.y:.6g}): {why}", \
                 kept_start
         amax = max(amax, new.ptp)
+        prev_xy = (cur.x, cur.y)
         cur, inside = new, new_in
         steps += 1
         if opts["adapt_every"] and steps % opts["adapt_every"] == 0:
@@ -571,12 +588,14 @@ def fold_curves(model, fold_orbit: Orbit, x: tuple, y: tuple, *, step: float = 0
     orb = fold_orbit
     fs = FoldSystem(m, names, orb.mesh, orb.degree, base)
     prow = phase_row(orb.mesh, orb.degree, orb.profile)
-    q = null_vector(fs, orb, prow)
-    z = np.concatenate([orb.profile.ravel(), [orb.period, orb.params[names[0]], orb.params[names[1]]], q])
-    ref = (prow, q.copy(), orb.profile.ravel().copy())
+    z = np.concatenate([orb.profile.ravel(), [orb.period, orb.params[names[0]], orb.params[names[1]]],
+                        np.zeros(fs.N + 1)])
     fix = np.zeros_like(z)
     fix[fs.N + 2] = 1.0                      # the first correction at the fold's own y
     try:
+        q = null_vector(fs, orb, prow)
+        z[fs.N + 3:] = q
+        ref = (prow, q.copy(), orb.profile.ravel().copy())
         z, _ = fs.correct(z, (z.copy(), fix), *ref)
         ref = _refs(fs, z)
         t0 = fs.tangent(z, *ref, fix)
