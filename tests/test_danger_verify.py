@@ -156,6 +156,16 @@ def test_summary_counts_and_json(chart, verification):
     assert sum(not p.edge for p in v.points if p.label == "bistable") == 2
 
 
+def test_same_seed_same_runs_other_seed_other_offsets(chart, verification):
+    def runs(v):
+        return [(p.index, r.amplitude, r.outcome) for p in v.points for r in p.runs]
+    again = verify_danger(MODEL, chart, 2)
+    assert runs(again) == runs(verification)
+    other = verify_danger(MODEL, chart, 2, seed=1)
+    assert [p.index for p in other.points] == [p.index for p in verification.points]
+    assert [r[1] for r in runs(other)] != [r[1] for r in runs(verification)]
+
+
 def test_a_wrong_label_is_flagged(chart, verification):
     """A bistable point relabelled "equilibrium" in a copy of the chart is reported as a false safe."""
     good = [p for p in verification.points if p.label == "bistable" and p.verdict == "agree"]

@@ -204,7 +204,8 @@ def danger_raster(danger, model, raster: tuple[int, int] = (600, 400)) -> tuple[
                             (danger.y_name, float(gy[0]), float(gy[-1])), labels=len(gx))
     r = chart_raster(model, danger.params, chart, *raster)
     claims = getattr(danger, "hopf_claims", None) or None
-    return r, danger_codes(r, danger.fold_curves, danger.hopf_curves if claims else None, claims)
+    return r, danger_codes(r, danger.fold_curves, danger.hopf_curves if claims else None, claims,
+                           danger.generalised_hopf)
 
 
 def draw_danger_chart(ax, danger, model, *, raster: tuple[int, int] = (600, 400), labels: bool = True,

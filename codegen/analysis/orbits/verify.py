@@ -127,7 +127,8 @@ class DangerVerification:
         out = []
         for name, s in self.summary.items():
             extra = "".join(f", {s[v]} {v}" for v in ("disagree", "inconclusive") if s[v])
-            out.append(f"  {name}: {s['agree']}/{s['checked']} agree{extra}")
+            out.append(f"  {name}: {s['agree']}/{s['checked']} agree{extra}" if s["checked"] else
+                       f"  {name}: no grid point with this label")
         for p in self.points:
             if p.verdict == "agree":
                 continue
