@@ -37,7 +37,7 @@ from ..charts import stability_chart
 from ..criticality import criticality_along
 from ..raster import chart_raster
 from .branch import orbit_branch
-from .collocation import OrbitSolveError, check_mesh_size
+from .collocation import check_mesh_size
 from .danger_rows import REGIONS, DangerRule, region_fractions
 from .fold_curves import FoldCurve, fold_curves
 
@@ -244,7 +244,7 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
                     b = orbit_branch(m, prm, ax[0], _branch_bounds(box[0 if steep else 1][0],
                                                                    box[0 if steep else 1][1], margin),
                                      start=hp, intervals=intervals, max_points=150, stop_at_fold=True)
-                except (ValueError, OrbitSolveError) as e:
+                except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as e:
                     tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) failed to start ({e})")
                     continue
                 if not b.folds():
@@ -271,7 +271,7 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
             try:
                 new = fold_curves(m, f.orbit, x, y, generalised_hopf=ghs, margin=margin,
                                   cycles={vary: side} if side else None)
-            except (ValueError, OrbitSolveError) as e:
+            except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as e:
                 notes.append(f"fold curve from ({xf:.6g}, {yf:.6g}): {e}")
                 continue
             for fc in new:
@@ -288,14 +288,14 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
         claims.append(cl)
     # labels on the grid, by the rule of danger_rows
     reg = np.where(ch.unstable > 0, 2, 0)
-    rule = DangerRule(box, ch.curves, claims, folds)
+    rule = DangerRule(box, ch.curves, claims, folds, ghs)
     for jy, yv in enumerate(ch.gy):
         for xa, xb, bi in rule.pieces(float(yv)):
             if bi:
                 inside = (ch.gx >= xa) & (ch.gx <= xb) & (ch.unstable[jy] == 0)
                 reg[jy, inside] = 1
     fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds,
-                                 curves=ch.curves, claims=claims)
+                                 curves=ch.curves, claims=claims, ghs=ghs)
     out = DangerChart(x[0], y[0], {k: v for k, v in vals.items() if k not in (x[0], y[0])}, ch.curves, folds,
                       ghs, ch.gx, ch.gy, reg, fractions, [rb for rb, _ in crit], claims, segments, notes)
     if verify > 0:

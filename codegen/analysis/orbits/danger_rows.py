@@ -82,20 +82,39 @@ def _polyline_crossings(xs: np.ndarray, ys: np.ndarray, yv: float) -> list[tuple
     return out
 
 
-def hopf_events(curves, claims, yv: float) -> list[tuple[float, bool]]:
+def _claim(c, cl, k: int, f: float, ghs) -> bool:
+    """Whether the point at fraction ``f`` of segment ``k`` of ``c`` claims (see :func:`hopf_events`)."""
+    a, b = cl[k], cl[k + 1]
+    pa, pb = bool(np.isfinite(a) and a > 0), bool(np.isfinite(b) and b > 0)
+    if pa == pb:
+        return pa
+    # the segment holds the generalised Hopf point: which side of it is the point on
+    xa, ya, xb, yb = c.x[k], c.y[k], c.x[k + 1], c.y[k + 1]
+    L2 = (xb - xa) ** 2 + (yb - ya) ** 2
+    fg = None
+    if ghs and L2 > 0:
+        g = min(ghs, key=lambda g: np.hypot(g.x - 0.5 * (xa + xb), g.y - 0.5 * (ya + yb)))
+        fg = float(((g.x - xa) * (xb - xa) + (g.y - ya) * (yb - ya)) / L2)
+    if fg is None or not np.isfinite(fg):
+        fa = a if np.isfinite(a) else 0.0
+        fb = b if np.isfinite(b) else 0.0
+        fg = fa / (fa - fb) if fa != fb else 0.5
+    return pa if f < fg else pb
+
+
+def hopf_events(curves, claims, yv: float, ghs=None) -> list[tuple[float, bool]]:
     """Hopf crossings of the row ``y = yv`` with their claims (see :func:`row_pieces`).
 
     ``claims[i]`` is an array over the points of ``curves[i]``: ``Re beta``
     where the point's subcritical segment has a fold of cycles, else a
-    non-positive number (or nan); the sign is interpolated along the segment
-    crossed (the generalised Hopf point lies between two points of opposite sign).
+    non-positive number (or nan).  On a segment whose ends differ in sign the
+    crossing claims on the subcritical side of the generalised Hopf point of
+    ``ghs`` on it (of the zero of the interpolated ``Re beta`` without them).
     """
     out = []
     for c, cl in zip(curves, claims):
         for x, k, f in _polyline_crossings(c.x, c.y, yv):
-            a, b = cl[k], cl[k + 1]
-            v = (1 - f) * a + f * b if np.isfinite(a) and np.isfinite(b) else (a if f < 0.5 else b)
-            out.append((x, bool(np.isfinite(v) and v > 0)))
+            out.append((x, _claim(c, cl, k, f, ghs)))
     return out
 
 
@@ -108,8 +127,9 @@ class DangerRule:
     between a fold curve and a subcritical Hopf curve is bistable.
     """
 
-    def __init__(self, box, curves, claims, folds):
+    def __init__(self, box, curves, claims, folds, ghs=None):
         (self.xlo, self.xhi), (self.ylo, self.yhi) = box
+        self.ghs = list(ghs or [])
         self.curves = list(curves or [])
         self.claims = list(claims or [])
         self.folds = [f for f in folds if len(f.x) > 1]
@@ -119,9 +139,7 @@ class DangerRule:
         hop = []
         for c, cl in zip(self.curves, self.claims):
             for yc, k, f in _polyline_crossings(c.y, c.x, xe):
-                a, b = cl[k], cl[k + 1]
-                v = (1 - f) * a + f * b if np.isfinite(a) and np.isfinite(b) else (a if f < 0.5 else b)
-                hop.append((yc, bool(np.isfinite(v) and v > 0)))
+                hop.append((yc, _claim(c, cl, k, f, self.ghs)))
         fev = [(min(max(yc, self.ylo), self.yhi), side) for fc in self.folds
                for yc, _, side in fc.crossings(x=xe)]
         return row_pieces(self.ylo, self.yhi, hop, fev)
@@ -134,7 +152,7 @@ class DangerRule:
 
     def pieces(self, yv: float, exact: list | None = None) -> list[tuple[float, float, bool]]:
         """The pieces of the row ``y = yv``; ``exact``: its Newton Hopf crossings ``(x, step)`` to use."""
-        hop = hopf_events(self.curves, self.claims, yv) if self.curves else []
+        hop = hopf_events(self.curves, self.claims, yv, self.ghs) if self.curves else []
         if exact is not None:
             hop = _match(exact, hop)
         return row_pieces(self.xlo, self.xhi, hop, _fold_events(self.folds, yv, self.xlo, self.xhi),
@@ -157,16 +175,16 @@ def _fold_events(folds, yv: float, lo: float, hi: float) -> list[tuple[float, in
     return [(min(max(x, lo), hi), side) for f in folds if len(f.x) > 1 for x, _, side in f.crossings(y=yv)]
 
 
-def danger_codes(raster, folds, curves=None, claims=None) -> np.ndarray:
+def danger_codes(raster, folds, curves=None, claims=None, ghs=None) -> np.ndarray:
     """Region codes (0 equilibrium, 1 bistable, 2 unstable) at the pixels of ``raster``, shape (ny, nx).
 
     ``raster`` is a :class:`~codegen.analysis.raster.ChartRaster` (counts and
     exact Hopf crossings per row); ``curves`` and ``claims`` (as in
     :func:`hopf_events`) give the Hopf crossings their claims, without them
-    only the fold curves claim.
+    only the fold curves claim; ``ghs`` are the generalised Hopf points.
     """
     e = raster.extent
-    rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds)
+    rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds, ghs)
     codes = np.where(raster.counts > 0, 2, 0)
     for j, yv in enumerate(raster.ys):
         for xa, xb, bi in rule.pieces(float(yv), raster.crossings[j]):
@@ -176,20 +194,20 @@ def danger_codes(raster, folds, curves=None, claims=None) -> np.ndarray:
     return codes
 
 
-def region_fractions(raster, folds: list, rows: bool = False, curves=None, claims=None):
+def region_fractions(raster, folds: list, rows: bool = False, curves=None, claims=None, ghs=None):
     """Share of the box taken by each region, from the exact crossings along raster rows.
 
     Along each row of ``raster`` (:func:`~codegen.analysis.raster.chart_raster`:
     Newton-polished Hopf crossings with their count steps) the fold-of-cycles
     crossings (the dense fold curve) are merged in and the pieces labelled by
-    :func:`row_pieces` (``curves``, ``claims``: see :func:`danger_codes`).
+    :func:`row_pieces` (``curves``, ``claims``, ``ghs``: see :func:`danger_codes`).
     Interval lengths are exact in ``x``; rows are weighted equally (midpoint
     rule in ``y``).  Returns ``{region name: fraction}``, and with ``rows``
     also the per-row lengths, shape ``(ny, 3)``, in units of ``x``.
     """
     e = raster.extent
     xlo, xhi = e[:2]
-    rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds)
+    rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds, ghs)
     per_row = np.zeros((len(raster.ys), 3))
     for j, (yv, c0, row) in enumerate(zip(raster.ys, raster.left, raster.crossings)):
         steps = sorted((min(max(x, xlo), xhi), st) for x, st in row)
