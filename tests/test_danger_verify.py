@@ -190,7 +190,7 @@ def test_a_missing_fold_curve_is_caught_at_the_edge(chart):
 
 
 def test_failed_runs_are_recorded_not_raised(chart, monkeypatch):
-    import codegen.analysis.orbits.verify as ver
+    import codegen.analysis.orbits.verify_runs as ver
 
     def boom(*a, **k):
         raise RuntimeError("solver exploded")
