@@ -305,6 +305,7 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
     unresolved = np.zeros((ny, nx), dtype=bool)
     counts = np.zeros((ny, nx), dtype=int)
     rounds = max(1, int(rounds))
+    counted_once = False
     for rnd in range(rounds + 1):
         cert.rounds = rnd + 1
         grid = _Grid(plane, curves)
@@ -324,6 +325,14 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
                     notes.append(f"Hopf point at ({seeds[-1][0]:.6g}, {seeds[-1][1]:.6g}), omega={w:.6g}, "
                                  "on no traced curve")
         cert.lines_scanned = max(cert.lines_scanned, lines)
+        if rnd == 0:
+            cert.disagreements_found = len(notes)
+        if seeds and rnd < rounds:
+            # complete the curves first: counting regions of an incomplete chart would be wasted
+            added = _add_curves(plane, curves, seeds, cert)
+            cert.curves_added += added
+            if added:
+                continue
         # 2. one count (two for the cross-check) per region
         reg_count: dict[int, int] = {}
         bad_edges: list[tuple[tuple[int, int], tuple[int, int]]] = []
@@ -331,7 +340,9 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
         for r in range(grid.nregions):
             members = np.argwhere(grid.region == r)
             cj, ci = members.mean(axis=0)
-            k0 = int(np.argmin((members[:, 0] - cj) ** 2 + (members[:, 1] - ci) ** 2))
+            # a member already counted (an earlier round) if any, else the one nearest the centroid
+            done = np.array([plane.counted(gx[i], gy[j]) for j, i in members])
+            k0 = int(np.argmin((members[:, 0] - cj) ** 2 + (members[:, 1] - ci) ** 2 + 1e9 * ~done))
             j0, i0 = (int(v) for v in members[k0])
             c0 = plane.count(gx[i0], gy[j0])
             reg_count[r] = c0
@@ -399,8 +410,9 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
                 seeds.append((q, v, w) if axis == 1 else (v, q, w))
             if not new:
                 unresolved[j, i] = unresolved[jj, ii] = True
-        if rnd == 0:
-            cert.disagreements_found = len(notes)
+        if not counted_once:
+            cert.disagreements_found += len(notes) - (cert.disagreements_found if rnd == 0 else 0)
+            counted_once = True
         cert.disagreements_left = len(notes)
         cert.notes = notes
         for (jj, ii) in np.argwhere(grid.region >= 0):

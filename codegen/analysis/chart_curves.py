@@ -61,6 +61,10 @@ class ChartPlane:
             self.ncount += 1
         return self._cache[key]
 
+    def counted(self, x: float, y: float) -> bool:
+        """Whether ``(x, y)`` has been counted already."""
+        return (float(x), float(y)) in self._cache
+
     def _exact_along(self, iv: int) -> bool:
         """Whether the Hopf points along parameter ``iv`` come from a complete scan without counts."""
         if len(self.m.delays) == 1:
@@ -117,40 +121,44 @@ def polish_edges(plane: ChartPlane, c: HopfCurve) -> HopfCurve:
     return HopfCurve(c.x_name, c.y_name, x, y, w, c.message)
 
 
-def _midpoint(plane: ChartPlane, a: tuple, b: tuple) -> tuple[tuple | None, float]:
+def _midpoint(plane: ChartPlane, a: tuple, b: tuple) -> tuple[tuple | None, float, float]:
     """Newton from the midpoint of the segment ``a -> b`` (``(x, y, w)``), transversally.
 
-    Returns the Hopf point found (or None) and its distance from the midpoint
-    relative to the segment length, both in box-scaled ``(x, y, w/w_mid)``.
+    Returns the Hopf point found (or None), its distance from the midpoint
+    relative to the segment length, and the segment length, in box-scaled
+    ``(x, y, w/w_mid)`` (``(None, 0, 0)`` for a degenerate segment).
     """
     Lx, Ly = plane.L
     xm, ym, wm = 0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])
     dx, dy, dw = (b[0] - a[0]) / Lx, (b[1] - a[1]) / Ly, (b[2] - a[2]) / max(abs(wm), 1e-300)
     seg = math.sqrt(dx * dx + dy * dy + dw * dw)
     if not (math.isfinite(seg) and wm > 0) or seg == 0.0:
-        return None, 0.0
+        return None, 0.0, 0.0
     vary, L = (plane.ix, Lx) if abs(dx) <= abs(dy) else (plane.iy, Ly)
     r = plane.ext.hopf_newton(plane.m.name, plane.p(xm, ym), vary, float(wm), 1e-13, 20)
     if r["status"] != 0:
-        return None, math.inf
+        return None, math.inf, seg
     dv = (r["value"] - (xm if vary == plane.ix else ym)) / L
     dev = math.sqrt(dv * dv + ((r["omega"] - wm) / wm) ** 2)
     pt = (r["value"], ym, r["omega"]) if vary == plane.ix else (xm, r["value"], r["omega"])
-    return pt, dev / seg
+    return pt, dev / seg, seg
 
 
-def refine_curve(plane: ChartPlane, c: HopfCurve, rel: float = 0.05, depth: int = 4
-                 ) -> tuple[HopfCurve, list[int]]:
+def refine_curve(plane: ChartPlane, c: HopfCurve, rel: float = 0.05, depth: int = 4,
+                 atol: float = 1e-4, adepth: int = 8) -> tuple[HopfCurve, list[int]]:
     """Check every segment of a traced curve against ``D(i w) = 0``; refine it; find its jumps.
 
     At the midpoint of each segment Newton moves transversally (along the
     coordinate in which the segment moves least).  On an arc of the curve it
     lands within about ``kappa s / 8`` of the segment length ``s``; where it
-    lands farther than ``rel`` the Newton point is inserted and both halves
-    are checked again (up to ``depth`` levels), which also brings the
-    polyline closer to the curve.  A continuation step that landed on
-    another branch leaves a chord that is no part of any curve: Newton fails
-    there, or halving does not bring the deviation down.
+    lands farther than ``rel s`` the Newton point is inserted and both halves
+    are checked again (up to ``depth`` levels).  A continuation step that
+    landed on another branch leaves a chord that is no part of any curve:
+    Newton fails there, or halving does not bring the relative deviation
+    down.  Segments whose chord is farther than ``atol`` (box-scaled) from the
+    curve are halved too (up to ``adepth`` levels), so that the polyline
+    follows sharp turns (the tips of stability lobes) closely enough for the
+    crossings of raster lines.
 
     Returns
     -------
@@ -163,12 +171,15 @@ def refine_curve(plane: ChartPlane, c: HopfCurve, rel: float = 0.05, depth: int 
     jumps: list[int] = []
 
     def walk(a, b, level):
-        m, ratio = _midpoint(plane, a, b)
-        if ratio <= rel:
+        m, ratio, seg = _midpoint(plane, a, b)
+        if m is None and ratio == 0.0:      # degenerate segment
             out.append(b)
             return
-        if m is None or level >= depth:
+        if m is None or (ratio > rel and level >= depth):
             jumps.append(len(out) - 1)
+            out.append(b)
+            return
+        if ratio <= rel and (ratio * seg <= atol or level >= adepth):
             out.append(b)
             return
         walk(a, m, level + 1)

@@ -90,6 +90,10 @@ class StabilityChart:
                          norm=BoundaryNorm(levels, shades.N))
         for c in self.curves:
             ax.plot(c.x, c.y, "k-", lw=1.2)
+        if self.unresolved is not None and np.any(self.unresolved):
+            # the grid cells of unresolved labels, hatched: their count is not explained by the curves
+            ax.contourf(self.gx, self.gy, np.asarray(self.unresolved, dtype=float), levels=[0.5, 1.5],
+                        colors="none", hatches=["////"])
         for j in range(0, len(self.gy), max(1, len(self.gy) // 6)):
             for i in range(0, len(self.gx), max(1, len(self.gx) // 6)):
                 n = int(self.unstable[j, i])

@@ -45,6 +45,10 @@ class ChartRaster:
         or ``-2``, the change of the count when ``x`` increases through it.
     extent : tuple of float
         ``(xlo, xhi, ylo, yhi)``, the box of the chart.
+    unresolved : ndarray of bool, shape (ny, nx), optional
+        Pixels whose count is not certified: the nearest label of a certified
+        chart is unresolved, or the count carried along the row is negative
+        (a curve missing or its step wrong).  Drawn hatched.
     """
 
     xs: np.ndarray
@@ -53,6 +57,7 @@ class ChartRaster:
     left: np.ndarray
     crossings: list
     extent: tuple
+    unresolved: np.ndarray | None = None
 
     def areas(self) -> dict[int, float]:
         """Exact share of the box taken by each count, from the crossings (not the pixels).
@@ -200,4 +205,10 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
         for x, st in row:
             c[xs >= x] += st
         counts[j] = c
-    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi))
+    unresolved = counts < 0
+    if getattr(chart, "unresolved", None) is not None and np.any(chart.unresolved):
+        # pixels nearest to an unresolved label share its doubt
+        ji = np.abs(ys[:, None] - np.asarray(chart.gy)[None, :]).argmin(axis=1)
+        ii = np.abs(xs[:, None] - np.asarray(chart.gx)[None, :]).argmin(axis=1)
+        unresolved |= np.asarray(chart.unresolved, dtype=bool)[np.ix_(ji, ii)]
+    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi), unresolved)

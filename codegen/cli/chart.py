@@ -31,6 +31,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--labels", type=int, default=20,
                     help="grid of exact counts per axis (the shading is refined from it)")
     ap.add_argument("--out", default="chart.png", help="figure (PNG/PDF); the JSON goes beside it")
+    ap.add_argument("--json", action="store_true",
+                    help="also print the chart's JSON (curves, unstable_roots with rows = y, unresolved, "
+                         "certificate) on stdout")
+    ap.add_argument("--no-certify", action="store_true",
+                    help="propagated labels without the self-check (faster, only as good as the curves)")
     args = ap.parse_args(argv)
     check_output_file(args.out, "--out")
     if not 2 <= args.labels <= 1000:
@@ -38,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
     model, params = model_from_args(args)
     t0 = time.perf_counter()
-    ch = stability_chart(model, params, x, y, labels=args.labels)
+    ch = stability_chart(model, params, x, y, labels=args.labels, certify=not args.no_certify)
     wall = time.perf_counter() - t0
     fig, ax = plt.subplots(figsize=(8.6, 4.8))
     fixed = ", ".join(f"{k}={v:g}" for k, v in params.items())
@@ -54,5 +59,11 @@ def main(argv: list[str] | None = None) -> int:
     jpath = str(args.out).rsplit(".", 1)[0] + ".json"
     with open(jpath, "w") as f:
         json.dump(js, f)
-    print(f"{len(ch.curves)} Hopf curves; wrote {args.out} and {jpath} ({wall:.2f} s)")
+    if args.json:
+        print(json.dumps(js))
+        return 0
+    cert = ch.certificate
+    state = ("not certified" if cert is None else
+             "certified" if cert.certified else f"{cert.unresolved} unresolved label(s)")
+    print(f"{len(ch.curves)} Hopf curves; {state}; wrote {args.out} and {jpath} ({wall:.2f} s)")
     return 0

@@ -18,8 +18,9 @@ import numpy as np
 from ..analysis.criticality import criticality_along
 from ..analysis.raster import ChartRaster, chart_raster
 
-__all__ = ["CRITICALITY_COLOURS", "DANGER_COLOURS", "SHADES", "chart_legend", "colour_criticality",
-           "danger_raster", "draw_chart", "draw_danger_chart", "draw_surface", "region_labels", "shade_of"]
+__all__ = ["CRITICALITY_COLOURS", "DANGER_COLOURS", "SHADES", "UNRESOLVED_HATCH", "chart_legend",
+           "colour_criticality", "danger_raster", "draw_chart", "draw_danger_chart", "draw_surface",
+           "region_labels", "shade_of"]
 
 #: grey levels of the regions with 0, 2, 4, 6 and 8 or more unstable roots (print-safe)
 SHADES = ("#ffffff", "#d4d4d4", "#a3a3a3", "#737373", "#4d4d4d")
@@ -82,14 +83,25 @@ def region_labels(raster: ChartRaster, min_share: float = 0.002,
     return sorted(out, key=lambda t: (t[2], t[0], t[1]))
 
 
-def chart_legend(counts, criticality: bool, generalised_hopf: bool) -> list:
-    """Legend handles: one shade per count present, the curve colours and the generalised Hopf mark."""
+#: hatching of chart regions whose count the Hopf curves do not explain
+UNRESOLVED_HATCH = "////"
+
+
+def chart_legend(counts, criticality: bool, generalised_hopf: bool, unresolved: bool = False) -> list:
+    """Legend handles: one shade per count present, the curve colours and the generalised Hopf mark.
+
+    Negative counts (impossible for a count of roots) get no shade; ``unresolved``
+    adds the hatching of the regions the curves do not explain.
+    """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     handles = [Patch(facecolor=shade_of(c), edgecolor="0.3", lw=0.6,
                      label=f"{c} unstable roots" + (" (stable)" if c == 0 else ""))
-               for c in sorted({int(c) for c in counts})]
+               for c in sorted({int(c) for c in counts}) if c >= 0]
+    if unresolved:
+        handles.append(Patch(facecolor="w", edgecolor="0.2", lw=0.6, hatch=UNRESOLVED_HATCH,
+                             label="unresolved (count not explained by the curves)"))
     if criticality:
         handles += [Line2D([], [], color=CRITICALITY_COLOURS["subcritical"], lw=2.2,
                            label="subcritical Hopf (Re β > 0)"),
@@ -139,18 +151,29 @@ def draw_chart(ax, chart, model, params: Mapping[str, float] | None = None, *, c
     -----
     The shading is exact along each raster row: a pixel's count changes
     exactly where the row meets a Hopf curve, so region boundaries follow the
-    curves drawn on top to within half a pixel.
+    curves drawn on top to within half a pixel.  Pixels the certification of
+    the chart leaves unresolved (``ChartRaster.unresolved``) are white and
+    hatched, carry no label and get a legend entry of their own.
     """
     r = chart_raster(model, params, chart, *raster)
     rgb = np.array([[int(s[k:k + 2], 16) / 255 for k in (1, 3, 5)] for s in SHADES])
     img = rgb[np.clip(r.counts // 2, 0, len(SHADES) - 1)]
+    if r.unresolved is not None:
+        img[r.unresolved] = 1.0   # white under the hatching
     ax.imshow(img, origin="lower", extent=r.extent, aspect="auto", interpolation="nearest", zorder=0)
     for c in chart.curves:
         ax.plot(c.x, c.y, "-", color="k", lw=1.2, zorder=2)
     ghs = colour_criticality(ax, model, params, chart.curves) if criticality else []
     for g in ghs:
         ax.plot(g.x, g.y, "k*", ms=11, zorder=5, markeredgecolor="w", markeredgewidth=0.6)
+    unres = r.unresolved if r.unresolved is not None else np.zeros(r.counts.shape, dtype=bool)
+    if np.any(unres):   # hatched, never silently shaded as a count
+        ax.contourf(r.xs, r.ys, unres.astype(float), levels=[0.5, 1.5], colors="none",
+                    hatches=[UNRESOLVED_HATCH], zorder=1)
     placed = region_labels(r) if labels else []
+    if np.any(unres):   # a label only where its pixel is resolved
+        placed = [(x, y, c) for x, y, c in placed
+                  if not unres[int(np.argmin(np.abs(r.ys - y))), int(np.argmin(np.abs(r.xs - x)))]]
     for x, y, c in placed:
         ax.text(x, y, str(c), ha="center", va="center", fontsize=9, zorder=4,
                 bbox=dict(boxstyle="round,pad=0.2", fc="w", ec="0.4", lw=0.5, alpha=0.9))
@@ -160,7 +183,7 @@ def draw_chart(ax, chart, model, params: Mapping[str, float] | None = None, *, c
     ax.set_ylabel(f"{chart.y_name} (non-dimensional)")
     if title:
         ax.set_title(title)
-    handles = chart_legend(np.unique(r.counts), criticality, bool(ghs))
+    handles = chart_legend(np.unique(r.counts[~unres]), criticality, bool(ghs), bool(np.any(unres)))
     if legend:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
                   borderaxespad=0.0)
