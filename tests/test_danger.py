@@ -98,6 +98,11 @@ def test_labels_where_the_fold_curve_leaves_the_box(dz_chart):
     f = ch.fold_curves[0]
     assert f.end_kinds == ["box_edge", "box_edge"]
     assert {round(float(f.x[0]), 12), round(float(f.x[-1]), 12)} == {0.1, 1.0}   # Newton points on the edges
+    # first-order averaging at a small delay, where k v(t - tau) ~ k cos(tau) v (omega ~ 1): the fold
+    # is at a net damping 2 zeta - k cos(tau) = 9 a^2 / (40 b); averaging errs by O(eps^2) relative,
+    # eps ~ 0.2 the size of the damping terms, so 5 % is a safe bound
+    (kf0, _, _), = f.crossings(x=0.1)
+    assert kf0 == pytest.approx((0.2 - 9 / 80) / math.cos(0.1), rel=0.05)
     c = ch.hopf_curves[0]
     for j, tau in enumerate(ch.gx):
         kf = f.at(x=float(tau))
@@ -165,7 +170,7 @@ def test_fold_curve_at_matches_a_one_parameter_fold(p0_chart):
 def test_fold_curve_without_the_generalised_hopf_point_does_not_run_through_it(p0_chart):
     f = p0_chart.fold_curves[0]
     c = fold_curve(LUGRE, f.orbits[3], *P0_BOX, direction=1)
-    assert c.end_kinds == ["start", "turned_back"]
+    assert c.end_kinds == ["start", "generalised_hopf_unlisted"]
     g = p0_chart.generalised_hopf[0]
     assert math.hypot((c.x[-1] - g.x) / 1.45, (c.y[-1] - g.y) / 0.5) < 0.02
 

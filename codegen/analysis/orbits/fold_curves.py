@@ -13,8 +13,9 @@ both ways and ends
 * on the box edge: the last point is a Newton solution with that parameter
   held at the edge value;
 * or with a reported failure (``end_kinds`` ``"failed"``, ``"max_points"``,
-  ``"turned_back"``: the curve turned back where its amplitude is small, a
-  generalised Hopf point that was not given).
+  ``"generalised_hopf_unlisted"``: the fold's amplitude vanishes, or the curve
+  turns back where it is small, away from every given generalised Hopf
+  point; the curve stops there all the same).
 
 A start outside the box is continued within a margin around it until the
 curve enters the box; only the parts inside the box are kept.
@@ -89,7 +90,8 @@ class FoldCurve:
         How the curve ends at its first and at its last point.
     end_kinds : list of str
         The same as ``"generalised_hopf"``, ``"box_edge"``, ``"failed"``,
-        ``"turned_back"`` or ``"max_points"`` (``"start"`` for a one-way curve).
+        ``"generalised_hopf_unlisted"`` or ``"max_points"`` (``"start"`` for a
+        one-way curve).
     orbits : list of Orbit or None
         The fold orbit of each point (``None`` at a generalised Hopf end).
     tangent : ndarray, shape (n, 2)
@@ -370,14 +372,15 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
                 hit = (min(near, key=lambda g: _sdist(new, g, widths)), "the fold's amplitude vanishes")
             elif new_in:
                 recs.append(new)
-                return recs, "failed", ("the fold's amplitude vanishes away from every known generalised "
-                                        "Hopf point"), kept_start
+                return recs, "generalised_hopf_unlisted", (
+                    f"the fold's amplitude vanishes at ({new.x:.6g}, {new.y:.6g}): a generalised Hopf point "
+                    "not among the given ones"), kept_start
         if hit is None and new is not None and new.ptp < 0.2 * amax:
             # turning back where the amplitude is small: through a generalised Hopf point nobody gave
             c0 = np.array([(cur.x - prev_xy[0]) / widths[0], (cur.y - prev_xy[1]) / widths[1]])
             c1 = np.array([(new.x - cur.x) / widths[0], (new.y - cur.y) / widths[1]])
             if float(c0 @ c1) < 0:
-                return recs, "turned_back", (
+                return recs, "generalised_hopf_unlisted", (
                     f"turned back at ({cur.x:.6g}, {cur.y:.6g}) where the fold's amplitude is small "
                     f"({cur.ptp:.3g}): a generalised Hopf point not among the given ones"), kept_start
         if hit is not None:
