@@ -70,18 +70,36 @@ def compute_danger(m, quick: bool):
 
 
 def draw_danger(ch, out: Path, files: list[str], model=None) -> None:
-    """The danger-zone figure: exact region boundaries when ``model`` is given, else the chart's grid."""
+    """The danger-zone figure: exact region boundaries when ``model`` is given, else the chart's grid.
+
+    The points checked by simulation (``ch.verification``) are marked by verdict.
+    """
     import matplotlib.pyplot as plt
+    handles = None
     if model is None:
         fig, ax = plt.subplots(figsize=(6.5, 4.8))
         ch.plot(ax, title="danger zone in (v_b, Kc) at T = 1: Hopf curve, fold of cycles, "
                           "generalised Hopf point")
     else:
         fig, ax = plt.subplots(figsize=(8.8, 4.8))
-        draw_danger_chart(ax, ch, model, title="danger zone in (v_b, Kc) at T = 1")
+        handles = draw_danger_chart(ax, ch, model, title="danger zone in (v_b, Kc) at T = 1",
+                                    legend=False)["handles"]
     for g in ch.generalised_hopf:
         ax.annotate(f"GH ({g.x:.5f}, {g.y:.5f})", (g.x, g.y), textcoords="offset points", xytext=(8, 4),
                     fontsize=7)
+    ver = getattr(ch, "verification", None)
+    for verdict, style in (("agree", dict(marker="o", mfc="none", mec="k")),
+                           ("inconclusive", dict(marker="s", mfc="none", mec="#a06000")),
+                           ("disagree", dict(marker="X", mfc="#d00000", mec="#d00000"))):
+        pts = [(p.x, p.y) for p in (ver.points if ver is not None else []) if p.verdict == verdict]
+        if pts:
+            line, = ax.plot(*zip(*pts), ls="none", ms=6, clip_on=False,
+                            label=f"checked by simulation: {verdict}", **style)
+            if handles is not None:
+                handles.append(line)
+    if handles is not None:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
+                  borderaxespad=0.0)
     fig.tight_layout()
     save_figure(fig, out, "danger_zone", files)
     plt.close(fig)
