@@ -205,7 +205,9 @@ def test_failed_runs_are_recorded_not_raised(chart, monkeypatch):
                                       ({"seed": -1}, "seed"), ({"small": -1e-3}, "small"),
                                       ({"t_max": float("nan")}, "t_max"), ({"decay": 2.0}, "decay"),
                                       ({"method": "euler"}, "method"), ({"atol": -1.0}, "atol"),
-                                      ({"at": [(5.0, 0.0)]}, "at"), ({"window": 1e9}, "window")])
+                                      ({"at": [(5.0, 0.0)]}, "at"), ({"at": [1.0, 2.0, 3.0]}, "at"),
+                                      ({"at": "here"}, "at"), ({"amplitudes": ()}, "amplitudes"),
+                                      ({"window": 1e9}, "window")])
 def test_bad_arguments_name_themselves(chart, kw, name):
     kw = {"n": 1, **kw}
     with pytest.raises(ValueError, match=name):

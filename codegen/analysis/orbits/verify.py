@@ -266,6 +266,8 @@ def verify_danger(model, chart, n: int = 3, *, edge: int | None = None, seed: in
     small = _positive(small, "small")
     large = [_positive(v, "large") for v in large]
     amplitudes = [_positive(v, "amplitudes") for v in amplitudes]
+    if not amplitudes:
+        raise ValueError("amplitudes must hold at least one large perturbation")
     tol, decay, rtol = _positive(tol, "tol"), _positive(decay, "decay"), _positive(rtol, "rtol")
     if decay >= 1:
         raise ValueError(f"decay must be below 1, got {decay!r}")
@@ -302,8 +304,13 @@ def verify_danger(model, chart, n: int = 3, *, edge: int | None = None, seed: in
         for j, i, _ in picks:
             band[j, i] = False
         picks += [(j, i, True) for j, i in farthest_points(margin, band, edge, spread=True)]
-    for xa, ya in at:
-        xa, ya = float(xa), float(ya)
+    try:
+        at_pts = np.asarray(at if len(at) else np.zeros((0, 2)), dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"at must be a sequence of (x, y) points, got {at!r}") from None
+    if at_pts.ndim != 2 or at_pts.shape[1] != 2:
+        raise ValueError(f"at must be a sequence of (x, y) points, got {at!r}")
+    for xa, ya in at_pts:
         if not (np.isfinite(xa) and np.isfinite(ya) and gx.min() <= xa <= gx.max()
                 and gy.min() <= ya <= gy.max()):
             raise ValueError(f"at: point ({xa:g}, {ya:g}) is outside the chart's box")
