@@ -201,6 +201,18 @@ def test_failed_runs_are_recorded_not_raised(chart, monkeypatch):
     assert all(p.verdict == "inconclusive" for p in v.points)
 
 
+def test_a_point_without_equilibrium_is_inconclusive(chart, monkeypatch):
+    import codegen.analysis.orbits.verify as ver
+
+    def no_equilibrium(*a, **k):
+        raise ValueError("Newton did not converge")
+    monkeypatch.setattr(ver, "equilibrium", no_equilibrium)
+    v = verify_danger(MODEL, chart, 1, edge=0)
+    assert v.points and all(p.verdict == "inconclusive" and not p.runs and "Newton" in p.reason
+                            for p in v.points)
+    assert all("INCONCLUSIVE" in line for line in v.lines()[3:])
+
+
 @pytest.mark.parametrize("kw, name", [({"n": 0}, "n"), ({"n": 1.5}, "n"), ({"n": True}, "n"),
                                       ({"seed": -1}, "seed"), ({"small": -1e-3}, "small"),
                                       ({"t_max": float("nan")}, "t_max"), ({"decay": 2.0}, "decay"),

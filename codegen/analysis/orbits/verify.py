@@ -327,8 +327,8 @@ def verify_danger(model, chart, n: int = 3, *, edge: int | None = None, seed: in
         try:
             vals = m.resolve(dict(chart.params, **{chart.x_name: p.x, chart.y_name: p.y}))
             ueq = np.asarray(equilibrium(m, vals), float)
-        except ValueError as exc:
-            p.reason = f"no equilibrium to start from: {exc}"
+        except Exception as exc:        # one point that cannot be set up never ends the check
+            p.reason = f"no equilibrium to start from: {type(exc).__name__}: {exc}"
             continue
         p.equilibrium = [float(v) for v in ueq]
         scale = float(np.median(fold_ptp)) if fold_ptp else max(abs(float(ueq[0])), 1.0)
