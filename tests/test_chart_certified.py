@@ -76,13 +76,17 @@ def _check_labels(ch, D_at, bound_at, tau_at) -> None:
     assert not np.any(ch.unresolved)
     for j, yv in enumerate(ch.gy):
         for i, xv in enumerate(ch.gx):
-            n = zeros_right(lambda lam: D_at(lam, xv, yv), bound_at(xv, yv), tau_at(xv, yv))
+            n = zeros_right(lambda lam, a=xv, b=yv: D_at(lam, a, b), bound_at(xv, yv), tau_at(xv, yv))
             assert ch.unstable[j, i] == n, (ch.x_name, xv, ch.y_name, yv, ch.unstable[j, i], n)
 
 
 def _lobes(w: np.ndarray, zeta: float):
-    """Closed-form lobes: at D(i om) = 0, w(om) = ((om^2-1)^2 + 4 zeta^2 om^2) / (2 (om^2-1)), om > 1, and
-    om tau = arg(1 - (om^2-1)/w - 2i zeta om/w) + 2 pi k (from 1 - e^{-i om tau} = (om^2 - 1 - 2i zeta om)/w)."""
+    """Closed-form lobes ``(w(om), theta(om))`` with ``om tau = theta + 2 pi k``.
+
+    At ``D(i om) = 0``: ``1 - e^{-i om tau} = (om^2 - 1 - 2i zeta om)/w``, whose modulus gives
+    ``w(om) = ((om^2-1)^2 + 4 zeta^2 om^2) / (2 (om^2-1))`` (``om > 1``) and whose real and
+    imaginary parts give ``cos(om tau) = 1 - (om^2-1)/w``, ``sin(om tau) = -2 zeta om / w``.
+    """
     u = w ** 2 - 1
     wl = (u ** 2 + 4 * zeta ** 2 * w ** 2) / (2 * u)
     th = np.mod(np.arctan2(-2 * zeta * w / wl, 1 - u / wl), 2 * math.pi)
@@ -96,7 +100,7 @@ def lobe_chart():
 
 
 def test_lobes_match_closed_form_and_all_present(lobe_chart):
-    """Every curve point on a closed-form lobe; every closed-form lobe in the box traced; minimum 2 zeta (1 + zeta)."""
+    """Every curve point on a closed-form lobe; every lobe in the box traced; minimum 2 zeta (1 + zeta)."""
     _, ch = lobe_chart
     pts = np.concatenate([np.c_[c.x, c.y, c.omega] for c in ch.curves])
     wl, th = _lobes(pts[:, 2], ZETA)
@@ -142,7 +146,8 @@ def test_delay_delay_chart_two_delay_oscillator():
     kp, kd = 0.3, 0.2
     m = codegen.get_model("two_delay_oscillator")
     zeta = m.resolve({})["zeta"]
-    ch = codegen.stability_chart(m, {"kp": kp, "kd": kd}, ("tau1", 0.05, 10.0), ("tau2", 0.05, 10.0), labels=8)
+    ch = codegen.stability_chart(m, {"kp": kp, "kd": kd}, ("tau1", 0.05, 10.0), ("tau2", 0.05, 10.0),
+                                 labels=8)
 
     def D(lam, t1, t2):
         return lam ** 2 + 2 * zeta * lam + 1 + kp * np.exp(-lam * t1) + kd * lam * np.exp(-lam * t2)

@@ -30,8 +30,9 @@ check itself:
    never silently labelled.
 
 Counts are therefore never inferred: negative or non-integer labels cannot
-occur.  Real roots crossing at ``lam = 0`` have no Hopf curve: where they
-change a count, the grid points concerned end up unresolved.
+occur.  Real roots crossing at ``lam = 0`` have no Hopf curve: they are
+located on the grid lines where ``D(0)`` changes sign and step the count by
+``±1`` (the sign of ``dlam/dq = -D_q(0)/D_lam(0)``).
 
 References
 ----------
@@ -49,7 +50,7 @@ import numpy as np
 from ..model import DDEModel
 from .charfun import HopfCurve
 from .chart_curves import ChartPlane, dedupe_curves, hopf_continuation, polish_edges, repair_curve
-from .raster import line_crossings, polish_crossing
+from .raster import line_crossings, polish_crossing, zero_root_crossings
 
 __all__ = ["ChartCertificate", "certify_chart"]
 
@@ -78,6 +79,9 @@ class ChartCertificate:
         Curves of the first trace, curves added from Hopf points no traced
         curve explained, and traced curves dropped as copies of another (a
         copy would count its crossings twice).
+    zero_root_crossings : int
+        Crossings of the grid lines by a real root through ``lam = 0`` (where
+        ``D(0)`` changes sign; a step of ``±1``, no Hopf curve).
     disagreements_found : int
         Disagreements found in the first round (a Hopf point on a scanned line
         with no traced crossing, two counts of a region that differ, an edge
@@ -103,6 +107,7 @@ class ChartCertificate:
     curves_traced: int = 0
     curves_added: int = 0
     curves_dropped: int = 0
+    zero_root_crossings: int = 0
     disagreements_found: int = 0
     disagreements_left: int = 0
     unresolved: int = 0
@@ -118,7 +123,7 @@ class ChartCertificate:
     def to_json(self) -> dict:
         d = {k: getattr(self, k) for k in ("counts", "regions", "lines_scanned", "edges_checked",
                                           "curves_traced", "curves_added", "curves_dropped",
-                                          "disagreements_found",
+                                          "zero_root_crossings", "disagreements_found",
                                           "disagreements_left", "unresolved", "rounds")}
         d["certified"] = self.certified
         d["notes"] = list(self.notes)
@@ -186,6 +191,23 @@ class _Grid:
                 if 0 <= j < ny - 1:
                     self.vsteps[j, i] += st
                     self.vn[j, i] += 1
+        # real roots cross at lam = 0 where D(0) changes sign: no Hopf curve, but a boundary with
+        # a step of +-1 (the sign of dlam/dq there)
+        self.folds = 0
+        for j, v in enumerate(gy):
+            for q, st in zero_root_crossings(plane.ext, plane.m.name, plane.p(gx[0], v), plane.ix,
+                                             plane.box[0], plane.box[1], max(64, 4 * nx)):
+                i = min(int(np.searchsorted(gx, q, side="right")) - 1, nx - 2)
+                self.hsteps[j, i] += st
+                self.hn[j, i] += 1
+                self.folds += 1
+        for i, v in enumerate(gx):
+            for q, st in zero_root_crossings(plane.ext, plane.m.name, plane.p(v, gy[0]), plane.iy,
+                                             plane.box[2], plane.box[3], max(64, 4 * ny)):
+                j = min(int(np.searchsorted(gy, q, side="right")) - 1, ny - 2)
+                self.vsteps[j, i] += st
+                self.vn[j, i] += 1
+                self.folds += 1
         for j in range(ny):
             for i in range(nx):
                 if i + 1 < nx and self.hn[j, i] == 0:
@@ -337,6 +359,7 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
         reg_count: dict[int, int] = {}
         bad_edges: list[tuple[tuple[int, int], tuple[int, int]]] = []
         unresolved[:] = False
+        bad_regions: set[int] = set()
         for r in range(grid.nregions):
             members = np.argwhere(grid.region == r)
             cj, ci = members.mean(axis=0)
@@ -359,7 +382,8 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
                     xs, ys = grid.second_point(j0, i0)
                     if plane.count(xs, ys) != c0:
                         unresolved[j0, i0] = True
-                        notes.append(f"counts {c0} at ({gx[i0]:.6g}, {gy[j0]:.6g}) and "
+                        bad_regions.add(r)
+                        notes.append(f"two counts: {c0} at ({gx[i0]:.6g}, {gy[j0]:.6g}) and "
                                      f"{plane.count(xs, ys)} at ({xs:.6g}, {ys:.6g}) with no curve between")
                     continue
                 if pt == (j0, i0) or plane.count(gx[pt[1]], gy[pt[0]]) == c0:
@@ -375,6 +399,7 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
                     else:
                         a = mid
                 bad_edges.append((path[a], path[b]))
+                bad_regions.add(r)
                 notes.append(f"count {c0} at ({gx[path[a][1]]:.6g}, {gy[path[a][0]]:.6g}) but "
                              f"{plane.count(gx[path[b][1]], gy[path[b][0]])} at ({gx[path[b][1]]:.6g}, "
                              f"{gy[path[b][0]]:.6g}) with no curve between")
@@ -408,8 +433,6 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
             new = _unexplained(plane.hopf_on(axis, v, lo, hi, grid_n), cross, L)
             for q, w in new:
                 seeds.append((q, v, w) if axis == 1 else (v, q, w))
-            if not new:
-                unresolved[j, i] = unresolved[jj, ii] = True
         if not counted_once:
             cert.disagreements_found += len(notes) - (cert.disagreements_found if rnd == 0 else 0)
             counted_once = True
@@ -428,11 +451,50 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
         if not added:
             cert.notes.append("no curve could be continued from the unexplained Hopf points")
             break
+    # Hopf points still on no curve: the grid edges they lie on, and the regions at their ends, are
+    # not explained; those regions are counted point by point
+    for xs, ys, _ in seeds:
+        for j, i in _edge_ends(plane.gx, plane.gy, xs, ys):
+            unresolved[j, i] = True
+            bad_regions.add(int(grid.region[j, i]))
+    # a region whose counts differ inside is not one region: every member gets its own count
+    for r in sorted(bad_regions):
+        for j, i in np.argwhere(grid.region == r):
+            counts[j, i] = plane.count(gx[i], gy[j])
+    # the final labels against the final curves: an edge whose counts differ by other than its
+    # crossing steps is not explained; both ends are unresolved (labelled by their own counts)
+    left = []
+    for j in range(ny):
+        for i in range(nx):
+            for jj, ii, st in ((j, i + 1, grid.hsteps[j, i] if i + 1 < nx else 0),
+                               (j + 1, i, grid.vsteps[j, i] if j + 1 < ny else 0)):
+                if jj < ny and ii < nx and counts[jj, ii] - counts[j, i] != st:
+                    unresolved[j, i] = unresolved[jj, ii] = True
+                    left.append(f"counts {counts[j, i]} at ({gx[i]:.6g}, {gy[j]:.6g}) and {counts[jj, ii]} "
+                                f"at ({gx[ii]:.6g}, {gy[jj]:.6g}) not explained by the curves ({st:+d})")
     for j, i in np.argwhere(unresolved):
         counts[j, i] = plane.count(gx[i], gy[j])   # the point's own count, flagged
+    cert.zero_root_crossings = grid.folds
+    # the notes of the last round on counts are superseded by this final check
+    cert.notes = [n for n in cert.notes if not n.startswith("count ")] + left
+    kinds = ("two counts", "Hopf point", "counts ")
+    cert.disagreements_left = sum(1 for n in cert.notes if n.startswith(kinds))
     cert.unresolved = int(unresolved.sum())
     cert.counts = plane.ncount
     return curves, counts, unresolved, cert
+
+
+def _edge_ends(gx: np.ndarray, gy: np.ndarray, xs: float, ys: float) -> list[tuple[int, int]]:
+    """The grid points ``(j, i)`` at the ends of the grid edge through ``(xs, ys)`` (on a grid line)."""
+    jr = np.flatnonzero(gy == ys)
+    if len(jr):
+        i = int(np.clip(np.searchsorted(gx, xs) - 1, 0, len(gx) - 2))
+        return [(int(jr[0]), i), (int(jr[0]), i + 1)]
+    ic = np.flatnonzero(gx == xs)
+    if len(ic):
+        j = int(np.clip(np.searchsorted(gy, ys) - 1, 0, len(gy) - 2))
+        return [(j, int(ic[0])), (j + 1, int(ic[0]))]
+    return []
 
 
 def _add_curves(plane: ChartPlane, curves: list[HopfCurve], seeds: list[tuple[float, float, float]],

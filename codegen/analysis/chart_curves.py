@@ -170,9 +170,13 @@ def refine_curve(plane: ChartPlane, c: HopfCurve, rel: float = 0.05, depth: int 
     out = [pts[0]] if pts else []
     jumps: list[int] = []
 
+    wref = float(np.nanmax(np.abs(c.omega))) if len(c.omega) else 0.0
+
     def walk(a, b, level):
         m, ratio, seg = _midpoint(plane, a, b)
-        if m is None and ratio == 0.0:      # degenerate segment
+        if m is None and (ratio == 0.0 or max(a[2], b[2]) < 1e-2 * wref):
+            # a degenerate segment, or the frequency running to 0 (the curve ends on a zero root,
+            # where Newton on D(i w) = 0 is singular): kept as traced
             out.append(b)
             return
         if m is None or (ratio > rel and level >= depth):

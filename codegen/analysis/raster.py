@@ -23,7 +23,7 @@ from ..model import DDEModel
 from ..models import as_model
 from .charfun import HopfCurve, crossing_rate
 
-__all__ = ["ChartRaster", "chart_raster", "line_crossings", "polish_crossing"]
+__all__ = ["ChartRaster", "chart_raster", "line_crossings", "polish_crossing", "zero_root_crossings"]
 
 
 @dataclass
@@ -42,7 +42,9 @@ class ChartRaster:
         Count on the left edge ``x = xlo`` of each row.
     crossings : list of list of (float, int)
         Per row, the crossings ``(x, step)`` sorted in ``x``; ``step`` is ``+2``
-        or ``-2``, the change of the count when ``x`` increases through it.
+        or ``-2`` (a Hopf curve), ``+1`` or ``-1`` (a real root through
+        ``lam = 0``, where ``D(0)`` changes sign), the change of the count when
+        ``x`` increases through it.
     extent : tuple of float
         ``(xlo, xhi, ylo, yhi)``, the box of the chart.
     unresolved : ndarray of bool, shape (ny, nx), optional
@@ -134,6 +136,41 @@ def polish_crossing(ext, name: str, p: np.ndarray, ivary: int, omega: float,
     return float(q[ivary]), float(omega), 2 if rate > 0 else -2, bool(ok)
 
 
+def zero_root_crossings(ext, name: str, p: np.ndarray, ivary: int, lo: float, hi: float,
+                        n: int = 64) -> list[tuple[float, int]]:
+    """Where a real root crosses ``lam = 0`` as parameter ``ivary`` runs over ``[lo, hi]``.
+
+    There ``D(0)`` changes sign (sampled at ``n`` points, each change located
+    by Brent's method); the step is ``+1`` or ``-1``, the sign of
+    ``dlam/dq = -D_q(0) / D_lam(0)``.  A ``D(0)`` that vanishes identically
+    (a permanent zero root, not counted as unstable) gives no crossing.
+
+    Returns
+    -------
+    list of (float, int)
+        ``(value, step)``, sorted.
+    """
+    from scipy.optimize import brentq
+
+    q = np.array(p, dtype=float)
+
+    def d0(v: float) -> float:
+        q[ivary] = v
+        return float(ext.char_eval(name, q, 0j, False)[0].real)
+
+    vs = np.linspace(lo, hi, n)
+    ds = np.array([d0(v) for v in vs])
+    out = []
+    for k in np.flatnonzero(ds[:-1] * ds[1:] < 0):
+        try:
+            v = brentq(d0, vs[k], vs[k + 1], xtol=1e-14 * max(1.0, abs(vs[k])), rtol=1e-14)
+        except ValueError:
+            continue
+        q[ivary] = v
+        out.append((float(v), 1 if crossing_rate(ext, name, q, 0.0, ivary) > 0 else -1))
+    return out
+
+
 def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, chart, nx: int = 600,
                  ny: int = 400) -> ChartRaster:
     """The counts of ``chart`` on a fine ``ny`` x ``nx`` raster, bounded by the exact curves.
@@ -181,6 +218,9 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
         p = base.copy()
         p[ix], p[iy] = xlo, yc
         edge.append(polish_crossing(ext, m.name, p, iy, wc, 0.01 * (yhi - ylo))[:3:2])
+    p = base.copy()
+    p[ix] = xlo
+    edge += zero_root_crossings(ext, m.name, p, iy, ylo, yhi)
     left = np.zeros(ny, dtype=int)
     for j, yv in enumerate(ys):
         k = int(np.argmin(np.abs(chart.gy - yv)))
@@ -199,16 +239,49 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
             p[ix], p[iy] = xc, yv
             x, _, st, _ = polish_crossing(ext, m.name, p, ix, wc, 0.01 * (xhi - xlo))
             row.append((x, st))
+        p = base.copy()
+        p[iy] = yv
+        row += zero_root_crossings(ext, m.name, p, ix, xlo, xhi)   # real roots through 0: steps of 1
         row.sort()
         rows.append(row)
         c = np.full(nx, left[j])
         for x, st in row:
             c[xs >= x] += st
         counts[j] = c
-    unresolved = counts < 0
-    if getattr(chart, "unresolved", None) is not None and np.any(chart.unresolved):
-        # pixels nearest to an unresolved label share its doubt
-        ji = np.abs(ys[:, None] - np.asarray(chart.gy)[None, :]).argmin(axis=1)
-        ii = np.abs(xs[:, None] - np.asarray(chart.gx)[None, :]).argmin(axis=1)
-        unresolved |= np.asarray(chart.unresolved, dtype=bool)[np.ix_(ji, ii)]
-    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi), unresolved)
+    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi), _doubtful(chart, xs, ys, counts))
+
+
+def _doubtful(chart, xs: np.ndarray, ys: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Pixels whose count is not certified by the chart's labels.
+
+    Negative counts; pixels nearest to an unresolved label; and every region of
+    the raster (4-connected pixels of one count) that holds the pixel of a
+    grid point whose label (a direct count) differs from the raster's count
+    -- a boundary the curves do not carry (a real root through 0) makes the
+    count carried along the rows wrong beyond it.
+    """
+    from scipy import ndimage
+
+    bad = counts < 0
+    gx, gy = np.asarray(chart.gx), np.asarray(chart.gy)
+    ji = np.abs(ys[:, None] - gy[None, :]).argmin(axis=1)
+    ii = np.abs(xs[:, None] - gx[None, :]).argmin(axis=1)
+    unres = getattr(chart, "unresolved", None)
+    if unres is None:
+        return bad
+    unres = np.asarray(unres, dtype=bool)
+    bad |= unres[np.ix_(ji, ii)]
+    # pixel of each grid point (clipped into the raster), compared with the label
+    pj = np.clip(np.searchsorted(ys, gy), 0, len(ys) - 1)
+    pi = np.clip(np.searchsorted(xs, gx), 0, len(xs) - 1)
+    wrong = np.zeros(counts.shape, dtype=bool)
+    for j, y in enumerate(pj):
+        for i, x in enumerate(pi):
+            if not unres[j, i] and counts[y, x] != int(chart.unstable[j, i]):
+                wrong[y, x] = True
+    if np.any(wrong):
+        for c in np.unique(counts[wrong]):
+            comp, _ = ndimage.label(counts == c)
+            ids = np.unique(comp[wrong & (counts == c)])
+            bad |= np.isin(comp, ids[ids > 0])
+    return bad

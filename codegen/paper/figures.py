@@ -163,6 +163,9 @@ def draw_chart(ax, chart, model, params: Mapping[str, float] | None = None, *, c
     ax.imshow(img, origin="lower", extent=r.extent, aspect="auto", interpolation="nearest", zorder=0)
     for c in chart.curves:
         ax.plot(c.x, c.y, "-", color="k", lw=1.2, zorder=2)
+    zero = np.array([(x, y) for y, row in zip(r.ys, r.crossings) for x, st in row if abs(st) == 1])
+    if len(zero):   # a real root through 0 (D(0) = 0): located on every raster row, drawn as dots
+        ax.plot(zero[:, 0], zero[:, 1], ".", color="k", ms=1.5, zorder=2)
     ghs = colour_criticality(ax, model, params, chart.curves) if criticality else []
     for g in ghs:
         ax.plot(g.x, g.y, "k*", ms=11, zorder=5, markeredgecolor="w", markeredgewidth=0.6)
@@ -184,6 +187,9 @@ def draw_chart(ax, chart, model, params: Mapping[str, float] | None = None, *, c
     if title:
         ax.set_title(title)
     handles = chart_legend(np.unique(r.counts[~unres]), criticality, bool(ghs), bool(np.any(unres)))
+    if len(zero):
+        from matplotlib.lines import Line2D
+        handles.append(Line2D([], [], color="k", ls=":", lw=1.5, label="real root through 0 (D(0) = 0)"))
     if legend:
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
                   borderaxespad=0.0)
