@@ -40,13 +40,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...models import as_model as _as_model
-from .collocation import Orbit, OrbitSolveError, adapt_mesh, phase_row
+from .collocation import Orbit, phase_row
 from .fold_system import FoldSystem, null_vector
-from .special import switching_times
+from .fold_trace import FAIL as _FAIL
+from .fold_trace import _fill, _Rec, _record, _refine, _refs, _solve_fixed, _trace
 
 __all__ = ["FoldCurve", "FoldPoint", "fold_curve", "fold_curves"]
 
-_FAIL = (OrbitSolveError, RuntimeError, FloatingPointError)
 
 
 @dataclass
@@ -60,21 +60,6 @@ class FoldPoint:
     orbit: Orbit | None = field(repr=False)
     converged: bool = True
     message: str = ""
-
-
-@dataclass
-class _Rec:
-    """One point of a curve with what Newton needs to restart from it (``fs is None`` at a GH end)."""
-
-    x: float
-    y: float
-    period: float
-    ptp: float
-    orbit: Orbit | None
-    fs: FoldSystem | None = None
-    z: np.ndarray | None = None
-    t: np.ndarray | None = None
-    ref: tuple | None = None          # (prow, qref, yref)
 
 
 @dataclass
@@ -168,7 +153,6 @@ class FoldCurve:
         n = len(self.x)
         for k in range(n - 1):
             C = self._hermite(k)
-            ends = (C[0, axis] - val, C.sum(axis=0)[axis] - val)
             lo, hi = min(C[0, axis], C.sum(axis=0)[axis]), max(C[0, axis], C.sum(axis=0)[axis])
             # a cubic can cross without its ends bracketing only by bulging: check the extremes cheaply
             ext = np.abs(C[1:, axis]).sum()
@@ -191,7 +175,6 @@ class FoldCurve:
                 nrm = (-d[1], d[0])[other]
                 side = int(np.sign(self.cycle_side * nrm)) if self.cycle_side else 0
                 out.append((float(p[other] * self.widths[other]), k, side))
-            del ends
         out.sort(key=lambda e: e[0])
         # a root at a shared vertex counts once
         dedup = []
@@ -230,265 +213,6 @@ class FoldCurve:
                 pt = FoldPoint(xy[0], xy[1], math.nan, math.nan, None, False, msg)
             out.append(pt)
         return out
-
-
-# ---------------------------------------------------------------- points
-
-def _record(fs: FoldSystem, z, t, ref) -> _Rec:
-    o = fs.orbit(z)
-    _, u = o.samples(8)
-    return _Rec(float(z[fs.N + 1]), float(z[fs.N + 2]), float(z[fs.N]), float(np.ptp(u[:, 0])), o, fs,
-                z.copy(), t.copy(), ref)
-
-
-def _solve_fixed(r: _Rec, axis: int, value: float, guess: np.ndarray | None = None) -> _Rec:
-    """Newton on the extended system of ``r`` with parameter ``axis`` (0: x, 1: y) held at ``value``."""
-    fs = r.fs
-    idx = fs.N + 1 + axis
-    if guess is None:
-        ta = r.t[idx]
-        s = (value - r.z[idx]) / ta if abs(ta) > 1e-12 else 0.0
-        guess = r.z + s * r.t
-    guess = guess.copy()
-    guess[idx] = value
-    e = np.zeros_like(guess)
-    e[idx] = 1.0
-    z, _ = fs.correct(guess, (guess, e), *r.ref)
-    t = fs.tangent(z, *r.ref, r.t)
-    return _record(fs, z, t, r.ref)
-
-
-def _inside(x, y, box, pad=0.0) -> bool:
-    (xl, xh), (yl, yh) = box
-    px, py = pad * (xh - xl), pad * (yh - yl)
-    return xl - px <= x <= xh + px and yl - py <= y <= yh + py
-
-
-def _edge_point(a: _Rec, b: _Rec, box) -> _Rec | None:
-    """The Newton point on the box edge crossed between ``a`` and ``b`` (same mesh: ``b`` before remesh)."""
-    best = None
-    for axis, (lo, hi) in enumerate(box):
-        va, vb = (a.x, b.x) if axis == 0 else (a.y, b.y)
-        for edge in (lo, hi):
-            if (va - edge) * (vb - edge) < 0:
-                f = (edge - va) / (vb - va)
-                if best is None or f < best[0]:
-                    best = (f, axis, edge)
-    if best is None:
-        return None
-    f, axis, edge = best
-    guess = a.z + f * (b.z - a.z) if b.fs is a.fs else None
-    try:
-        return _solve_fixed(a, axis, edge, guess)
-    except _FAIL:
-        return None
-
-
-def _gh_end(last: _Rec, gh, widths) -> _Rec:
-    return _Rec(float(gh.x), float(gh.y), 2 * math.pi / float(gh.omega), 0.0, None)
-
-
-def _sdist(r: _Rec, gh, widths) -> float:
-    return float(np.hypot((r.x - gh.x) / widths[0], (r.y - gh.y) / widths[1]))
-
-
-# ---------------------------------------------------------------- tracing
-
-def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec], str, str, bool]:
-    """One way from ``start``: the records inside the box (in order), end kind, message, start kept."""
-    widths = (box[0][1] - box[0][0], box[1][1] - box[1][0])
-    ghs = opts["ghs"]
-    fs, z, ref = start.fs, start.z, start.ref
-    prev = np.zeros_like(z)
-    prev[fs.N + 2] = direction
-    try:
-        t = fs.tangent(z, *ref, prev)
-    except _FAIL as e:
-        return [], "failed", f"no tangent at the start fold ({e})", False
-    cur = _Rec(start.x, start.y, start.period, start.ptp, start.orbit, fs, z, t, ref)
-    inside = _inside(cur.x, cur.y, box)
-    recs = [cur] if inside else []
-    kept_start = inside
-    h = opts["step"]
-    steps = 0
-    amax = cur.ptp
-    dmin = {id(g): _sdist(cur, g, widths) for g in ghs}
-    total = 0
-    prev_xy = (cur.x, cur.y)
-    while True:
-        if total >= opts["max_points"]:
-            return recs, "max_points", f"reached max_points = {opts['max_points']}", kept_start
-        # cap the change of the parameters per step (box units)
-        dp = math.hypot(cur.t[fs.N + 1] / widths[0], cur.t[fs.N + 2] / widths[1])
-        if dp * h > opts["max_dp"]:
-            h = opts["max_dp"] / dp
-        try:
-            zp = cur.z + h * cur.t
-            zn, its = fs.correct(zp, (zp, cur.t), *ref, maxiter=8)
-            tn = fs.tangent(zn, *ref, cur.t)
-            new = _record(fs, zn, tn, ref)
-        except _FAIL as e:
-            h *= 0.5
-            if h < opts["min_step"]:
-                near = [g for g in ghs if _sdist(cur, g, widths) < opts["gh_near"]]
-                if near and inside:
-                    g = min(near, key=lambda g: _sdist(cur, g, widths))
-                    recs.append(_gh_end(cur, g, widths))
-                    return recs, "generalised_hopf", (
-                        f"at the generalised Hopf point ({g.x:.6g}, {g.y:.6g}): the extended system "
-                        f"degenerates there (corrector failed {_sdist(cur, g, widths):.2g} box units "
-                        "before it)"), kept_start
-                return recs, "failed", f"corrector failed at the minimum step ({e})", kept_start
-            continue
-        total += 1
-        # ---- box: leaving it ends the curve on the edge; entering it starts the kept part
-        new_in = _inside(new.x, new.y, box)
-        if inside and not new_in:
-            ep = _edge_point(cur, new, box)
-            recs.append(ep if ep is not None else new)
-            msg = "reached the box edge" + ("" if ep is not None else
-                                            " (Newton on the edge failed: the last point is outside)")
-            return recs, "box_edge", msg, kept_start
-        if not inside and new_in:
-            ep = _edge_point(cur, new, box)
-            recs = [ep] if ep is not None else []
-        if not new_in and not _inside(new.x, new.y, box, opts["margin"]):
-            return recs, "failed", "left the box margin without entering the box", kept_start
-        # ---- generalised Hopf points: stop there, never continue through
-        hit = None
-        for g in ghs:
-            d = _sdist(new, g, widths)
-            if d < opts["gh_tol"]:
-                hit = (g, "came within the tolerance of it")
-            elif dmin[id(g)] < opts["gh_near"] and d > dmin[id(g)] and new.ptp > cur.ptp:
-                hit = (g, "the curve turned away from it (passed through)")
-                new = None
-            if hit:
-                break
-            dmin[id(g)] = min(dmin[id(g)], d)
-        if new is not None and new.ptp < opts["amp_frac"] * amax and hit is None:
-            near = [g for g in ghs if _sdist(new, g, widths) < opts["gh_near"]]
-            if near:
-                hit = (min(near, key=lambda g: _sdist(new, g, widths)), "the fold's amplitude vanishes")
-            elif new_in:
-                recs.append(new)
-                return recs, "generalised_hopf_unlisted", (
-                    f"the fold's amplitude vanishes at ({new.x:.6g}, {new.y:.6g}): a generalised Hopf point "
-                    "not among the given ones"), kept_start
-        if hit is None and new is not None and new.ptp < 0.2 * amax:
-            # turning back where the amplitude is small: through a generalised Hopf point nobody gave
-            c0 = np.array([(cur.x - prev_xy[0]) / widths[0], (cur.y - prev_xy[1]) / widths[1]])
-            c1 = np.array([(new.x - cur.x) / widths[0], (new.y - cur.y) / widths[1]])
-            if float(c0 @ c1) < 0:
-                return recs, "generalised_hopf_unlisted", (
-                    f"turned back at ({cur.x:.6g}, {cur.y:.6g}) where the fold's amplitude is small "
-                    f"({cur.ptp:.3g}): a generalised Hopf point not among the given ones"), kept_start
-        if hit is not None:
-            g, why = hit
-            if new is not None and new_in:
-                recs.append(new)
-            if new_in or inside:
-                recs.append(_gh_end(cur, g, widths))
-            return recs, "generalised_hopf", f"at the generalised Hopf point ({g.x:.6g}, {g.y:.6g}): {why}", \
-                kept_start
-        amax = max(amax, new.ptp)
-        prev_xy = (cur.x, cur.y)
-        cur, inside = new, new_in
-        steps += 1
-        if opts["adapt_every"] and steps % opts["adapt_every"] == 0:
-            cur, fs, ref = _remesh(m, cur, names)
-        else:
-            # the new reference orbit for the phase condition and the null vector's scale
-            ref = _refs(fs, cur.z)
-            cur.ref = ref
-        if inside:
-            recs.append(cur)
-        h = min(opts["max_step"], h * (1.4 if its <= 3 else (1.0 if its <= 5 else 0.7)))
-
-
-def _refs(fs: FoldSystem, z: np.ndarray) -> tuple:
-    prow = phase_row(fs.mesh, fs.d, z[:fs.N].reshape(fs.Ld, -1))
-    qref = z[fs.N + 3:].copy()
-    qref /= float(qref @ qref)
-    return prow, qref, z[:fs.N].copy()
-
-
-def _remesh(m, cur: _Rec, names) -> tuple[_Rec, FoldSystem, tuple]:
-    """Adapt the mesh to the current fold orbit and correct on it (kept as is when that fails)."""
-    fs = cur.fs
-    try:
-        new_mesh = adapt_mesh(cur.orbit, snap=switching_times(m, cur.orbit))
-        nfs = FoldSystem(m, names, new_mesh, fs.d, fs.base)
-        zz, tt = fs.transfer(cur.z, new_mesh), fs.transfer(cur.t, new_mesh)
-        ref = _refs(nfs, zz)
-        zz, _ = nfs.correct(zz, (zz, tt), *ref)
-        tt = nfs.tangent(zz, *ref, tt)
-        ref = _refs(nfs, zz)
-        return _record(nfs, zz, tt, ref), nfs, ref
-    except _FAIL:
-        ref = _refs(fs, cur.z)
-        cur.ref = ref
-        return cur, fs, ref
-
-
-def _refine(recs: list[_Rec], curve: FoldCurve, tol: float, budget: int) -> float:
-    """Check every segment's Hermite midpoint against Newton; insert solutions where they differ."""
-    worst = 0.0
-    k = 0
-    while k < len(curve.x) - 1:
-        a, b = recs[k], recs[k + 1]
-        if a.fs is None or b.fs is None or budget <= 0:
-            k += 1
-            continue
-        C = curve._hermite(k)
-        mid = np.array([1.0, 0.5, 0.25, 0.125]) @ C
-        dx, dy = abs(b.x - a.x) / curve.widths[0], abs(b.y - a.y) / curve.widths[1]
-        axis = 0 if dx >= dy else 1
-        val = mid[axis] * curve.widths[axis]
-        budget -= 1
-        try:
-            r = _solve_fixed(a, axis, val)
-        except _FAIL:
-            k += 1
-            continue
-        other = 1 - axis
-        got = (r.x, r.y)[other] / curve.widths[other]
-        err = abs(got - mid[other])
-        if err > tol and min(dx, dy) + max(dx, dy) > 1e-9:
-            recs.insert(k + 1, r)
-            _fill(curve, recs)
-            continue                       # check the first half again
-        worst = max(worst, err)
-        k += 1
-    return worst
-
-
-def _fill(curve: FoldCurve, recs: list[_Rec]) -> None:
-    curve.x = np.array([r.x for r in recs])
-    curve.y = np.array([r.y for r in recs])
-    curve.period = np.array([r.period for r in recs])
-    curve.peak_to_peak = np.array([r.ptp for r in recs])
-    curve.orbits = [r.orbit for r in recs]
-    wx, wy = curve.widths
-    T = []
-    for k, r in enumerate(recs):
-        if r.t is not None:
-            N = r.fs.N
-            v = np.array([r.t[N + 1] / wx, r.t[N + 2] / wy])
-        else:                              # a generalised Hopf end: the chord from its neighbour
-            j = k - 1 if k > 0 else k + 1
-            v = np.array([(r.x - recs[j].x) / wx, (r.y - recs[j].y) / wy]) * (1 if k > 0 else -1)
-        nv = float(np.hypot(*v))
-        T.append(v / nv if nv > 0 else np.array([1.0, 0.0]))
-    # tangents follow the curve's order
-    for k in range(len(T) - 1):
-        ch = np.array([(recs[k + 1].x - recs[k].x) / wx, (recs[k + 1].y - recs[k].y) / wy])
-        if k == 0 and float(T[0] @ ch) < 0:
-            T[0] = -T[0]
-        if float(T[k + 1] @ T[k]) < 0:
-            T[k + 1] = -T[k + 1]
-    curve.tangent = np.array(T).reshape(-1, 2)
-    curve._recs = recs
 
 
 # ---------------------------------------------------------------- public
