@@ -168,3 +168,25 @@ def test_gain_delay_chart_velocity_feedback():
     assert len(np.unique(ch.unstable)) >= 2
     js = ch.to_json()
     assert js["certificate"]["certified"] and len(js["unstable_roots"]) == len(ch.gy)
+
+
+def test_real_root_through_zero_counted_and_drawn():
+    """y' = b y - a y(t - T): D = lam - b + a e^{-lam T}; a real root crosses 0 on the line a = b."""
+    y = state_symbol("y")
+    a, b = param_symbol("a"), param_symbol("b")
+    m = DDEModel("cc_zero_root", states=["y"], params=[Param("a", 1.0), Param("b", 0.5), Param("T", 1.0)],
+                 delays=["T"], rhs=[b * y - a * delayed_symbol("y", "T")])
+    ch = codegen.stability_chart(m, {}, ("a", -1.0, 3.0), ("T", 0.05, 3.0), labels=8)
+
+    def D(lam, av, T):
+        return lam - 0.5 + av * np.exp(-lam * T)
+
+    # a root with Re lam >= 0 has |lam| <= |b| + |a|
+    _check_labels(ch, D, lambda av, T: 1.05 * (0.5 + abs(av)) + 0.05, lambda av, T: T)
+    assert {0, 1} <= set(np.unique(ch.unstable).tolist())
+    assert ch.certificate.zero_root_crossings == len(ch.gy)   # each row crosses a = b once
+    from codegen.analysis.raster import chart_raster
+    r = chart_raster(m, {}, ch, 40, 20)
+    for row in r.crossings:
+        zero = [x for x, st in row if abs(st) == 1]
+        assert len(zero) == 1 and abs(zero[0] - 0.5) < 1e-12
