@@ -200,3 +200,16 @@ def test_fold_curve_rejects_the_same_parameter_twice(p0_chart):
 def test_danger_zone_rejects_bad_arguments(kw, name):
     with pytest.raises(ValueError, match=name):
         danger_zone(LUGRE, {"T": 1.0}, *P0_BOX, **kw)
+
+
+def test_one_fold_curve_serving_two_subcritical_segments_is_traced_once():
+    """(Kc, T) at v_b = 0.7: the box cuts the one subcritical Hopf curve into two; the fold curve of
+    both stays inside, so the second segment's fold lies on the curve traced from the first."""
+    ch = danger_zone(LUGRE, {"v_b": 0.7}, ("Kc", 0.085, 1.0), ("T", 0.1, 3.0), labels=8, intervals=16)
+    assert len(ch.hopf_curves) == 2 and len(ch.segments) == 2
+    assert len(ch.fold_curves) == 1 and ch.fold_curves[0].complete and not ch.incomplete
+    f = ch.fold_curves[0]
+    for seg in ch.segments:
+        kc, t_fold = seg["fold"]      # the fold of the branch in T at that Kc (orbit_branch)
+        # two discretisations with 16 intervals on meshes adapted to their own orbits: 1e-6 is loose
+        assert min(abs(p.y - t_fold) for p in f.at(x=kc)) < 1e-6
