@@ -213,3 +213,12 @@ def test_one_fold_curve_serving_two_subcritical_segments_is_traced_once():
         kc, t_fold = seg["fold"]      # the fold of the branch in T at that Kc (orbit_branch)
         # two discretisations with 16 intervals on meshes adapted to their own orbits: 1e-6 is loose
         assert min(abs(p.y - t_fold) for p in f.at(x=kc)) < 1e-6
+
+
+def test_a_curve_cut_short_says_so(p0_chart):
+    """A curve stopped before its natural end is reported incomplete, with the reason, not raised."""
+    f = p0_chart.fold_curves[0]
+    c = fold_curve(LUGRE, f.orbits[5], *P0_BOX, max_points=3, generalised_hopf=p0_chart.generalised_hopf)
+    assert "max_points" in c.end_kinds and not c.complete
+    assert any("max_points = 3" in e for e in c.ends)
+    assert c.to_json()["complete"] is False
