@@ -190,3 +190,24 @@ def test_real_root_through_zero_counted_and_drawn():
     for row in r.crossings:
         zero = [x for x, st in row if abs(st) == 1]
         assert len(zero) == 1 and abs(zero[0] - 0.5) < 1e-12
+
+
+def test_raster_of_certified_chart_by_argument_principle(lobe_chart):
+    """The fine shading: no pixel hatched, and pixels away from the curves hold the count written here."""
+    from codegen.analysis.raster import chart_raster
+
+    m, ch = lobe_chart
+    r = chart_raster(m, {}, ch, 120, 60)
+    assert not np.any(r.unresolved) and r.counts.min() >= 0
+    rng = np.random.default_rng(1)
+    checked = 0
+    for _ in range(40):
+        j, i = int(rng.integers(1, 59)), int(rng.integers(1, 119))
+        if np.any(r.counts[j - 1:j + 2, i - 1:i + 2] != r.counts[j, i]):
+            continue   # within a pixel of a curve
+        tau, w = r.xs[i], r.ys[j]
+        n = zeros_right(lambda lam, t=tau, g=w: lam ** 2 + 2 * ZETA * lam + 1 + g * (1 - np.exp(-lam * t)),
+                        _root_bound(2 * ZETA, 1 + 2 * w), tau)
+        assert r.counts[j, i] == n, (tau, w)
+        checked += 1
+    assert checked >= 20

@@ -248,37 +248,53 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
         for x, st in row:
             c[xs >= x] += st
         counts[j] = c
-    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi), _doubtful(chart, xs, ys, counts))
+    zero_cols = []   # real roots through 0 along the grid columns (a boundary no curve carries)
+    for xv in chart.gx:
+        p = base.copy()
+        p[ix] = float(xv)
+        zero_cols.append([yc for yc, _ in zero_root_crossings(ext, m.name, p, iy, ylo, yhi)])
+    return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi),
+                       _doubtful(chart, xs, ys, counts, left, rows, zero_cols))
 
 
-def _doubtful(chart, xs: np.ndarray, ys: np.ndarray, counts: np.ndarray) -> np.ndarray:
+def _doubtful(chart, xs: np.ndarray, ys: np.ndarray, counts: np.ndarray, left: np.ndarray,
+              rows: list, zero_cols: list) -> np.ndarray:
     """Pixels whose count is not certified by the chart's labels.
 
     Negative counts; pixels nearest to an unresolved label; and every region of
-    the raster (4-connected pixels of one count) that holds the pixel of a
-    grid point whose label (a direct count) differs from the raster's count
-    -- a boundary the curves do not carry (a real root through 0) makes the
-    count carried along the rows wrong beyond it.
+    the raster (4-connected pixels of one count) that holds a grid point
+    whose label (a direct count) differs from the count the raster carries to
+    it (along the nearest raster row, exactly at the grid point's ``x``;
+    grid points with a curve between them and that row are not compared) --
+    a boundary the curves do not carry makes the counts wrong beyond it.
     """
     from scipy import ndimage
 
     bad = counts < 0
     gx, gy = np.asarray(chart.gx), np.asarray(chart.gy)
-    ji = np.abs(ys[:, None] - gy[None, :]).argmin(axis=1)
-    ii = np.abs(xs[:, None] - gx[None, :]).argmin(axis=1)
     unres = getattr(chart, "unresolved", None)
     if unres is None:
         return bad
     unres = np.asarray(unres, dtype=bool)
+    ji = np.abs(ys[:, None] - gy[None, :]).argmin(axis=1)
+    ii = np.abs(xs[:, None] - gx[None, :]).argmin(axis=1)
     bad |= unres[np.ix_(ji, ii)]
-    # pixel of each grid point (clipped into the raster), compared with the label
-    pj = np.clip(np.searchsorted(ys, gy), 0, len(ys) - 1)
-    pi = np.clip(np.searchsorted(xs, gx), 0, len(xs) - 1)
+    pj = np.abs(ys[None, :] - gy[:, None]).argmin(axis=1)   # the raster row nearest each grid row
+    pi = np.abs(xs[None, :] - gx[:, None]).argmin(axis=1)
+    span = 1e-9 * (gx[-1] - gx[0])
     wrong = np.zeros(counts.shape, dtype=bool)
-    for j, y in enumerate(pj):
-        for i, x in enumerate(pi):
-            if not unres[j, i] and counts[y, x] != int(chart.unstable[j, i]):
-                wrong[y, x] = True
+    for i, xv in enumerate(gx):
+        col = [yc for yc, _ in line_crossings(chart.curves, 0, float(xv))] + zero_cols[i]
+        for j, yv in enumerate(gy):
+            r = pj[j]
+            lo, hi = sorted((float(yv), float(ys[r])))
+            if unres[j, i] or any(lo <= yc <= hi for yc in col):
+                continue
+            if any(abs(xc - xv) <= span for xc, _ in rows[r]):
+                continue   # the grid point is on a boundary
+            carried = int(left[r]) + sum(st for xc, st in rows[r] if xc < xv)
+            if carried != int(chart.unstable[j, i]):
+                wrong[r, pi[i]] = True
     if np.any(wrong):
         for c in np.unique(counts[wrong]):
             comp, _ = ndimage.label(counts == c)

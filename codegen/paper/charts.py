@@ -52,6 +52,13 @@ def report_charts(rep: Report, charts: dict, ghs: list) -> None:
     rep.h("Stability charts and generalised Hopf points")
     rep.p(f"(Kc, T) charts at v_b = {', '.join(map(str, charts['Kc_T']))}; (v_b, Kc) chart at T = 1 "
           f"({len(charts['vb_Kc'].curves)} Hopf curve(s)). Region labels are the numbers of unstable roots.")
+    every = [*charts["Kc_T"].values(), charts["vb_Kc"]]
+    certs = [ch.certificate for ch in every if ch.certificate is not None]
+    rep.p(f"Certification: {sum(c.certified for c in certs)} of {len(every)} charts certified (every label "
+          "a pseudospectral count inside its region, every change of count along the grid explained by a "
+          f"curve); {sum(c.counts for c in certs)} counts, {sum(c.curves_added for c in certs)} curve(s) "
+          f"added by the self-check, {sum(c.unresolved for c in certs)} unresolved label(s).")
+    rep.numbers["charts_unresolved"] = sum(c.unresolved for c in certs)
     rep.p("Generalised Hopf points (Re beta = 0) on the (v_b, Kc) chart at T = 1: "
           + ("; ".join(f"v_b = {g.x:.8f}, Kc = {g.y:.8f}, omega = {g.omega:.6f}" for g in ghs)
              if ghs else "none found") + ".")
