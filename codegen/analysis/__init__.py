@@ -4,7 +4,9 @@ Files: ``pseudospectral`` (generator discretisation), ``spectrum`` (rightmost
 roots, unstable counts, crossing direction), ``charfun`` (the characteristic
 function on the imaginary axis, Hopf types), ``hopf`` (points along one
 parameter), ``curves`` (continuation and closed forms), ``charts`` (labelled
-charts, the stability surface), ``criticality`` (MMS alpha/beta, Lyapunov
+charts, the stability surface), ``chart_check`` and ``chart_curves`` (the
+self-check of a chart: labels by counts, every change of count explained by a
+curve, missing curves reseeded), ``raster`` (fine rasters of a chart), ``criticality`` (MMS alpha/beta, Lyapunov
 coefficient, generalised Hopf points), ``orbits/`` (periodic orbits: collocation,
 Floquet multipliers, branches, folds of cycles, the danger-zone chart).
 May import: ``simulate``, ``build.extension``, ``models``, ``model``; never ``sweep``, ``paper`` or ``cli``.

@@ -196,14 +196,14 @@ class _Grid:
         self.folds = 0
         for j, v in enumerate(gy):
             for q, st in zero_root_crossings(plane.ext, plane.m.name, plane.p(gx[0], v), plane.ix,
-                                             plane.box[0], plane.box[1], max(64, 4 * nx)):
+                                             plane.box[0], plane.box[1], 64):
                 i = min(int(np.searchsorted(gx, q, side="right")) - 1, nx - 2)
                 self.hsteps[j, i] += st
                 self.hn[j, i] += 1
                 self.folds += 1
         for i, v in enumerate(gx):
             for q, st in zero_root_crossings(plane.ext, plane.m.name, plane.p(v, gy[0]), plane.iy,
-                                             plane.box[2], plane.box[3], max(64, 4 * ny)):
+                                             plane.box[2], plane.box[3], 64):
                 j = min(int(np.searchsorted(gy, q, side="right")) - 1, ny - 2)
                 self.vsteps[j, i] += st
                 self.vn[j, i] += 1
