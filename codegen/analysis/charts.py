@@ -239,9 +239,18 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     gy = np.linspace(float(y[1]), float(y[2]), labels)
     if certify:
         cont = (kw.get("h", 0.01), kw.get("hmax", 0.03), kw.get("tol", 1e-12), kw.get("maxpts", 20000))
-        curves, cnt, unres, cert = certify_chart(m, ext, vals, ix, iy, curves, gx, gy, cont=cont,
-                                                 rounds=int(rounds))
-        return StabilityChart(x[0], y[0], curves, gx, gy, cnt, unres, cert)
+        try:
+            curves_c, cnt, unres, cert = certify_chart(m, ext, vals, ix, iy, curves, gx, gy, cont=cont,
+                                                       rounds=int(rounds))
+            return StabilityChart(x[0], y[0], curves_c, gx, gy, cnt, unres, cert)
+        except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+            # a count or a curve failed numerically: the propagated labels, every one flagged
+            failed = ChartCertificate(curves_traced=len(curves), notes=[f"certification failed: {exc}"],
+                                      unresolved=labels * labels, disagreements_left=1)
+            chart = stability_chart(m, params, x, y, labels=labels, engine=engine, certify=False, **kw)
+            chart.unresolved = np.ones((labels, labels), dtype=bool)
+            chart.certificate = failed
+            return chart
     if engine == "compiled":
         cnt = _compiled_labels(ext, m, vals, ix, iy, curves, gx, gy)
         return StabilityChart(x[0], y[0], curves, gx, gy, cnt.astype(int))
