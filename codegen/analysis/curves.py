@@ -152,7 +152,13 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     traced curve is continued both ways until the curve leaves the box, closes,
     or its frequency reaches 0.  A branch that leaves and re-enters the box is
     found again from the seeds where it re-enters.  Curves lying wholly between
-    two seed lines (small closed loops) can be missed; raise ``lines``.
+    two seed lines (small closed loops) can be missed; raise ``lines``.  A seed
+    within ``3 hmax`` (box-scaled) of a traced curve at the same frequency is
+    taken as lying on it, so of many close branches at one frequency (the
+    stability lobes of a long-delay box) some can be missed, and a
+    continuation step can land on a nearby branch; :func:`stability_chart`
+    checks the curves against scans of every grid line and direct counts,
+    retraces and adds what is missing (``analysis/chart_check.py``).
 
     Parameters
     ----------
