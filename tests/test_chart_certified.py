@@ -211,3 +211,19 @@ def test_raster_of_certified_chart_by_argument_principle(lobe_chart):
         assert r.counts[j, i] == n, (tau, w)
         checked += 1
     assert checked >= 20
+
+
+def test_raster_rows_add_the_hopf_points_of_missing_curves(lobe_chart):
+    """With lobes withheld from a certified chart, the exact row scans put their crossings back."""
+    from dataclasses import replace
+
+    from codegen.analysis.raster import chart_raster
+
+    m, ch = lobe_chart
+    kept = [c for c in ch.curves if not 20.0 < float(np.nanmin(c.x)) < 40.0]
+    assert len(kept) < len(ch.curves)
+    r = chart_raster(m, {}, replace(ch, curves=kept), 100, 40)
+    assert r.line_fixes > 0
+    full = chart_raster(m, {}, ch, 100, 40)
+    assert full.line_fixes == 0
+    np.testing.assert_array_equal(r.counts, full.counts)

@@ -22,6 +22,7 @@ from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
 from .charfun import HopfCurve, crossing_rate
+from .chart_curves import ChartPlane
 
 __all__ = ["ChartRaster", "chart_raster", "line_crossings", "polish_crossing", "zero_root_crossings"]
 
@@ -51,6 +52,10 @@ class ChartRaster:
         Pixels whose count is not certified: the nearest label of a certified
         chart is unresolved, or the count carried along the row is negative
         (a curve missing or its step wrong).  Drawn hatched.
+    line_fixes : int
+        Crossings added to the rows and the left edge: Hopf points of the
+        line's exact scan (one delay; a delay entering linearly) that no traced
+        curve crosses (0 when the curves are complete).
     """
 
     xs: np.ndarray
@@ -60,6 +65,7 @@ class ChartRaster:
     crossings: list
     extent: tuple
     unresolved: np.ndarray | None = None
+    line_fixes: int = 0
 
     def areas(self) -> dict[int, float]:
         """Exact share of the box taken by each count, from the crossings (not the pixels).
@@ -212,12 +218,42 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
     ys = ylo + (np.arange(ny) + 0.5) * (yhi - ylo) / ny
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
 
+    gx, gy = np.asarray(chart.gx, dtype=float), np.asarray(chart.gy, dtype=float)
+    plane = ChartPlane(m, ext, vals, ix, iy, gx, gy, (0.01, 0.03, 1e-12, 2))   # its exact line scans
+    fixes = [0]
+
+    def line(axis: int, value: float) -> list[tuple[float, int]]:
+        """Crossings ``(position, step)`` of the line ``coordinate[axis] = value`` by the curves, polished;
+        where the Hopf points of the line come from an exact scan (:meth:`ChartPlane.hopf_on`), a Hopf
+        point no curve crosses is added (a traced crossing the scan does not find is kept: the scan
+        can miss a point where the delayed term nearly vanishes, a curve is Newton-exact)."""
+        iv, (lo, hi) = (ix, (xlo, xhi)) if axis == 1 else (iy, (ylo, yhi))
+        L = hi - lo
+        got = []
+        edge_tol = 1e-9 * ((yhi - ylo) if axis == 1 else L)
+        for pos, wc in line_crossings(chart.curves, axis, value, tol=edge_tol):
+            p = base.copy()
+            p[ix], p[iy] = (pos, value) if axis == 1 else (value, pos)
+            got.append(polish_crossing(ext, m.name, p, iv, wc, 0.01 * L))
+        if not plane.exact[0 if axis == 1 else 1]:
+            return [(q, st) for q, _, st, _ in got]
+        pts = plane.hopf_on(axis, value, lo, hi, 60)
+        out, used = [(q, st) for q, _, st, _ in got], set()
+        for q, w in pts:
+            k = next((k for k, (c, wc, _, ok) in enumerate(got) if k not in used
+                      and abs(q - c) <= (1e-6 if ok else 1e-3) * L
+                      and abs(w - wc) <= (1e-6 if ok else 1e-3) * max(1.0, abs(w))), None)
+            if k is not None:
+                used.add(k)
+                continue
+            p = base.copy()
+            p[ix], p[iy] = (q, value) if axis == 1 else (value, q)
+            out.append((q, 2 if crossing_rate(ext, m.name, p, w, iv) > 0 else -2))
+            fixes[0] += 1
+        return out
+
     # the left edge: crossings in y, each with its step for increasing y
-    edge = []
-    for yc, wc in line_crossings(chart.curves, 0, xlo, tol=1e-9 * (xhi - xlo)):
-        p = base.copy()
-        p[ix], p[iy] = xlo, yc
-        edge.append(polish_crossing(ext, m.name, p, iy, wc, 0.01 * (yhi - ylo))[:3:2])
+    edge = line(0, xlo)
     p = base.copy()
     p[ix] = xlo
     edge += zero_root_crossings(ext, m.name, p, iy, ylo, yhi)
@@ -233,12 +269,7 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
     counts = np.zeros((ny, nx), dtype=int)
     rows = []
     for j, yv in enumerate(ys):
-        row = []
-        for xc, wc in line_crossings(chart.curves, 1, yv):
-            p = base.copy()
-            p[ix], p[iy] = xc, yv
-            x, _, st, _ = polish_crossing(ext, m.name, p, ix, wc, 0.01 * (xhi - xlo))
-            row.append((x, st))
+        row = line(1, float(yv))
         p = base.copy()
         p[iy] = yv
         row += zero_root_crossings(ext, m.name, p, ix, xlo, xhi)   # real roots through 0: steps of 1
@@ -254,7 +285,7 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
         p[ix] = float(xv)
         zero_cols.append([yc for yc, _ in zero_root_crossings(ext, m.name, p, iy, ylo, yhi)])
     return ChartRaster(xs, ys, counts, left, rows, (xlo, xhi, ylo, yhi),
-                       _doubtful(chart, xs, ys, counts, left, rows, zero_cols))
+                       _doubtful(chart, xs, ys, counts, left, rows, zero_cols), fixes[0])
 
 
 def _doubtful(chart, xs: np.ndarray, ys: np.ndarray, counts: np.ndarray, left: np.ndarray,
