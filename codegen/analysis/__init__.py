@@ -6,9 +6,10 @@ function on the imaginary axis, Hopf types), ``hopf`` (points along one
 parameter), ``curves`` (continuation and closed forms), ``charts`` (labelled
 charts, the stability surface), ``chart_check`` and ``chart_curves`` (the
 self-check of a chart: labels by counts, every change of count explained by a
-curve, missing curves reseeded), ``raster`` (fine rasters of a chart), ``criticality`` (MMS alpha/beta, Lyapunov
-coefficient, generalised Hopf points), ``orbits/`` (periodic orbits: collocation,
-Floquet multipliers, branches, folds of cycles, the danger-zone chart).
+curve, missing curves reseeded), ``raster`` (fine rasters of a chart),
+``criticality`` (MMS alpha/beta, Lyapunov coefficient, generalised Hopf points),
+``orbits/`` (periodic orbits: collocation, Floquet multipliers, branches, folds of
+cycles, the danger-zone chart).
 May import: ``simulate``, ``build.extension``, ``models``, ``model``; never ``sweep``, ``paper`` or ``cli``.
 """
 
