@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import inspect
 import json
 import time
 
@@ -38,10 +37,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None:
         check_output_file(args.out, "--out")
     t0 = time.perf_counter()
-    ch, ver = _chart(danger_zone, model, params, x, y, args.labels, args.verify)
+    ch = danger_zone(model, params, x, y, labels=args.labels, verify=args.verify)
+    ver = ch.verification
     out = {"model": model.name, **ch.to_json(), "wall_time_s": time.perf_counter() - t0}
-    if ver is not None:
-        out["verification"] = ver.to_json()
     if args.out:
         import matplotlib
         matplotlib.use("Agg")
@@ -65,6 +63,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  generalised Hopf: {x[0]} = {g.x:.8g}, {y[0]} = {g.y:.8g}")
         for k, v in out["region_fractions"].items():
             print(f"  {k}: {100 * v:.1f} % of the box")
+        print("  stability chart: " + ("certified (every label a direct count, every change explained)"
+                                       if ch.chart_certified else "NOT certified (see notes)"))
+        if ch.notes:
+            print(f"incomplete ({len(ch.notes)} note(s)):")
+            for n in ch.notes:
+                print(f"  - {n}")
         if ver is not None:
             s = ver.settings
             print(f"verification by simulation ({s['n']} point(s) per region, {s['edge']} at the edge of the "
@@ -76,16 +80,3 @@ def main(argv: list[str] | None = None) -> int:
                   f"  {len(ver.disagreements)} disagreement(s), {len(ver.false_safe)} false safe")
     return 0
 
-
-def _chart(danger_zone, model, params, x, y, labels: int, verify: int):
-    """The chart and its verification (by ``danger_zone(verify=)`` where it has the keyword)."""
-    from ..analysis.orbits.verify import verify_danger
-
-    if verify and "verify" in inspect.signature(danger_zone).parameters:
-        ch = danger_zone(model, params, x, y, labels=labels, verify=verify)
-        ver = getattr(ch, "verification", None)
-        if ver is not None:
-            return ch, ver
-    else:
-        ch = danger_zone(model, params, x, y, labels=labels)
-    return ch, (verify_danger(model, ch, verify) if verify else None)

@@ -72,6 +72,7 @@ class DangerChart:
     segments: list = field(default_factory=list)
     notes: list = field(default_factory=list)
     verification: object | None = None
+    chart_certified: bool = False   # the stability chart's labels certified (StabilityChart.certified)
 
     @property
     def incomplete(self) -> bool:
@@ -95,6 +96,7 @@ class DangerChart:
                 "regions": [[REGIONS[int(v)] for v in row] for row in self.regions],
                 "region_fractions": self.fractions if self.fractions is not None else
                 {REGIONS[k]: float(np.mean(self.regions == k)) for k in REGIONS},
+                "chart_certified": bool(self.chart_certified),
                 "incomplete": self.incomplete, "notes": list(self.notes),
                 "verification": self.verification.to_json() if self.verification is not None else None}
 
@@ -219,12 +221,18 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     _check_args(labels, intervals, offset, fraction_rows, verify, margin)
     vals = m.resolve(params)
     ch = stability_chart(m, vals, x, y, labels=labels)
+    notes: list[str] = []
+    if not ch.certified:
+        # the "unstable" code and the stable side of each crossing come from these counts
+        cert = ch.certificate
+        why = "; ".join(cert.notes[:3]) if cert is not None and cert.notes else "no certificate"
+        n_bad = "all" if ch.unresolved is None else int(np.sum(ch.unresolved))
+        notes.append(f"stability chart not certified ({n_bad} unresolved label(s)): {why}")
     box = ((float(x[1]), float(x[2])), (float(y[1]), float(y[2])))
     widths = (box[0][1] - box[0][0], box[1][1] - box[1][0])
     crit = [criticality_along(m, vals, c) for c in ch.curves]
     ghs = [g for _, gh in crit for g in gh]
     folds: list[FoldCurve] = []
-    notes: list[str] = []
     segments: list[dict] = []
     claims = []
     for ci, (c, (rb, _)) in enumerate(zip(ch.curves, crit)):
@@ -297,7 +305,8 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds,
                                  curves=ch.curves, claims=claims, ghs=ghs)
     out = DangerChart(x[0], y[0], {k: v for k, v in vals.items() if k not in (x[0], y[0])}, ch.curves, folds,
-                      ghs, ch.gx, ch.gy, reg, fractions, [rb for rb, _ in crit], claims, segments, notes)
+                      ghs, ch.gx, ch.gy, reg, fractions, [rb for rb, _ in crit], claims, segments, notes,
+                      chart_certified=ch.certified)
     if verify > 0:
         from .verify import verify_danger
         out.verification = verify_danger(m, out, verify)
