@@ -417,6 +417,10 @@ int dde_history_eval(dde_history *hh, double t, double *u, double *du,
     ta = hh->ta[s & mask];
     h = hh->h[s & mask];
     th = (t - ta) / h;
+    /* pieces start at rounded times (the step loop sums time with
+     * compensation): an older piece can be found an ulp past its end */
+    if (s != last && th > 1.0)
+        th = 1.0;
     /* beyond the newest piece only by rounding (steps never exceed the
      * smallest delay); anything more is an internal error, not extrapolated */
     if (th > 1.0 + 1e-8) {

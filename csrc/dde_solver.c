@@ -27,7 +27,16 @@
  *    h = h * min(10, max(0.2, 0.9*norm^(-1/(q+1)))), q = min(order,
  *    err_order), and no increase right after a rejection.  The starting step
  *    is SciPy's select_initial_step when first_step == 0.  The smallest step
- *    is 10*eps*|t|; a needed step below it is DDE_ERR_STEP_UNDERFLOW.
+ *    is 10*eps*min(|t|, S), S = min(hcap, t1 - t0): it does not grow with |t|,
+ *    so long runs at tight tolerances can take the tiny steps a kink of the
+ *    right-hand side needs however late it comes (a needed step below it is
+ *    DDE_ERR_STEP_UNDERFLOW).
+ *  - Time is a compensated sum (t, tlo): t is the rounded time, tlo the
+ *    rounding error of the steps so far (two-sum, Knuth TAOCP 2, 4.2.2).  A step
+ *    h below ulp(t) is not lost: the sum of the accepted steps is exact to
+ *    ~eps*ulp(t), and landing on a breakpoint or t1 resets tlo to 0.  Pieces are
+ *    stored with the rounded start (lookups differ from the exact time by at
+ *    most ulp(t)/2, far below any accuracy asked).
  *  - A step whose solution, error estimate or end-point derivative is not
  *    finite is rejected and h is multiplied by 0.25 (it carries no usable
  *    error information, so a fixed, stronger cut than the 0.2 floor).
@@ -619,8 +628,10 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
             * (opt->n_eval == 0 ? 1.0 : 0.0);
         const double piece_bytes = opt->dense ? sizeof(double) * (2.0 + (double)NC * n) : 0.0;
         double stored = res->nout * sizeof(double) * (1.0 + n);
-        while (t < t1) {
-            double hmin = 10.0 * DBL_EPSILON * fabs(t), tnew = t, target;
+        const double hscale = fmin(hcap, t1 - t0);
+        double tlo = 0.0, tnewlo = 0.0;   /* compensation of t and tnew */
+        while (t < t1 || (t == t1 && tlo < 0.0)) {
+            double hmin = 10.0 * DBL_EPSILON * fmin(fabs(t), hscale), tnew = t, target;
             double factor = 1.0, hprop;
             int rejected = 0, landed = 0, nsing = 0;
 
@@ -651,18 +662,31 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
                 }
                 target = ibp < bp.n ? bp.v[ibp] : t1;
                 landed = 0;
-                if (t + h >= target) {
-                    h = target - t;
-                    landed = 1;
-                } else if (t + 1.05 * h >= target) {
-                    if (target - t <= hcap) {
-                        h = target - t;
+                {
+                    /* exact distance to the target (Sterbenz near it) */
+                    const double rem = (target - t) - tlo;
+                    if (h >= rem) {
+                        h = rem;
                         landed = 1;
-                    } else {
-                        h = 0.5 * (target - t);
+                    } else if (1.05 * h >= rem) {
+                        if (rem <= hcap) {
+                            h = rem;
+                            landed = 1;
+                        } else {
+                            h = 0.5 * rem;
+                        }
                     }
                 }
-                tnew = landed ? target : t + h;
+                if (landed) {
+                    tnew = target;
+                    tnewlo = 0.0;
+                } else {
+                    /* (t + tlo) + h as a normalised double-double */
+                    const double sum = t + h, bb = sum - t;
+                    const double e = (t - (sum - bb)) + (h - bb) + tlo;
+                    tnew = sum + e;
+                    tnewlo = e - (tnew - sum);
+                }
 
                 rc = meth->step(&st, t, h, y, f, ynew, fnew, err, coef);
                 if (rc == DDE_ERR_LINSOLVE) {
@@ -761,7 +785,9 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
                     if (te == tnew)
                         memcpy(yo, ynew, sizeof(double) * n);
                     else
-                        dde_piece_eval(n, coef, h, (te - t) / h, yo, NULL);
+                        /* clamped: the rounded times can put te an ulp outside */
+                        dde_piece_eval(n, coef, h,
+                                       fmin(1.0, fmax(0.0, ((te - t) - tlo) / h)), yo, NULL);
                     res->tout[res->nout++] = te;
                     ie++;
                 }
@@ -770,6 +796,7 @@ int dde_solve_augmented(const dde_model *model, const dde_augment *aug,
             memcpy(y, ynew, sizeof(double) * n);
             memcpy(f, fnew, sizeof(double) * n);
             t = tnew;
+            tlo = tnewlo;
             if (aug != NULL && aug->on_accept != NULL &&
                 (rc = aug->on_accept(aug->ctx, &hh, t, y, f, res->message,
                                      sizeof(res->message))) != 0)

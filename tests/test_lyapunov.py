@@ -147,3 +147,21 @@ def test_orbits_report_the_largest_exponent(capsys):
         assert o["lyapunov_status"] == 0
         assert abs(o["largest_lyapunov"] - want) < 4 * o["largest_lyapunov_stderr"] + 2e-4, (o, want)
     assert min(o["largest_lyapunov"] for o in orbs if not o["stable"]) > 0.005
+
+
+def test_tight_tolerance_far_from_the_time_origin():
+    """The smallest step does not grow with |t|: rtol 1e-8 on the stick-slip cycle started at t0 = 1e5.
+
+    The kinks where v_r changes sign need steps ~1e-11 at this tolerance; a floor 10 eps |t|
+    (2e-10 at t = 1e5) made such runs end in "step size underflow".  The same run at t0 = 0
+    gives the reference: the dynamics is autonomous, so the two agree to their statistical error.
+    """
+    m = codegen.get_model("friction_lugre")
+    u0 = codegen.equilibrium(m, STICK_SLIP) + [1.0, 0.0, 0.0]
+    runs = [lyapunov_exponents(m, STICK_SLIP, u0, (t0, t0 + 600), n=1, transient=200, rtol=1e-8, atol=1e-11)
+            for t0 in (0.0, 1e5)]
+    for r in runs:
+        assert r.success, r.message
+        assert abs(r.exponents[0]) < 4 * r.stderr[0] + 1e-4   # the flow direction: exponent 0
+    # both runs resolve the same kinks: their step counts agree to a few per cent
+    assert abs(runs[1].nsteps - runs[0].nsteps) < 0.05 * runs[0].nsteps
