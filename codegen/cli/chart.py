@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 from ..analysis.charts import stability_chart
+from ..outputs import dumps_json
 from ..paper.figures import draw_chart
 from .common import add_model_options, check_output_file, has_mms, model_from_args, parse_axis
 
@@ -58,9 +58,9 @@ def main(argv: list[str] | None = None) -> int:
               generalised_hopf=[{"x": g.x, "y": g.y, "omega": g.omega} for g in ghs])
     jpath = str(args.out).rsplit(".", 1)[0] + ".json"
     with open(jpath, "w") as f:
-        json.dump(js, f)
+        f.write(dumps_json(js))
     if args.json:
-        print(json.dumps(js))
+        print(dumps_json(js))
         return 0
     cert = ch.certificate
     state = ("not certified" if cert is None else

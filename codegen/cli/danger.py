@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
+from ..outputs import dumps_json
 from .common import add_model_options, check_output_file, model_from_args, parse_axis
 
 __all__ = ["main"]
@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         fig.savefig(args.out, dpi=130)
         plt.close(fig)
     if args.json:
-        print(json.dumps(out, indent=1))
+        print(dumps_json(out, indent=1))
     else:
         print(f"{len(ch.hopf_curves)} Hopf curve(s), {len(ch.fold_curves)} fold-of-cycles curve(s), "
               f"{len(ch.generalised_hopf)} generalised Hopf point(s)")

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 from ..analysis.criticality import lyapunov_coefficient, mms_coefficients
 from ..analysis.hopf import hopf_points
+from ..outputs import dumps_json
 from .common import add_model_options, model_from_args
 
 __all__ = ["main"]
@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
             entry.update(kind="degenerate", note=str(exc))
         out["hopf_points"].append(entry)
     if args.json:
-        print(json.dumps(out, indent=1))
+        print(dumps_json(out, indent=1))
     else:
         for e in out["hopf_points"]:
             print(f"{e['param']} = {e['value']:.12g}  omega = {e['omega']:.12g}  crossing {e['crossing']}"

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
+import inspect
 import math
 import time
 
+from ..outputs import dumps_json
 from ..simulate.equilibrium import equilibrium
 from ..simulate.lyapunov import lyapunov_exponents
 from .common import add_model_options, model_from_args, perturbation
@@ -29,8 +30,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="time between renormalisations (default: the largest delay)")
     ap.add_argument("--blocks", type=int, default=10, help="blocks of the error estimate")
     ap.add_argument("--method", default="rodas4", choices=("rodas4", "dopri5"))
-    ap.add_argument("--rtol", type=float, default=1e-6)
-    ap.add_argument("--atol", type=float, default=1e-9)
+    defaults = inspect.signature(lyapunov_exponents).parameters
+    ap.add_argument("--rtol", type=float, default=defaults["rtol"].default)
+    ap.add_argument("--atol", type=float, default=defaults["atol"].default)
+    ap.add_argument("--check-accuracy", action="store_true",
+                    help="run again at rtol/10, atol/10 and report the change beside the error "
+                         "(exit status 1 when it exceeds 3 standard errors)")
     ap.add_argument("--json", action="store_true", help="print a JSON summary")
     args = ap.parse_args(argv)
     if not (math.isfinite(args.t_end) and args.t_end > 0):
@@ -44,14 +49,18 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     r = lyapunov_exponents(model, vals, u0, (0.0, args.t_end), n=args.n, transient=args.transient,
                            interval=args.interval, blocks=args.blocks, method=args.method,
-                           rtol=args.rtol, atol=args.atol)
+                           rtol=args.rtol, atol=args.atol, check_accuracy=args.check_accuracy)
     wall = time.perf_counter() - t0
     summary = {"model": model.name, "params": vals, **r.to_dict(), "wall_time_s": wall}
     if args.json:
-        print(json.dumps(summary, indent=1))
+        print(dumps_json(summary, indent=1))
     else:
         print(f"{model.name}: {r.message}; {r.nsteps} steps in {wall:.2f} s, averaged over "
               f"{r.t_averaged:g} in {r.blocks} blocks")
         for i, (e, s) in enumerate(zip(r.exponents, r.stderr), 1):
-            print(f"  lambda_{i} = {e:+.6f} +- {s:.6f}")
-    return 0 if r.success else 1
+            extra = ("" if r.tolerance_change is None
+                     else f"   (change under rtol/10: {r.tolerance_change[i - 1]:+.2e})")
+            print(f"  lambda_{i} = {e:+.6f} +- {s:.6f}{extra}")
+        if args.check_accuracy:
+            print(f"  accuracy at rtol={r.rtol:.1e}: {r.accuracy_message}")
+    return 0 if r.status == 0 else 1

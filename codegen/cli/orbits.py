@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 import numpy as np
 
+from ..outputs import dumps_json
 from .common import add_model_options, check_output_file, model_from_args
 
 __all__ = ["main", "orbits_at"]
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
         fig.savefig(args.out, dpi=130)
         plt.close(fig)
     if args.json:
-        print(json.dumps(out, indent=1))
+        print(dumps_json(out, indent=1))
     else:
         for b in branches:
             print(f"branch from {b.start['kind']} {args.vary} = {b.start['value']:.10g}: "

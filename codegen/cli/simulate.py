@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
 
 import numpy as np
 
+from ..outputs import dumps_json
 from ..simulate.equilibrium import equilibrium
 from ..simulate.integrate import METHODS, integrate
 from ..simulate.measures import late_peak_to_peak
@@ -74,7 +74,7 @@ def main(argv: list[str] | None = None) -> int:
                "final_state": dict(zip(model.states, r.y_final.tolist())),
                "late_peak_to_peak": ptp, "window": args.window, "wall_time_s": wall}
     if args.json:
-        print(json.dumps(summary, indent=1))
+        print(dumps_json(summary, indent=1))
     else:
         print(f"{model.name}: {r.message}; method {r.method}, {r.nsteps} steps "
               f"({r.nreject} rejected) in {wall * 1e3:.1f} ms")

@@ -8,13 +8,12 @@ draw, report); this function runs them in order.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 from ..model import Param
 from ..models import get_model
-from ..outputs import check_output_dir
+from ..outputs import check_output_dir, dumps_json
 from ..sweep.progress import progress_bar
 from .charts import compute_charts, draw_charts, report_charts
 from .diagrams import compute_diagram, draw_diagram, hysteresis, report_diagram
@@ -118,7 +117,7 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None, progre
     rep.h("Figures")
     rep.p(", ".join(sorted(files)))
     (out / "report.md").write_text("\n".join(rep.lines) + "\n")
-    (out / "report.json").write_text(json.dumps(rep.numbers, indent=1, default=str) + "\n")
+    (out / "report.json").write_text(dumps_json(rep.numbers, indent=1) + "\n")
     return out / "report.md"
 
 

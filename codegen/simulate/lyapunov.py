@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -61,6 +61,20 @@ class LyapunovResult:
         Status message of the integration.
     nsteps, nfev, njev : int
         Work counters of the augmented integration.
+    rtol : float
+        Relative tolerance of the run.
+    accuracy : str
+        ``"not checked"``; with ``check_accuracy``: ``"met"`` (the change under a ten
+        times tighter tolerance is within 3 standard errors of the difference),
+        ``"not met"`` (``status = 1``), or ``"failed"`` (the tighter run failed: its
+        message is in ``accuracy_message``).
+    exponents_tight, stderr_tight : ndarray, shape (n,) or None
+        The exponents of the tighter run (``rtol/10``, ``atol/10``) and their errors.
+    tolerance_change : ndarray, shape (n,) or None
+        ``exponents - exponents_tight``: what the tolerance alone moves (beside
+        ``stderr``, what the finite average leaves).
+    accuracy_message : str
+        How the check came out, in words.
     """
 
     exponents: np.ndarray
@@ -74,18 +88,45 @@ class LyapunovResult:
     nsteps: int
     nfev: int
     njev: int
+    rtol: float = math.nan
+    accuracy: str = "not checked"
+    exponents_tight: np.ndarray | None = None
+    stderr_tight: np.ndarray | None = None
+    tolerance_change: np.ndarray | None = None
+    accuracy_message: str = ""
 
     @property
     def success(self) -> bool:
-        """True when the integration reached the end of the span."""
-        return self.status == 0
+        """True when the integration reached the end of the span (``status`` 0 or 1)."""
+        return self.status in (0, 1)
 
     def to_dict(self) -> dict:
-        """JSON-ready summary: exponents, stderr, t_averaged, status, message."""
-        return {"exponents": [float(x) for x in self.exponents], "stderr": [float(x) for x in self.stderr],
-                "t_averaged": float(self.t_averaged), "blocks": self.blocks, "status": self.status,
+        """JSON-ready summary (strict JSON: a value that could not be computed is ``None``).
+
+        Keys: ``exponents``, ``stderr``, ``t_averaged``, ``blocks``, ``status``, ``status_name``,
+        ``message``, ``nsteps``, ``rtol``, ``accuracy``, ``accuracy_message``, ``exponents_tight``,
+        ``stderr_tight``, ``tolerance_change`` (None when not checked), and ``notes`` saying why
+        an entry is None.
+        """
+        def num(x):
+            return float(x) if math.isfinite(x) else None
+
+        def vec(a):
+            return None if a is None else [num(float(x)) for x in a]
+
+        notes = []
+        if not np.all(np.isfinite(self.exponents)):
+            notes.append("exponents None: fewer than two renormalisations after the transient "
+                         f"({self.message})")
+        if not np.all(np.isfinite(self.stderr)):
+            notes.append("stderr None: fewer than two blocks to estimate it from")
+        return {"exponents": vec(self.exponents), "stderr": vec(self.stderr),
+                "t_averaged": num(float(self.t_averaged)), "blocks": self.blocks, "status": self.status,
                 "status_name": STATUS.get(self.status, "unknown"), "message": self.message,
-                "nsteps": self.nsteps}
+                "nsteps": self.nsteps, "rtol": num(float(self.rtol)), "accuracy": self.accuracy,
+                "accuracy_message": self.accuracy_message, "exponents_tight": vec(self.exponents_tight),
+                "stderr_tight": vec(self.stderr_tight), "tolerance_change": vec(self.tolerance_change),
+                "notes": notes}
 
 
 def _sample_callable(history: Callable, n: int, t0: float, max_delay: float) -> tuple:
@@ -146,7 +187,7 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
                        transient: float | None = None, interval: float | None = None,
                        blocks: int = 10, method: str = "rodas4", rtol: float = 1e-6,
                        atol: float | Sequence[float] = 1e-9, max_step: float = math.inf,
-                       max_steps: int = 50_000_000) -> LyapunovResult:
+                       max_steps: int = 50_000_000, check_accuracy: bool = False) -> LyapunovResult:
     """The ``n`` leading Lyapunov exponents of a DDE with constant delays.
 
     Parameters
@@ -177,10 +218,32 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
         kept at unit norm.
     max_step, max_steps : float, int
         As for :func:`codegen.integrate`.
+    check_accuracy : bool
+        Run again with ``rtol/10`` and ``atol/10`` and report the change
+        (``tolerance_change``) beside the statistical error: ``status = 1``
+        (``accuracy_not_met``) when some exponent moves by more than 3 standard
+        errors of the difference ``sqrt(stderr**2 + stderr_tight**2)`` (and by more
+        than 1e-4, below which a block average cannot tell).  On a chaotic
+        attractor the two runs follow different trajectories, so the difference
+        also carries their statistical error; on a periodic one both are tiny.
 
     Returns
     -------
     LyapunovResult
+
+    Notes
+    -----
+    Tolerance.  The tangent equations of a stick-slip motion see the kink of
+    ``|v_r|`` at every change of sign of ``v_r``, and the stick phase's boundary
+    layer (the bristle state ``z`` of LuGre, of size ``g/sigma0``): there the error
+    of a step acts on the tangent vectors like noise, and a weakly stable periodic
+    orbit can come out with a positive largest exponent (spurious chaos).  On P0
+    at ``Kc = 0``, inside the period-doubling window of the stick-slip cycle, the
+    defaults (``rtol = 1e-6``) give ``+0.017`` on a cycle whose exponent is 0 at
+    ``rtol <= 1e-8`` (``v_b = 0.7962``); ``rtol = 1e-8``, ``atol = 1e-11`` give every
+    measured point within its error of the ``rtol = 1e-9`` run and of JiTCDDE at
+    tight tolerance (see ``docs/commands.rst``).  Use ``rtol <= 1e-8`` and
+    ``check_accuracy=True`` wherever the sign of the largest exponent matters.
 
     Raises
     ------
@@ -233,11 +296,38 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
         hist = _sample_callable(history, m.n, t0, taumax)
     else:
         hist = convert_history(history, m.n, t0, taumax)
+    if not isinstance(check_accuracy, bool | np.bool_):
+        raise ValueError(f"check_accuracy must be True or False, got {check_accuracy!r}")
     ext = extension_for_model(m)
-    r = ext.lyapunov(m.name, p, t0, t1, hist, rtol, atol_all, 0.0, max_step, ms, method, -1, nvec, float(iv))
-    t_ren = np.frombuffer(r["t_renorm"], dtype=float).copy()
-    logn = np.frombuffer(r["log_norms"], dtype=float).reshape(len(t_ren), nvec).copy()
-    exps, err, tav, used = block_exponents(t_ren, logn, t0 + tr, nb)
-    return LyapunovResult(exponents=exps, stderr=err, t_averaged=tav, blocks=used, t_renorm=t_ren,
-                          log_norms=logn, status=r["status"], message=r["message"], nsteps=r["nsteps"],
-                          nfev=r["nfev"], njev=r["njev"])
+
+    def run(rt: float, at_all: np.ndarray) -> LyapunovResult:
+        r = ext.lyapunov(m.name, p, t0, t1, hist, rt, at_all, 0.0, max_step, ms, method, -1, nvec, float(iv))
+        t_ren = np.frombuffer(r["t_renorm"], dtype=float).copy()
+        logn = np.frombuffer(r["log_norms"], dtype=float).reshape(len(t_ren), nvec).copy()
+        exps, err, tav, used = block_exponents(t_ren, logn, t0 + tr, nb)
+        return LyapunovResult(exponents=exps, stderr=err, t_averaged=tav, blocks=used, t_renorm=t_ren,
+                              log_norms=logn, status=r["status"], message=r["message"], nsteps=r["nsteps"],
+                              nfev=r["nfev"], njev=r["njev"], rtol=rt)
+
+    res = run(rtol, atol_all)
+    if not check_accuracy or res.status != 0:
+        if check_accuracy:
+            return replace(res, accuracy="failed", accuracy_message="not checked: the run itself failed")
+        return res
+    tight = run(rtol / 10, np.ascontiguousarray(atol_all / 10))
+    if tight.status != 0 or not np.all(np.isfinite(tight.exponents)):
+        return replace(res, accuracy="failed", exponents_tight=tight.exponents, stderr_tight=tight.stderr,
+                       accuracy_message=f"the run at rtol={rtol / 10:.1e} failed: {tight.message}")
+    change = res.exponents - tight.exponents
+    noise = np.sqrt(np.nan_to_num(res.stderr) ** 2 + np.nan_to_num(tight.stderr) ** 2)
+    bad = np.abs(change) > np.maximum(3 * noise, 1e-4)
+    words = "; ".join(f"lambda_{i + 1}: {c:+.2e} (3 s.e. {3 * e:.1e})"
+                      for i, (c, e) in enumerate(zip(change, noise)))
+    if np.any(bad):
+        return replace(res, status=1, accuracy="not met", exponents_tight=tight.exponents,
+                       stderr_tight=tight.stderr, tolerance_change=change,
+                       message=f"{res.message}; accuracy not met at rtol={rtol:.1e}: the exponents move "
+                               f"under rtol/10 by more than their error ({words})",
+                       accuracy_message=f"not met: change under rtol/10 {words}")
+    return replace(res, accuracy="met", exponents_tight=tight.exponents, stderr_tight=tight.stderr,
+                   tolerance_change=change, accuracy_message=f"met: change under rtol/10 {words}")
