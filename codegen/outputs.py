@@ -3,17 +3,33 @@
 Used by every room that writes (sweeps, the reproduction, the commands), so a
 bad path is refused up front with the argument named, never after the work.
 ``dumps_json`` is the one rule for JSON: strict JSON (RFC 8259) whatever the numbers.
+
+Every file is written atomically (:func:`atomic_path`, :func:`atomic_write`): into a
+temporary file in the target's folder, fsynced, then renamed over the target with
+``os.replace``, so a reader, or a run killed half-way, sees either the old file or the
+new complete one.  The temporary is removed on every exit path Python sees (an
+exception, Ctrl-C); one left by a killed process is named
+``.codegen-tmp-<host>-<pid>-<random>-<name>`` and removed by the next atomic write into
+that folder once no process of that PID runs on this host.
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import math
 import os
+import re
+import socket
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
+from typing import IO
 
-__all__ = ["LIB_DIR", "check_output_dir", "check_output_file", "dumps_json", "json_safe", "lib_dirs"]
+__all__ = ["LIB_DIR", "TMP_PREFIX", "atomic_path", "atomic_write", "check_output_dir", "check_output_file",
+           "clean_stale_temporaries", "dumps_json", "fsync_dir", "json_safe", "lib_dirs", "pid_alive",
+           "write_text_atomic"]
 
 #: Where compiled extension modules are written (``codegen/_lib``) unless ``$CODEGEN_LIB_DIR`` is set.
 LIB_DIR = Path(__file__).resolve().parent / "_lib"
@@ -116,3 +132,134 @@ def dumps_json(obj, **kwargs) -> str:
         safe["null_values"] = {"reason": why, "count": len(found), "paths": shown}
     kwargs.pop("allow_nan", None)
     return json.dumps(safe, allow_nan=False, **kwargs)
+
+
+# -- atomic writes ---------------------------------------------------------------------
+
+#: Start of the name of every temporary file of an atomic write.
+TMP_PREFIX = ".codegen-tmp-"
+_TMP_RE = re.compile(re.escape(TMP_PREFIX) + r"([0-9a-f]{8})-(\d+)-[0-9a-z_]+-")
+
+
+def _host_tag() -> str:
+    """Eight hex digits naming this host (a host name may hold any character)."""
+    return hashlib.sha256(socket.gethostname().encode()).hexdigest()[:8]
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process ``pid`` runs on this host (a PID we may not signal counts as alive)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except OverflowError:
+        return False
+    return True
+
+
+def fsync_dir(folder: str | os.PathLike) -> None:
+    """Flush a folder's entries (a rename in it) to disk; a no-op where folders cannot be fsynced."""
+    if os.name != "posix":  # pragma: no cover
+        return
+    with contextlib.suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def clean_stale_temporaries(folder: str | os.PathLike) -> list[str]:
+    """Remove temporaries of atomic writes in ``folder`` left by processes that no longer run.
+
+    Only files of this host (the host tag in the name) whose owner PID is gone are
+    removed; returns their paths.
+    """
+    removed: list[str] = []
+    me, tag = os.getpid(), _host_tag()
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return removed
+    for name in names:
+        m = _TMP_RE.match(name)
+        if m is None or m.group(1) != tag:
+            continue
+        pid = int(m.group(2))
+        if pid == me or pid_alive(pid):
+            continue
+        path = os.path.join(folder, name)
+        with contextlib.suppress(OSError):
+            os.remove(path)
+            removed.append(path)
+    return removed
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[str]:
+    """A temporary path to write instead of ``path``; renamed onto ``path`` when the block ends.
+
+    The temporary lies in ``path``'s folder and ends with ``path``'s name (tools that
+    choose the format from the extension, e.g. ``savefig``, see the same one).  On a
+    normal exit it is fsynced and renamed over ``path`` (``os.replace``, then the folder
+    is fsynced); on any exception, ``KeyboardInterrupt`` included, it is removed and
+    ``path`` is left as it was.  Stale temporaries of killed runs in the folder are
+    removed first (:func:`clean_stale_temporaries`).  A ``path`` that exists and is not
+    a regular file (``/dev/null``) is written directly.
+
+    Examples
+    --------
+    >>> with atomic_path("fig.png") as tmp:      # doctest: +SKIP
+    ...     fig.savefig(tmp)
+    """
+    full = os.path.realpath(os.fspath(path))  # through a symlink: replace the file it names
+    if os.path.exists(full) and not os.path.isfile(full):
+        # a device such as /dev/null cannot be replaced by a rename: write to it directly
+        yield full
+        return
+    folder, name = os.path.split(full)
+    clean_stale_temporaries(folder)
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{TMP_PREFIX}{_host_tag()}-{os.getpid()}-",
+                               suffix=f"-{name}")
+    os.close(fd)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:
+            os.fsync(fh.fileno())
+        with contextlib.suppress(OSError):
+            if os.stat(tmp).st_mode & 0o777 == 0o600:
+                # still mkstemp's 0600: give it the mode a plain open() would have
+                umask = os.umask(0)
+                os.umask(umask)
+                os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, full)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+    fsync_dir(folder)
+
+
+@contextlib.contextmanager
+def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None = "utf-8") -> Iterator[IO]:
+    """An open file (``mode`` ``"w"`` or ``"wb"``) whose content replaces ``path`` atomically.
+
+    See :func:`atomic_path`; ``encoding`` applies to text mode only.
+    """
+    if mode not in ("w", "wb", "wt"):
+        raise ValueError(f"mode must be 'w' or 'wb', got {mode!r}")
+    with atomic_path(path) as tmp:
+        kw = {} if "b" in mode else {"encoding": encoding}
+        with open(tmp, mode, **kw) as fh:
+            yield fh
+            fh.flush()
+
+
+def write_text_atomic(path: str | os.PathLike, text: str, encoding: str = "utf-8") -> None:
+    """Write ``text`` to ``path`` atomically (see :func:`atomic_path`)."""
+    with atomic_write(path, "w", encoding=encoding) as fh:
+        fh.write(text)

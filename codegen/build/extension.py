@@ -27,7 +27,8 @@ from ..model import DDEModel
 from ..models import BUILTIN_MODELS, as_model, check_builtin_name, model_hash
 from ..models.identity import hash_difference
 from ..models.user import record_user_model, source_of
-from .compile import lib_dirs
+from ..outputs import write_text_atomic
+from .compile import build_lock, lib_dirs
 
 __all__ = ["build_model_extension", "load_extension", "extension_for_model"]
 
@@ -88,11 +89,27 @@ def build_model_extension(model: DDEModel, build_root: Path | None = None, jobs:
     lib = lib_dirs()[0]
     root = Path(build_root) if build_root is not None else lib / "build"
     gen = root / "models" / model.name
-    with _build_lock:
-        derive_and_emit(gen, [model], jobs=1)
-        path, _ = compile_extension(gen, f"_dde_{model.name}", build_root=root, jobs=jobs)
+    module = f"_dde_{model.name}"
+    # threads of this process by _build_lock, processes by a flock on the model's build folder
+    with _build_lock, build_lock(gen):
+        mark = lib / f"{module}.built"
+        done = _built_mark(model, gen, module)
+        path = lib / f"{module}{_SUFFIX}"
+        if not (path.is_file() and mark.is_file() and mark.read_text().strip() == done):
+            derive_and_emit(gen, [model], jobs=1)
+            path, _ = compile_extension(gen, module, build_root=root, jobs=jobs)
+            write_text_atomic(mark, _built_mark(model, gen, module) + "\n")
+        # else: another process finished this very build while we waited for the lock
         record_user_model(model, lib)
     return path
+
+
+def _built_mark(model: DDEModel, gen: Path, module: str) -> str:
+    """What a finished build of ``model`` depends on: its equations, the generator, the compile inputs."""
+    from .compile import input_hash
+    from .pipeline import _source_hash
+
+    return f"{model_hash(model)} {_source_hash()} {input_hash(gen, module)}"
 
 
 def _holds(ext: ModuleType | None, name: str, digest: str) -> str | None:

@@ -6,7 +6,7 @@ import argparse
 import time
 
 from ..analysis.charts import stability_chart
-from ..outputs import dumps_json
+from ..outputs import atomic_path, atomic_write, dumps_json
 from ..paper.figures import draw_chart
 from .common import add_model_options, check_output_file, has_mms, model_from_args, parse_axis
 
@@ -51,13 +51,14 @@ def main(argv: list[str] | None = None) -> int:
                        title=f"{model.name}" + (f" ({fixed})" if fixed else ""))
     ghs = drawn["generalised_hopf"]
     fig.tight_layout()
-    fig.savefig(args.out, dpi=130)
+    with atomic_path(args.out) as tmp:
+        fig.savefig(tmp, dpi=130)
     plt.close(fig)
     js = ch.to_json()
     js.update(model=model.name, params=model.resolve(params), wall_time_s=wall,
               generalised_hopf=[{"x": g.x, "y": g.y, "omega": g.omega} for g in ghs])
     jpath = str(args.out).rsplit(".", 1)[0] + ".json"
-    with open(jpath, "w") as f:
+    with atomic_write(jpath, "w") as f:
         f.write(dumps_json(js))
     if args.json:
         print(dumps_json(js))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from ..outputs import dumps_json
+from ..outputs import atomic_path, dumps_json
 from .common import add_model_options, check_output_file, model_from_args, parse_axis
 
 __all__ = ["main"]
@@ -52,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
         draw_danger_chart(ax, ch, model,
                           title=f"{model.name}: danger zone" + (f" ({fixed})" if fixed else ""))
         fig.tight_layout()
-        fig.savefig(args.out, dpi=130)
+        with atomic_path(args.out) as tmp:
+            fig.savefig(tmp, dpi=130)
         plt.close(fig)
     if args.json:
         print(dumps_json(out, indent=1))

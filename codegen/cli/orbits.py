@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from ..outputs import dumps_json
+from ..outputs import atomic_path, dumps_json
 from .common import add_model_options, check_output_file, model_from_args
 
 __all__ = ["main", "orbits_at"]
@@ -118,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
             ax.legend(fontsize=7)
         ax.set_title(f"{model.name}: periodic orbits (solid stable, dashed unstable)", fontsize=9)
         fig.tight_layout()
-        fig.savefig(args.out, dpi=130)
+        with atomic_path(args.out) as tmp:
+            fig.savefig(tmp, dpi=130)
         plt.close(fig)
     if args.json:
         print(dumps_json(out, indent=1))

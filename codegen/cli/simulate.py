@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from ..outputs import dumps_json
+from ..outputs import atomic_path, dumps_json
 from ..simulate.equilibrium import equilibrium
 from ..simulate.integrate import METHODS, integrate
 from ..simulate.measures import late_peak_to_peak
@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     try:  # checked up front; a disk that fills meanwhile is still reported, not a traceback
         if args.out:
             header = ",".join(["t", *model.states])
-            np.savetxt(args.out, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
+            with atomic_path(args.out) as tmp:  # a kill leaves the old file or the new complete one
+                np.savetxt(tmp, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
         if args.plot:
             _plot(args.plot, r, model, ptp)
     except OSError as e:
@@ -100,7 +101,8 @@ def _plot(path: str, r, model, ptp) -> None:
     a2.set_title("phase portrait")
     fig.suptitle(f"{model.name}: {r.message}")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
 
 

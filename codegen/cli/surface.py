@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.charts import stability_surface
+from ..outputs import atomic_path
 from ..paper.surface import compute_surface, subcritical_fraction, write_surface
 from .common import add_model_options, check_output_file, has_mms, model_from_args
 
@@ -64,7 +65,8 @@ def main(argv: list[str] | None = None) -> int:
     ax.set_zlabel("T")
     ax.set_title(f"{model.name}: stability surface (Hopf)")
     fig.tight_layout()
-    fig.savefig(args.out, dpi=130)
+    with atomic_path(args.out) as tmp:
+        fig.savefig(tmp, dpi=130)
     plt.close(fig)
     print(f"wrote {args.out} ({wall:.2f} s)")
     return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..outputs import atomic_path
+
 __all__ = ["Report", "hopf_table", "save_figure"]
 
 
@@ -27,7 +29,8 @@ def save_figure(fig, out: Path, name: str, files: list[str]) -> None:
     """Write ``fig`` as ``out/name.png`` and ``.pdf``; record the file names in ``files``."""
     for ext in ("png", "pdf"):
         path = out / f"{name}.{ext}"
-        fig.savefig(path, dpi=130)
+        with atomic_path(path) as tmp:  # Ctrl-C leaves the old figure, never a cut one
+            fig.savefig(tmp, dpi=130)
         files.append(path.name)
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..model import Param
 from ..models import get_model
-from ..outputs import check_output_dir, dumps_json
+from ..outputs import check_output_dir, dumps_json, write_text_atomic
 from ..sweep.progress import progress_bar
 from .charts import compute_charts, draw_charts, report_charts
 from .diagrams import compute_diagram, draw_diagram, hysteresis, report_diagram
@@ -116,8 +116,8 @@ def reproduce(out: Path, quick: bool = False, params: dict | None = None, progre
     rep.p(f"- total: {time.perf_counter() - t_all:.2f} s")
     rep.h("Figures")
     rep.p(", ".join(sorted(files)))
-    (out / "report.md").write_text("\n".join(rep.lines) + "\n")
-    (out / "report.json").write_text(dumps_json(rep.numbers, indent=1) + "\n")
+    write_text_atomic(out / "report.md", "\n".join(rep.lines) + "\n")
+    write_text_atomic(out / "report.json", dumps_json(rep.numbers, indent=1) + "\n")
     return out / "report.md"
 
 

@@ -1,16 +1,38 @@
-"""The result of a sweep as a self-describing xarray Dataset."""
+"""The result of a sweep as a self-describing xarray Dataset, and its atomic write to NetCDF."""
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
+import re
 from collections.abc import Mapping
 
 import numpy as np
 
+from ..outputs import atomic_path, pid_alive
 from .describe import import_xarray, scalar
 from .plan import Plan
 
-__all__ = ["build_dataset", "check_result", "column"]
+__all__ = ["build_dataset", "check_result", "column", "write_dataset"]
+
+
+def write_dataset(ds, path: str) -> None:
+    """Write ``ds`` to NetCDF ``path`` atomically (:func:`codegen.outputs.atomic_path`).
+
+    A kill during the write leaves the previous ``path`` (or none) and a temporary that
+    the next write into the folder removes; temporaries of the form ``out.PID-TID.tmp``
+    left by earlier versions of the package are removed too once their PID is gone.
+    """
+    folder, name = os.path.split(os.path.abspath(path))
+    legacy = re.compile(re.escape(name) + r"\.(\d+)-\d+\.tmp")
+    for entry in os.listdir(folder):
+        m = legacy.fullmatch(entry)
+        if m and int(m.group(1)) != os.getpid() and not pid_alive(int(m.group(1))):
+            with contextlib.suppress(OSError):
+                os.remove(os.path.join(folder, entry))
+    with atomic_path(path) as tmp:
+        ds.to_netcdf(tmp, engine="scipy")
 
 
 def column(values: list):

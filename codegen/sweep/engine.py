@@ -14,9 +14,9 @@ import numpy as np
 
 from ..simulate.validate import positive
 from .backends import DaskBackend, LocalBackend, connect, is_cluster
-from .dataset import build_dataset, check_result
+from .dataset import build_dataset, check_result, write_dataset
 from .describe import canonical, describe_task, import_xarray, package_version, real_number, task_model
-from .journal import JOURNAL_FORMAT, Journal, SweepLock, check_out, fsync_dir, journal_path
+from .journal import JOURNAL_FORMAT, Journal, SweepLock, check_out, journal_path
 from .plan import make_plan
 from .progress import Progress
 
@@ -243,18 +243,7 @@ def _run_sweep(task, points, *, out, scheduler, workers, progress, chunk, connec
     names = list(done[0])      # in the order point 0 returned them (deterministic)
     ds = build_dataset(plan, done, names, attrs, fixed_all)
     if path is not None:
-        folder = os.path.dirname(path)
-        tmp = f"{path}.{os.getpid()}-{threading.get_ident()}.tmp"
-        try:
-            ds.to_netcdf(tmp, engine="scipy")
-            with open(tmp, "rb+") as fh:
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.remove(tmp)
-            raise
-        fsync_dir(folder)
+        write_dataset(ds, path)  # atomic: a kill leaves no cut file, its temporary is cleaned later
         with contextlib.suppress(FileNotFoundError):
             os.remove(journal.path)
     return ds
