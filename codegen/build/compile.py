@@ -62,17 +62,17 @@ def input_hash(generated: Path, module: str) -> str:
 
 
 @contextlib.contextmanager
-def build_lock(folder: Path) -> Iterator[Path]:
+def build_lock(folder: Path, name: str = ".build.lock") -> Iterator[Path]:
     """Hold an exclusive lock on the build folder ``folder`` (created if missing) across processes.
 
-    ``fcntl.flock`` on ``folder/.build.lock``, waiting for a holder to finish (Ctrl-C
+    ``fcntl.flock`` on ``folder/name``, waiting for a holder to finish (Ctrl-C
     interrupts the wait).  The lock file stays (removing it could let two processes
     lock two different files); it holds the PID of the last holder, for a reader.
     Threads of one process are serialised by the callers' own lock.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / ".build.lock"
+    path = folder / name
     if fcntl is None:  # pragma: no cover
         yield path
         return
@@ -114,7 +114,8 @@ def compile_extension(generated: Path, module: str = "_dde", build_root: Path | 
     if shutil.which("cmake") is None:
         raise BuildError("cmake not found on PATH (pip install cmake)")
     bdir = (build_root or REPO_ROOT / "build") / f"inplace-{module}"
-    with build_lock(bdir):
+    # the module's file in lib (whatever the build tree) and the CMake tree: fixed order
+    with build_lock(lib, f".{module}.build.lock"), build_lock(bdir):
         # another process may have finished this very build while we waited
         digest = input_hash(generated, module)
         if not force and _current(target, stamp, digest):

@@ -14,9 +14,10 @@ __all__ = ["main"]
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
+    import contextlib
     import time
 
-    from ..build.compile import BuildError, compile_extension
+    from ..build.compile import BuildError, build_lock, compile_extension
 
     ap = argparse.ArgumentParser(prog="python -m codegen build",
                                  description="derive formulas, emit kernels, compile the extension")
@@ -62,19 +63,21 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.out is not None and args.model is None:
         stamp = None  # the stamp describes the repo's generated/
-    nfiles, nchanged, derived = derive_and_emit(out, models, jobs=args.jobs, stamp=stamp)
-    t1 = time.perf_counter()
-    print(f"{'derived and emitted' if derived else 'unchanged since last build:'} {nfiles} files "
-          f"for {len(models)} model(s) ({nchanged} changed) in {t1 - t0:.1f} s")
-    if args.no_compile:
-        return 0
-    try:
-        path, compiled = compile_extension(out, module, build_root=args.build_dir, force=args.force)
-    except BuildError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
-    if args.model is not None:
-        record_user_model(user, path.parent)
+    # one build of a user model at a time across processes (flock on its generated folder)
+    with build_lock(out) if args.model is not None else contextlib.nullcontext():
+        nfiles, nchanged, derived = derive_and_emit(out, models, jobs=args.jobs, stamp=stamp)
+        t1 = time.perf_counter()
+        print(f"{'derived and emitted' if derived else 'unchanged since last build:'} {nfiles} files "
+              f"for {len(models)} model(s) ({nchanged} changed) in {t1 - t0:.1f} s")
+        if args.no_compile:
+            return 0
+        try:
+            path, compiled = compile_extension(out, module, build_root=args.build_dir, force=args.force)
+        except BuildError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        if args.model is not None:
+            record_user_model(user, path.parent)
     shown = path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path
     print(f"{'compiled' if compiled else 'up to date:'} {shown} in {time.perf_counter() - t1:.1f} s")
     return 0
