@@ -48,10 +48,11 @@ def run_sweep(task: Callable[[dict], Mapping[str, float]],
         :func:`journal_path` as they complete; a rerun with the same ``out``
         reuses them (and returns an existing complete file without computing).
         The file is written atomically at the end and the journal removed.
-        Corrupt journal lines are skipped (a warning names them) and their points
-        recomputed; a point recorded twice keeps its first record.  A lock file
-        (``out + ".lock"``, created exclusively) refuses a second concurrent run
-        on the same ``out``; one left by a killed run is taken over.
+        Corrupt journal lines, and lines not matching their checksum (edited),
+        are skipped (a warning names them) and their points recomputed; a point
+        recorded twice keeps its first record.  A lock file (``out + ".lock"``,
+        held with ``fcntl.flock``) refuses a second concurrent run on the same
+        ``out``; one left by a killed run is taken over by exactly one new run.
     scheduler : None, dask.distributed.Client, a Dask cluster or str
         None: local threads.  A client, a cluster (``LocalCluster``, ...) or a
         scheduler address ``"tcp://HOST:PORT"`` (for the last two a client is
