@@ -23,9 +23,11 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from .equilibrium import state_scales
 from .history import convert_history
+from .integrate import parse_atol
 from .result import STATUS
-from .validate import check_int, check_span, finite_array, positive
+from .validate import check_int, check_span, positive
 
 __all__ = ["LyapunovResult", "lyapunov_exponents", "MAX_EXPONENTS_PER_STATE"]
 
@@ -185,8 +187,8 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
                        history: np.ndarray | Sequence[float] | tuple | Callable | None = None,
                        t_span: Sequence[float] = (0.0, 1000.0), *, n: int = 1,
                        transient: float | None = None, interval: float | None = None,
-                       blocks: int = 10, method: str = "rodas4", rtol: float = 1e-6,
-                       atol: float | Sequence[float] = 1e-9, max_step: float = math.inf,
+                       blocks: int = 10, method: str = "rodas4", rtol: float = 1e-8,
+                       atol: float | Sequence[float] | None = None, max_step: float = math.inf,
                        max_steps: int = 50_000_000, check_accuracy: bool = False) -> LyapunovResult:
     """The ``n`` leading Lyapunov exponents of a DDE with constant delays.
 
@@ -212,10 +214,14 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
         Blocks of the error estimate (>= 2).
     method : {"rodas4", "dopri5"}
         Integration method of the augmented system.
-    rtol, atol : float
-        Tolerances; ``atol`` (scalar or per state) applies to the states and,
-        as a scalar (its smallest value), to the tangent vectors, which are
-        kept at unit norm.
+    rtol : float
+        Relative tolerance (default ``1e-8``: see Notes).
+    atol : float or array (n_states,), optional
+        Absolute tolerance of the states; the tangent vectors, kept at unit
+        norm, get its smallest value.  Default (None): as :func:`codegen.integrate`,
+        ``1e-3 rtol s_i`` per state with ``s_i`` its scale (the LuGre bristle
+        deflection ``z ~ g/sigma0`` is then controlled to ``1e-3 rtol`` of itself),
+        and ``1e-3 rtol`` for the tangent vectors.
     max_step, max_steps : float, int
         As for :func:`codegen.integrate`.
     check_accuracy : bool
@@ -285,17 +291,22 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
     if method not in ("rodas4", "dopri5"):
         raise ValueError(f"method must be rodas4 or dopri5, got {method!r}")
     rtol = positive(rtol, "rtol")
-    at = finite_array(np.broadcast_to(np.asarray(atol, dtype=float), (m.n,)) if np.ndim(atol) == 0
-                      else atol, "atol", (m.n,))
-    if np.any(at <= 0):
-        raise ValueError(f"atol must be > 0, got {atol}")
-    atol_all = np.ascontiguousarray(np.concatenate([at, np.full(m.n * nvec, at.min())]))
+    at = parse_atol(atol, m.n)
     max_step = positive(max_step, "max_step", allow_inf=True)
     ms = check_int(max_steps, "max_steps", 1)
     if callable(history) and not isinstance(history, np.ndarray):
         hist = _sample_callable(history, m.n, t0, taumax)
     else:
         hist = convert_history(history, m.n, t0, taumax)
+    if at is None:
+        # as integrate: each state to about 1e-3 rtol of its own scale (the LuGre bristle state
+        # z ~ g/sigma0 included); the tangent vectors, kept at unit norm, to 1e-3 rtol
+        u_start = np.asarray(hist[1] if hist[0] == "constant" else hist[2][-1], dtype=float)
+        at = np.maximum(1e-3 * rtol * state_scales(m, vals, u_start), 1e-300)
+        at_tangent = 1e-3 * rtol
+    else:
+        at_tangent = float(at.min())
+    atol_all = np.ascontiguousarray(np.concatenate([at, np.full(m.n * nvec, at_tangent)]))
     if not isinstance(check_accuracy, bool | np.bool_):
         raise ValueError(f"check_accuracy must be True or False, got {check_accuracy!r}")
     ext = extension_for_model(m)
