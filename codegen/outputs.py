@@ -28,8 +28,8 @@ from pathlib import Path
 from typing import IO
 
 __all__ = ["LIB_DIR", "TMP_PREFIX", "atomic_path", "atomic_write", "check_output_dir", "check_output_file",
-           "clean_stale_temporaries", "dumps_json", "fsync_dir", "json_safe", "lib_dirs", "pid_alive",
-           "write_text_atomic"]
+           "clean_stale_temporaries", "dumps_json", "exit_on_sigterm", "fsync_dir", "json_safe", "lib_dirs",
+           "pid_alive", "write_text_atomic"]
 
 #: Where compiled extension modules are written (``codegen/_lib``) unless ``$CODEGEN_LIB_DIR`` is set.
 LIB_DIR = Path(__file__).resolve().parent / "_lib"
@@ -257,6 +257,25 @@ def atomic_write(path: str | os.PathLike, mode: str = "w", encoding: str | None 
         with open(tmp, mode, **kw) as fh:
             yield fh
             fh.flush()
+
+
+def _terminate(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+def exit_on_sigterm() -> None:
+    """Make SIGTERM raise ``SystemExit(143)`` in the main thread, so that it unwinds like an exit.
+
+    Then :func:`atomic_path` removes its temporary and locks are released on
+    ``kill PID`` as on Ctrl-C.  Only installed when SIGTERM has its default action
+    (a handler set by an embedding program is kept); the commands call it at start.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread() and \
+            signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _terminate)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str, encoding: str = "utf-8") -> None:

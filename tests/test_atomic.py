@@ -96,6 +96,7 @@ WRITER = textwrap.dedent("""
     outputs = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(outputs)
     rows = int(sys.argv[3])
+    outputs.exit_on_sigterm()                       # as `python -m codegen` does
     data = np.column_stack([np.arange(rows, dtype=float), np.sin(np.arange(rows) * 0.01)])
     with outputs.atomic_path(sys.argv[2]) as tmp:   # as `simulate --out` writes its CSV
         np.savetxt(tmp, data, delimiter=",", header="t,y", comments="")
@@ -129,6 +130,36 @@ def test_killed_writer_leaves_the_old_file_and_the_next_run_cleans_up(tmp_path, 
     assert _temporaries(tmp_path) == []                 # ... removed by the next run writing there
     lines = target.read_text().splitlines()
     assert len(lines) == 101 and lines[-1].startswith("9.9")
+
+
+def test_sigterm_during_a_write_removes_the_temporary(tmp_path):
+    target = tmp_path / "traj.csv"
+    target.write_text("old\n")
+    child = _write_in_child(target, ROWS)
+    deadline = time.monotonic() + 60
+    while not _temporaries(tmp_path) or os.path.getsize(tmp_path / _temporaries(tmp_path)[0]) == 0:
+        assert child.poll() is None and time.monotonic() < deadline
+        time.sleep(0.002)
+    child.send_signal(signal.SIGTERM)
+    assert child.wait(30) == 128 + signal.SIGTERM
+    assert target.read_text() == "old\n" and _temporaries(tmp_path) == []
+
+
+def test_sigterm_stops_a_command_cleanly(tmp_path):
+    """`kill PID` on a running command: exit status 143 at once, the old output kept, nothing left."""
+    out = tmp_path / "traj.csv"
+    out.write_text("old\n")
+    proc = subprocess.Popen([sys.executable, "-m", "codegen", "simulate", "--model", "friction_lugre",
+                             "--set", "v_b=0.76", "--perturb", "x=0.1", "--t-end", "1e7", "--out", str(out)],
+                            cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)        # imports done, integrating (the run takes far longer)
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGTERM)
+    t0 = time.monotonic()
+    assert proc.wait(30) == 128 + signal.SIGTERM, proc.stderr.read()
+    assert time.monotonic() - t0 < 2
+    assert "Traceback" not in proc.stderr.read()
+    assert out.read_text() == "old\n" and _temporaries(tmp_path) == []
 
 
 def test_temporaries_of_live_processes_and_other_files_are_kept(tmp_path):
