@@ -17,7 +17,7 @@ import traceback
 from pathlib import Path
 
 from ..model import DDEModel
-from ..outputs import lib_dirs
+from ..outputs import lib_dirs, write_text_atomic
 
 __all__ = ["is_model_path", "load_user_model", "record_user_model", "recorded_user_model", "source_of"]
 
@@ -114,7 +114,7 @@ def record_user_model(model: DDEModel, lib: Path | None = None) -> Path | None:
     lib = Path(lib) if lib is not None else lib_dirs()[0]
     lib.mkdir(parents=True, exist_ok=True)
     rec = _record(model.name, lib)
-    rec.write_text(src + "\n")
+    write_text_atomic(rec, src + "\n")  # a reader in another process never sees half a path
     return rec
 
 
