@@ -68,16 +68,19 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     kinds = [k for _, _, k in nums["uncontrolled_hopf"]]
     assert kinds[-1] == "subcritical"
     ly = nums["lyapunov_stick_slip"]
-    assert ly["chaotic_at"] == [] and len(ly["v_b"]) == 8 + 3
-    # the period-doubling window of the continued branch (multiplier < -1 past v_b = 0.7891) is sampled,
-    # and the attractor there is a cycle: lambda_1 = 0 within 4 standard errors, lambda_2 < 0
-    lo, hi = ly["period_doubling_window"]
-    assert 0.785 < lo < 0.7895 < hi < 0.797
-    inside = [(e, s) for v, e, s in zip(ly["v_b"], ly["exponents"], ly["stderr"]) if lo <= v <= hi]
-    assert len(inside) == 3
-    assert all(abs(e[0]) <= 4 * s[0] and e[1] < 0 for e, s in inside)
-    for (l1, l2), (s1, s2) in zip(ly["exponents"], ly["stderr"]):
-        assert abs(l1) < 4 * s1 + 5e-4 and l2 < -4 * s2  # a stable cycle at every point
+    # what was measured is reported with its errors (the values are findings, checked against JiTCDDE
+    # in tests/test_lyapunov.py, never locked in here): where the simulation finds the attractor off
+    # period 1, the largest exponent is sampled across that window and each point is called
+    # chaotic exactly when it is positive beyond 4 standard errors
+    assert len(ly["v_b"]) == len(ly["exponents"]) == len(ly["stderr"])
+    if ly["window_simulated"] is not None:
+        lo, hi = ly["window_simulated"]
+        assert len(ly["dense"]) >= 6 and all(lo <= d["v_b"] <= hi for d in ly["dense"])
+        assert "Largest exponent at" in text
+    for d in ly["dense"]:
+        assert np.isfinite(d["lambda_1"]) and d["stderr"] > 0
+        assert (d["v_b"] in ly["chaotic_at"]) == (d["lambda_1"] > 4 * d["stderr"] and d["lambda_1"] > 1e-3)
+    assert ("**Chaos at Kc = 0**" in text) == bool(ly["chaotic_at"])
     # progress on the terminal: every step counted (6 steps, the orbit branches, 3 diagrams, the
     # subcritical controlled branch, the danger zone, the Lyapunov exponents), and the sweeps' own bars
     assert "reproduce: 100%" in r.stderr and "13/13" in r.stderr
