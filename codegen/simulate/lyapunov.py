@@ -237,25 +237,30 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
     -------
     LyapunovResult
 
-    Notes
-    -----
-    Tolerance.  The tangent equations of a stick-slip motion see the kink of
-    ``|v_r|`` at every change of sign of ``v_r``, and the stick phase's boundary
-    layer (the bristle state ``z`` of LuGre, of size ``g/sigma0``): there the error
-    of a step acts on the tangent vectors like noise, and a weakly stable periodic
-    orbit can come out with a positive largest exponent (spurious chaos).  On P0
-    at ``Kc = 0``, inside the period-doubling window of the stick-slip cycle, the
-    defaults (``rtol = 1e-6``) give ``+0.017`` on a cycle whose exponent is 0 at
-    ``rtol <= 1e-8`` (``v_b = 0.7962``); ``rtol = 1e-8``, ``atol = 1e-11`` give every
-    measured point within its error of the ``rtol = 1e-9`` run and of JiTCDDE at
-    tight tolerance (see ``docs/commands.rst``).  Use ``rtol <= 1e-8`` and
-    ``check_accuracy=True`` wherever the sign of the largest exponent matters.
-
     Raises
     ------
     ValueError
         Naming the argument: a model without delays, ``n`` out of range, a
         transient not shorter than the span, bad tolerances or history.
+
+    Notes
+    -----
+    Tolerance.  The tangent equations of a stick-slip motion see the kink of
+    ``|v_r|`` at every change of sign of ``v_r`` and the stick phase's boundary
+    layer (the bristle state ``z`` of LuGre, of size ``g/sigma0``): there the error
+    of a step acts on the tangent vectors like noise, and a weakly stable periodic
+    orbit can come out with a positive largest exponent (spurious chaos).  On P0
+    at ``Kc = 0``, inside the period-doubling window of the stick-slip cycle,
+    ``rtol = 1e-6, atol = 1e-9`` (the former default) gives ``+0.017`` at
+    ``v_b = 0.7962`` and ``+0.012`` at ``0.7948``, stable cycles whose exponent is 0
+    at ``rtol = 1e-9`` and for JiTCDDE; a uniform ``atol = 1e-11`` (``1e-8`` of
+    ``z``) at ``rtol = 1e-8`` still gives ``+0.010 +- 0.001`` at ``0.7950`` (a cycle:
+    0 at ``rtol = 1e-10``).  The default (``rtol = 1e-8``, each state to ``1e-3 rtol``
+    of its scale) gives 0 within the error on those cycles and ``+0.016 +- 0.001``
+    on the chaotic attractor at ``0.7956`` (JiTCDDE: ``+0.016 +- 0.002``).  The
+    smallest step does not grow with ``|t|`` (compensated time in the step loop),
+    so such tolerances hold on long runs.  Use ``check_accuracy=True`` wherever the
+    sign of the largest exponent matters.
 
     References
     ----------
