@@ -13,13 +13,22 @@ from .common import add_model_options, check_output_file, model_from_args
 __all__ = ["main", "orbits_at"]
 
 
-def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
-    """Every orbit of ``branches`` at exactly ``vary = value`` (Newton at that value from each bracket)."""
-    from ..analysis.orbits.branch import _Ctx, _point, orbit_at
+def orbits_at(model, branches, value: float, tol: float = 1e-6) -> list:
+    """Every distinct orbit of ``branches`` at exactly ``vary = value``, each once.
+
+    Newton at that value from each bracket of consecutive branch points, then
+    corrected on a mesh adapted to the orbit itself (switching times snapped)
+    until the trivial multiplier is within the branch's ``trivial_tol`` of 1;
+    a point that cannot reach it has ``stability == "uncertain"``.  Two orbits
+    are the same when period and every peak-to-peak agree to ``tol``
+    (relative).
+    """
+    from ..analysis.orbits.branch import orbit_at
+    from ..analysis.orbits.branch_steps import TRIVIAL_TOL, Ctx, evaluate
     from ..analysis.orbits.collocation import Orbit, OrbitSolveError, interpolate_orbit
     found = []
     for br in branches:
-        ctx = _Ctx(model, br.vary)
+        ctx = Ctx(model, br.vary, br.settings.get("intervals"), br.settings.get("trivial_tol", TRIVIAL_TOL))
         pts = br.points
         for a, b in zip(pts[:-1], pts[1:]):
             if (a.value - value) * (b.value - value) > 0 or a.value == b.value:
@@ -29,12 +38,12 @@ def orbits_at(model, branches, value: float, tol: float = 1e-7) -> list:
             guess = Orbit(dict(a.orbit.params), a.orbit.mesh, a.orbit.degree,
                           (1 - f) * a.orbit.profile + f * yb, (1 - f) * a.period + f * b.period)
             try:
-                o = orbit_at(model, guess, br.vary, value)
+                o = orbit_at(model, guess, br.vary, value, own=False)
+                bp = evaluate(ctx, o)[0]
             except OrbitSolveError:
                 continue
-            bp = _point(ctx, o)[0]
             if any(abs(bp.period - q.period) < tol * q.period and
-                   all(abs(bp.peak_to_peak[s] - q.peak_to_peak[s]) < 1e-6 * max(1.0, q.peak_to_peak[s])
+                   all(abs(bp.peak_to_peak[s] - q.peak_to_peak[s]) < tol * max(1.0, q.peak_to_peak[s])
                        for s in bp.peak_to_peak) for q in found):
                 continue
             found.append(bp)
@@ -103,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
             orbs = orbits_at(model, branches, v)
             out["at"].append({"value": v, "orbits": [
                 {"period": o.period, "peak_to_peak": o.peak_to_peak, "stable": o.stable,
+                 "stability": o.stability, "trivial_multiplier_error": o.trivial_error,
+                 "intervals": o.orbit.intervals,
                  "multipliers": [[float(z.real), float(z.imag)] for z in o.multipliers],
                  **(_largest_exponent(model, vals, args.vary, v, o, args.lyapunov) if args.lyapunov else {})}
                 for o in orbs]})
@@ -129,13 +140,16 @@ def main(argv: list[str] | None = None) -> int:
                   f"{len(b.points)} points, "
                   f"{b.status} ({b.reason})")
             for s in b.special_points:
-                print(f"  {s.kind:16s} {args.vary} = {s.value:.10g}  period = {s.period:.8g}  "
+                where = (f"in [{s.bracket[0]:.10g}, {s.bracket[1]:.10g}] (bracketed)" if s.bracket else
+                         f"= {s.value:.10g}")
+                print(f"  {s.kind:16s} {args.vary} {where}  period = {s.period:.8g}  "
                       f"peak-to-peak {model.states[0]} = {s.peak_to_peak[model.states[0]]:.6g}")
         for a in out.get("at", []):
             print(f"at {args.vary} = {a['value']:g}: {len(a['orbits'])} orbit(s)")
             for o in a["orbits"]:
                 print(f"  period {o['period']:.8g}  peak-to-peak {model.states[0]} = "
-                      f"{o['peak_to_peak'][model.states[0]]:.6g}  {'stable' if o['stable'] else 'unstable'}")
+                      f"{o['peak_to_peak'][model.states[0]]:.6g}  {o['stability']}"
+                      f"  |mu_trivial - 1| = {o['trivial_multiplier_error']:.1e}")
         if not hps:
             print(out["note"])
     return 0 if np.all([b.status == "ok" for b in branches]) or not branches else 1

@@ -41,10 +41,16 @@ def bistable_interval(branches) -> tuple[float, float] | None:
 def report_bistable(rep: Report, title: str, branches) -> tuple[float, float] | None:
     iv = bistable_interval(branches)
     for b in branches:
-        kinds = ", ".join(f"{s.kind} at v_b = {s.value:.8f}" for s in b.special_points)
-        unstable = sum(not p.stable for p in b.points)
+        kinds = ", ".join(f"{s.kind} at v_b = {s.value:.8f}" if s.located else
+                          f"{s.kind} bracketed in v_b [{s.bracket[0]:.8f}, {s.bracket[1]:.8f}]"
+                          for s in b.special_points)
+        unstable = sum(p.stable is False for p in b.points)
+        uncertain = sum(p.stable is None for p in b.points)
+        tol = b.settings.get("trivial_tol", 1e-6)
         rep.p(f"- {title}: branch from the Hopf point v_b = {b.start['value']:.8f} "
-              f"({b.start.get('criticality', '?')}): {len(b.points)} orbits ({unstable} unstable); "
+              f"({b.start.get('criticality', '?')}): {len(b.points)} orbits ({unstable} unstable"
+              + (f", {uncertain} uncertain: trivial multiplier not within {tol:g} of 1" if uncertain else "")
+              + "; each on its own adapted mesh); "
               f"special points: {kinds}; end: {b.reason}.")
     if iv:
         rep.p(f"- {title}: **bistable interval v_b in [{iv[0]:.7f}, {iv[1]:.7f}]** (Hopf point to fold of "

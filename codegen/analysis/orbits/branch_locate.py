@@ -1,0 +1,168 @@
+"""Location of the special points between two accepted points of a branch.
+
+* fold of cycles: the parameter component of the tangent changes sign; the
+  root is found on the pseudo-arclength (a fold is a turning point, the
+  natural parameter cannot bracket it);
+* a change of the number of multipliers outside the unit circle (period
+  doubling at -1, a branch point at +1, a torus pair): the test quantity
+  of the crossing multiplier is followed in the natural parameter, each
+  evaluation an orbit at that value on its own mesh
+  (:func:`~.branch_steps.own_mesh`);
+* grazing: the extreme of a switching function passes through 0.
+
+Roots by the Illinois variant of regula falsi (:func:`~.special.illinois`).
+A point is ``located`` when its test quantity is within the tolerance
+(``trivial_tol`` for a multiplier, 1e-8 for a switching function) and its
+orbit's trivial multiplier is within ``trivial_tol`` of 1; otherwise it is
+``bracketed`` with the last bracket.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .branch_data import SpecialPoint
+from .branch_steps import Ctx, from_z, measures, own_mesh, switch_values, tangent, zvec
+from .collocation import Orbit, OrbitSolveError, correct, interpolate_orbit
+from .floquet import split_multipliers
+from .special import illinois
+
+__all__ = ["locate_crossing", "locate_fold", "locate_grazing"]
+
+GRAZE_TOL = 1e-8
+
+
+def _between(ctx: Ctx, a: Orbit, b: Orbit):
+    """``v -> (orbit, multipliers)`` at a fixed value between orbits ``a`` and ``b``, on its own mesh."""
+    va, vb = float(a.params[ctx.vary]), float(b.params[ctx.vary])
+    yb = interpolate_orbit(b, a.mesh)
+    cache: dict[float, tuple] = {}
+
+    def at(v: float):
+        if v not in cache:
+            f = (v - va) / (vb - va)
+            g = Orbit(dict(a.params, **{ctx.vary: v}), a.mesh, a.degree, (1 - f) * a.profile + f * yb,
+                      (1 - f) * a.period + f * b.period)
+            o, _ = correct(ctx.ext, ctx.m, g, maxiter=20)
+            cache[v] = own_mesh(ctx, o)
+        return cache[v]
+    return at
+
+
+def _test(kind: str, rest: np.ndarray) -> float:
+    """Signed test quantity of ``kind`` (0 at the bifurcation) from the nontrivial multipliers."""
+    rest = np.asarray(rest, complex)
+    real = np.abs(rest.imag) < 1e-9 * np.maximum(1.0, np.abs(rest))
+    if kind == "period_doubling":
+        cand = rest[real & (rest.real < 0)]
+        return float(-cand.real.max() - 1.0) if len(cand) else -1.0
+    if kind == "branch_point":
+        cand = rest[real & (rest.real > 0)]
+        return float(cand.real[np.argmin(np.abs(cand.real - 1))] - 1.0) if len(cand) else -1.0
+    cand = rest[~real]
+    return float(np.abs(cand).max() - 1.0) if len(cand) else -1.0
+
+
+def _special(ctx: Ctx, kind: str, o: Orbit, mu: np.ndarray, test: float, tol: float,
+             bracket: tuple[float, float], info: dict) -> SpecialPoint:
+    triv, rest = split_multipliers(mu)
+    err = float(abs(triv - 1.0))
+    ok = abs(test) <= tol and err <= ctx.trivial_tol
+    info = dict(info, trivial_multiplier_error=err, test_error=float(abs(test)))
+    if kind in ("period_doubling", "torus", "branch_point") and len(rest):
+        c = rest[np.argmin(np.abs(np.abs(rest) - 1))]
+        info["multiplier_re"], info["multiplier_im"] = float(c.real), float(c.imag)
+    ptp, _, _ = measures(ctx.m, o)
+    lo, hi = sorted(bracket)
+    return SpecialPoint(kind, float(o.params[ctx.vary]), float(o.period), ptp, info, o,
+                        "located" if ok else "bracketed", None if ok else (lo, hi))
+
+
+def locate_crossing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.ndarray,
+                    kind: str) -> SpecialPoint | None:
+    """The parameter where the multiplier of ``kind`` crosses between orbits ``a`` and ``b`` (own meshes)."""
+    at = _between(ctx, a, b)
+    va, vb = float(a.params[ctx.vary]), float(b.params[ctx.vary])
+    fa, fb = _test(kind, split_multipliers(mu_a)[1]), _test(kind, split_multipliers(mu_b)[1])
+    if fa * fb > 0 or va == vb:
+        return None
+    br = [va, vb]
+
+    def fun(v: float) -> float:
+        if v in (va, vb):
+            return fa if v == va else fb
+        f = _test(kind, split_multipliers(at(v)[1])[1])
+        # keep the bracket for the report
+        if f * fa > 0:
+            br[0] = v
+        else:
+            br[1] = v
+        return f
+    try:
+        v = illinois(fun, va, fa, vb, fb, xtol=1e-13 * max(1.0, abs(va)), ftol=0.1 * ctx.trivial_tol,
+                     maxiter=30)
+        o, mu = (a, mu_a) if v == va else ((b, mu_b) if v == vb else at(v))
+    except OrbitSolveError:
+        return None
+    return _special(ctx, kind, o, mu, _test(kind, split_multipliers(mu)[1]), ctx.trivial_tol,
+                    (br[0], br[1]), {})
+
+
+def locate_grazing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.ndarray,
+                   k: int) -> SpecialPoint | None:
+    """Grazing of switching function ``k`` between orbits ``a`` and ``b``, in the natural parameter."""
+    at = _between(ctx, a, b)
+    va, vb = float(a.params[ctx.vary]), float(b.params[ctx.vary])
+    lo0, hi0 = switch_values(ctx, a)[k]
+    lo1, hi1 = switch_values(ctx, b)[k]
+    pick = 0 if lo0 * lo1 <= 0 else 1
+    fa, fb = (lo0, lo1) if pick == 0 else (hi0, hi1)
+    if fa * fb > 0 or va == vb:
+        return None
+    br = [va, vb]
+
+    def fun(v: float) -> float:
+        if v in (va, vb):
+            return fa if v == va else fb
+        f = switch_values(ctx, at(v)[0])[k][pick]
+        if f * fa > 0:
+            br[0] = v
+        else:
+            br[1] = v
+        return f
+    try:
+        v = illinois(fun, va, fa, vb, fb, xtol=1e-13 * max(1.0, abs(va)), ftol=0.1 * GRAZE_TOL, maxiter=30)
+        o, mu = (a, mu_a) if v == va else ((b, mu_b) if v == vb else at(v))
+    except OrbitSolveError:
+        return None
+    return _special(ctx, "grazing", o, mu, switch_values(ctx, o)[k][pick], GRAZE_TOL, (br[0], br[1]),
+                    {"switching_function": ctx.switch[k][0]})
+
+
+def locate_fold(ctx: Ctx, orb: Orbit, t: np.ndarray, h: float) -> SpecialPoint | None:
+    """The fold between ``orb`` (arclength 0) and the next point (arclength ``h``), on the arclength."""
+    z = zvec(ctx, orb)
+    cache: dict[float, Orbit] = {}
+
+    def on_branch(s: float) -> Orbit:
+        if s not in cache:
+            cache[s] = correct(ctx.ext, ctx.m, from_z(ctx, z + s * t, orb), ivary=ctx.iv,
+                               plane=(z + s * t, t), ref=orb, maxiter=10)[0]
+        return cache[s]
+
+    def fun(s: float) -> float:
+        return float(t[-1]) if s == 0.0 else float(tangent(ctx, on_branch(s), t)[-1])
+    try:
+        fa, fb = fun(0.0), fun(h)
+        if fa * fb > 0:
+            return None
+        s = illinois(fun, 0.0, fa, h, fb, xtol=1e-10 * h, ftol=1e-9, maxiter=15)
+        o = on_branch(s) if s != 0.0 else orb
+        dv = abs(float(tangent(ctx, o, t)[-1])) if s != 0.0 else abs(fa)
+        o2, mu = own_mesh(ctx, o)
+    except OrbitSolveError:
+        return None
+    # the fold's own test is the tangent's parameter component; its orbit is reported on its own mesh
+    # at the same value (the fold of the orbit's discretisation on the branch mesh)
+    return _special(ctx, "fold", o2, mu, 0.0 if dv <= 1e-6 else dv, 1e-6,
+                    (float(orb.params[ctx.vary]), float(on_branch(h).params[ctx.vary])), {})

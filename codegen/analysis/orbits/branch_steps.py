@@ -1,0 +1,255 @@
+"""The pieces of one continuation step: tangent, own-mesh correction, the point's verdict, step bounds.
+
+Every reported orbit is corrected on a mesh adapted to *itself*: the mesh is
+adapted (equidistribution of ``|u^(d+1)|^(1/(d+1))``, the switching times
+snapped, :func:`~.collocation.adapt_mesh`) and the orbit corrected at the same
+parameter, repeatedly, until the trivial multiplier is within ``trivial_tol``
+of 1 or stops improving (:func:`own_mesh`).  Multipliers computed on a mesh
+adapted to another orbit are never reported: a kink between mesh points drops
+the local order to one and moves the multipliers by far more than the
+collocation error elsewhere.
+
+Step bounds by the orbit's structure (:func:`structure_change`): the largest
+change of the leading nontrivial multipliers and whether a switching
+function started or stopped changing sign (grazing).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from ...build.extension import extension_for_model
+from .branch_data import BranchPoint
+from .collocation import (
+    Orbit,
+    OrbitSolveError,
+    adapt_mesh,
+    assemble,
+    correct,
+    interpolate_orbit,
+    phase_row,
+    profile_weights,
+)
+from .floquet import multipliers, split_multipliers
+from .special import switching_functions, switching_times
+
+__all__ = ["Ctx", "TRIVIAL_TOL", "evaluate", "measures", "own_mesh", "structure_change", "tangent"]
+
+#: the trivial multiplier must be within this of 1 for a stable/unstable verdict
+TRIVIAL_TOL = 1e-6
+
+
+class Ctx:
+    """What a continuation needs about the model: extension, parameter indices, switching functions."""
+
+    def __init__(self, model, vary: str, intervals: int | None = None, trivial_tol: float = TRIVIAL_TOL):
+        self.m = model
+        self.ext = extension_for_model(model)
+        self.names = model.param_names
+        self.iv = self.names.index(vary)
+        self.vary = vary
+        self.switch = switching_functions(model)
+        self.intervals = intervals
+        self.trivial_tol = trivial_tol
+
+    def pvec(self, params: Mapping[str, float]) -> np.ndarray:
+        return np.array([params[k] for k in self.names], float)
+
+
+def measures(m, orb: Orbit) -> tuple[dict, dict, dict]:
+    """Peak-to-peak, minimum and maximum of every state along ``orb``."""
+    _, u = orb.samples(8)
+    lo, hi = u.min(axis=0), u.max(axis=0)
+    return ({s: float(hi[i] - lo[i]) for i, s in enumerate(m.states)},
+            {s: float(lo[i]) for i, s in enumerate(m.states)},
+            {s: float(hi[i]) for i, s in enumerate(m.states)})
+
+
+def verdict(mu: np.ndarray, tol: float) -> tuple[bool | None, int, float, np.ndarray]:
+    """(stable or None, number outside the unit circle, trivial error, nontrivial multipliers)."""
+    triv, rest = split_multipliers(mu)
+    err = float(abs(triv - 1.0))
+    eps = max(tol, 10 * err)
+    nun = int(np.sum(np.abs(rest) > 1 + eps))
+    if not err <= tol:
+        return None, nun, err, rest
+    return nun == 0, nun, err, rest
+
+
+def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4) -> tuple[Orbit, np.ndarray]:
+    """``orb`` corrected on a mesh adapted to itself (switching times snapped) and its multipliers.
+
+    Adapt and correct at the same parameter until the trivial multiplier is
+    within ``ctx.trivial_tol / 100`` of 1 (each round also moves the snapped
+    mesh points onto the corrected orbit's kinks), at most ``rounds`` times;
+    the round with the smallest trivial error is returned (the verdict needs
+    ``ctx.trivial_tol``).
+    """
+    L = ctx.intervals or orb.intervals
+    mu = multipliers(ctx.ext, ctx.m, orb)
+    best = (abs(split_multipliers(mu)[0] - 1.0), orb, mu) if orb.intervals == L else None
+    cur = orb
+    for _ in range(rounds):
+        # aim well below the verdict's tolerance: near a period doubling a trivial error just under
+        # it can leave a nontrivial multiplier 1e-4 off (measured at 60 intervals, P0, Kc = 0)
+        if best is not None and best[0] <= 1e-2 * ctx.trivial_tol:
+            break
+        nm = adapt_mesh(cur, L, snap=switching_times(ctx.m, cur, ctx.switch))
+        guess = Orbit(dict(cur.params), nm, cur.degree, interpolate_orbit(cur, nm), cur.period)
+        try:
+            cur, _ = correct(ctx.ext, ctx.m, guess, maxiter=15)
+        except OrbitSolveError:
+            break
+        mu = multipliers(ctx.ext, ctx.m, cur)
+        err = abs(split_multipliers(mu)[0] - 1.0)
+        if best is None or err < best[0]:
+            best = (err, cur, mu)
+        elif err > 10 * best[0]:
+            break
+    if best is None:
+        raise OrbitSolveError("no orbit on its own mesh")
+    return best[1], best[2]
+
+
+def evaluate(ctx: Ctx, orb: Orbit, remesh: bool = True) -> tuple[BranchPoint, int, np.ndarray]:
+    """The branch point of ``orb`` (on its own mesh when ``remesh``), its unstable count and multipliers."""
+    if remesh:
+        orb, mu = own_mesh(ctx, orb)
+    else:
+        mu = multipliers(ctx.ext, ctx.m, orb)
+    stable, nun, err, rest = verdict(mu, ctx.trivial_tol)
+    ptp, lo, hi = measures(ctx.m, orb)
+    return (BranchPoint(float(orb.params[ctx.vary]), float(orb.period), ptp, lo, hi, stable, mu, err, orb),
+            nun, rest)
+
+
+def zvec(ctx: Ctx, orb: Orbit) -> np.ndarray:
+    return np.concatenate([orb.profile.ravel(), [orb.period, orb.params[ctx.vary]]])
+
+
+def from_z(ctx: Ctx, z: np.ndarray, like: Orbit) -> Orbit:
+    n = ctx.m.n
+    N = len(z) - 2
+    vals = dict(like.params)
+    vals[ctx.vary] = float(z[-1])
+    return Orbit(vals, like.mesh, like.degree, z[:N].reshape(N // n, n).copy(), float(z[N]))
+
+
+def weights(orb: Orbit, n: int) -> np.ndarray:
+    return np.concatenate([profile_weights(orb.mesh, orb.degree, n), [1.0, 1.0]])
+
+
+def tangent(ctx: Ctx, orb: Orbit, prev: np.ndarray) -> np.ndarray:
+    """Unit tangent (weighted norm) of the branch at ``orb``, oriented along ``prev``."""
+    m, d, mesh = ctx.m, orb.degree, orb.mesh
+    n = m.n
+    Ld = (len(mesh) - 1) * d
+    a = assemble(ctx.ext, m, ctx.pvec(orb.params), mesh, d, orb.profile, orb.period, ctx.iv)
+    J = a.periodic_matrix(Ld, n)
+    prow = phase_row(mesh, d, orb.profile)
+    W = weights(orb, n)
+    A = sps.vstack([sps.hstack([J, sps.csc_matrix(a.dP.reshape(-1, 1)),
+                                sps.csc_matrix(a.dpar.reshape(-1, 1))]),
+                    sps.csc_matrix(np.concatenate([prow, [0.0, 0.0]])[None, :]),
+                    sps.csc_matrix((W * prev)[None, :])]).tocsc()
+    rhs = np.zeros(A.shape[0])
+    rhs[-1] = 1.0
+    try:
+        t = spla.splu(A).solve(rhs)
+    except RuntimeError as e:
+        raise OrbitSolveError(f"singular tangent system ({e})") from None
+    t /= math.sqrt(float(np.sum(W * t * t)))
+    if float(np.sum(W * t * prev)) < 0:
+        t = -t
+    return t
+
+
+def carry_tangent(ctx: Ctx, old: Orbit, t: np.ndarray, new: Orbit) -> np.ndarray:
+    """The tangent ``t`` of ``old`` carried to ``new``'s mesh and recomputed there."""
+    n = ctx.m.n
+    N = old.profile.size
+    tp = Orbit(old.params, old.mesh, old.degree, t[:N].reshape(-1, n), 1.0)
+    ty = interpolate_orbit(tp, new.mesh).ravel()
+    return tangent(ctx, new, np.concatenate([ty, t[N:]]))
+
+
+def switch_values(ctx: Ctx, orb: Orbit) -> list[tuple[float, float]]:
+    """(min, max) of each switching function along the orbit (current and delayed states).
+
+    The extremes of 16 samples per mesh interval are refined by bounded Brent
+    between the neighbouring samples: the grazing indicator is then a smooth
+    function of the orbit, not of its mesh.
+    """
+    if not ctx.switch:
+        return []
+    from scipy.optimize import minimize_scalar
+    p = ctx.pvec(orb.params)
+    taus = [orb.params[k] for k in ctx.m.delays]
+
+    def states(s: np.ndarray):
+        ud = np.stack([orb(s - tau / orb.period) for tau in taus], axis=1) if taus else \
+            np.zeros((len(s), 0, ctx.m.n))
+        return orb(s), ud
+    s, _ = orb.samples(16)
+    u, ud = states(s)
+    out = []
+    for _, fn in ctx.switch:
+        g = np.asarray(fn(u, ud, p), float)
+        ext = []
+        for sgn in (1.0, -1.0):
+            i = int(np.argmin(sgn * g))
+            a, b = s[i - 1] if i > 0 else s[-1] - 1.0, s[i + 1] if i + 1 < len(s) else 1.0 + s[0]
+
+            def f(x, fn=fn, sgn=sgn):
+                uu, dd = states(np.array([x]))
+                return sgn * float(fn(uu, dd, p)[0])
+            r = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 1e-12})
+            ext.append(min(sgn * g[i], float(r.fun)) * sgn)
+        out.append((ext[0], ext[1]))
+    return out
+
+
+def graze_sign(vals: list[tuple[float, float]]) -> list[int]:
+    """+1: the switching function keeps one sign along the orbit; -1: it changes sign."""
+    return [1 if lo * hi > 0 else -1 for lo, hi in vals]
+
+
+def structure_change(rest_a: np.ndarray, rest_b: np.ndarray, k: int = 3) -> float:
+    """Largest change of the ``k`` leading nontrivial multipliers between two points (paired greedily)."""
+    a = sorted(map(complex, rest_a), key=lambda z: -abs(z))[:k]
+    b = list(sorted(map(complex, rest_b), key=lambda z: -abs(z))[:k])
+    a += [0j] * (k - len(a))
+    b += [0j] * (k - len(b))
+    worst = 0.0
+    for z in a:
+        j = int(np.argmin([abs(z - w) for w in b]))
+        worst = max(worst, abs(z - b[j]))
+        b.pop(j)
+    return worst
+
+
+def natural_step(ctx: Ctx, orb: Orbit, t: np.ndarray, dv: float, sgn: float):
+    """Newton at the fixed parameter ``value + sgn |dv|`` (``sgn``: the direction of travel).
+
+    Returns ``(orbit, tangent)`` or None; the orbit is on ``orb``'s mesh.
+    """
+    N = orb.profile.size
+    dv = sgn * abs(dv)
+    g = from_z(ctx, zvec(ctx, orb) + (dv / t[-1]) * t, orb) if abs(t[-1]) > 1e-3 else \
+        Orbit(dict(orb.params), orb.mesh, orb.degree, orb.profile.copy(), orb.period)
+    g.params[ctx.vary] = float(orb.params[ctx.vary] + dv)
+    for guess in (g, Orbit(dict(orb.params, **{ctx.vary: g.params[ctx.vary]}), orb.mesh, orb.degree,
+                           orb.profile.copy(), orb.period)):
+        try:
+            new, _ = correct(ctx.ext, ctx.m, guess, maxiter=20)
+            prev = np.zeros(N + 2)
+            prev[-1] = sgn
+            return new, tangent(ctx, new, prev)
+        except OrbitSolveError:
+            continue
+    return None

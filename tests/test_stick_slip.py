@@ -1,0 +1,161 @@
+"""Stick-slip cycles of P0 at Kc = 0: multipliers, the period-doubling window, stability flags.
+
+At ``Kc = 0`` the delayed term vanishes and the flagship is an ODE, so the
+reference is shooting with the variational equations (SciPy LSODA, rtol 1e-11),
+integrated piecewise between the kinks ``v = v_b`` of ``|v_r|`` (a terminal
+event stops the integrator on each kink and it restarts there; the vector field
+is continuous, so the monodromy needs no saltation matrix).  Nothing of the
+collocation, Floquet or continuation code is used by the reference except
+its starting guess.
+
+Tolerances: the issue's target is 1e-5 for the multipliers and the window
+ends.  The reference's own accuracy is ~1e-8 (the trivial multiplier of the
+shooting is checked to 1e-7, and the multipliers agree to 2e-9 between
+rtol 1e-11 and 1e-12, with and without the piecewise restart, measured).
+A window end is checked by shooting on both sides of it, ``+-1e-5``: the
+reference multiplier must cross -1 in between.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import codegen
+from codegen.analysis.orbits import orbit_branch
+from codegen.build.extension import extension_for_model
+from codegen.cli.orbits import orbits_at
+
+KC0 = {"Kc": 0.0}
+BOUNDS = (0.7, 0.95)
+END_TOL = 1e-5
+
+
+@pytest.fixture(scope="module")
+def lugre():
+    return codegen.get_model("friction_lugre")
+
+
+def _shoot(model, params, y0, P, rtol=1e-11):
+    """Period and multipliers (largest first) of the cycle through ``y0`` (Newton with x(0) fixed)."""
+    ext = extension_for_model(model.name)
+    p = np.ascontiguousarray(model.param_vector(model.resolve(params)))
+    vb, ud = float(params["v_b"]), np.zeros(model.n)
+
+    def f(y):
+        return np.frombuffer(ext.kernel(model.name, "rhs", 0.0, np.ascontiguousarray(y), ud, p), float)
+
+    def fv(t, Y):
+        A = np.frombuffer(ext.kernel(model.name, "jac_u", 0.0, np.ascontiguousarray(Y[:3]), ud, p),
+                          float).reshape(3, 3)
+        return np.concatenate([f(Y[:3]), (A @ Y[3:].reshape(3, 3)).ravel()])
+
+    def kink(t, Y):
+        return Y[1] - vb
+    kink.terminal = True
+
+    def flow(y, T):
+        Y, t = np.concatenate([y, np.eye(3).ravel()]), 0.0
+        while t < T:
+            s = solve_ivp(fv, (t, T), Y, method="LSODA", rtol=rtol, atol=rtol * 1e-2, events=kink)
+            Y, t = s.y[:, -1], s.t[-1]
+            if s.status == 1:                     # on a kink: restart just past it
+                Y, t = s.y_events[0][0], s.t_events[0][0]
+                Y, t = Y + 1e-10 * fv(t, Y), t + 1e-10
+        return Y[:3], Y[3:].reshape(3, 3)
+
+    y0 = np.array(y0, float)
+    for _ in range(10):
+        yP, M = flow(y0, P)
+        J = np.column_stack([(M - np.eye(3))[:, 1], (M - np.eye(3))[:, 2], f(yP)])
+        dx = np.linalg.solve(J, y0 - yP)
+        y0[1:] += dx[:2]
+        P += dx[2]
+        if np.max(np.abs(dx)) < 1e-11:
+            break
+    _, M = flow(y0, P)
+    mu = np.linalg.eigvals(M)
+    mu = mu[np.argsort(-np.abs(mu))]
+    assert np.min(np.abs(mu - 1)) < 1e-7               # the reference's own accuracy monitor
+    return P, mu
+
+
+def _reference(model, orbit):
+    """Shooting from the collocation orbit at its own parameters: (period, nontrivial multipliers)."""
+    P, mu = _shoot(model, orbit.params, orbit(np.array([0.0]))[0], orbit.period)
+    k = int(np.argmin(np.abs(mu - 1)))
+    return P, np.delete(mu, k)
+
+
+_BRANCHES: dict = {}
+
+
+def _branch(model, intervals: int):
+    if intervals not in _BRANCHES:
+        _BRANCHES[intervals] = orbit_branch(model, KC0, "v_b", BOUNDS, intervals=intervals)
+    return _BRANCHES[intervals]
+
+
+@pytest.fixture(scope="module", params=[60, 120], ids=["default_mesh", "mesh_x2"])
+def branch(request, lugre):
+    return _branch(lugre, request.param)
+
+
+def _large(model, branch, v):
+    return max(orbits_at(model, [branch], v), key=lambda q: q.peak_to_peak["x"])
+
+
+def test_leading_multipliers_vs_shooting(lugre, branch):
+    """The leading nontrivial multiplier of the stick-slip cycle at three v_b, to 1e-5."""
+    for v in (0.745, 0.76, 0.78):
+        o = _large(lugre, branch, v)
+        assert o.stability == "stable" and o.trivial_error <= 1e-6
+        P, rest = _reference(lugre, o.orbit)
+        mu = sorted(o.multipliers, key=lambda z: abs(z - 1))[1]
+        assert o.period == pytest.approx(P, rel=1e-8)
+        assert abs(mu - rest[0]) < END_TOL, (v, mu, rest[0])
+
+
+def test_period_doubling_window_ends_vs_shooting(lugre, branch):
+    """Both ends of the window are located (multiplier -1 to 1e-6) and bracket the shooting's ends."""
+    pds = [s for s in branch.special_points if s.kind == "period_doubling"]
+    graze = [s for s in branch.special_points if s.kind == "grazing"]
+    assert len(graze) >= 1 and all(s.located for s in graze)
+    assert len(pds) == 2, [(s.value, s.status) for s in pds]
+    for s in pds:
+        assert s.located, (s.value, s.bracket, s.info)
+        assert abs(s.info["multiplier_re"] + 1) <= 1e-6 and s.info["trivial_multiplier_error"] <= 1e-6
+        signs = []
+        for dv in (-END_TOL, END_TOL):
+            o = _large(lugre, branch, s.value + dv)
+            _, rest = _reference(lugre, o.orbit)
+            real = rest[np.abs(rest.imag) < 1e-9]
+            signs.append(np.sign(-real.real.min() - 1) if len(real) else 0.0)
+        assert signs[0] * signs[1] < 0, (s.value, signs)
+    assert pds[0].value < pds[1].value < graze[0].value
+
+
+def _alternation(model, params, u0, t_end):
+    """|x_max(k) - x_max(k - 1)| over the last returns of a simulation from ``u0`` (period 1: -> 0)."""
+    r = codegen.integrate(model, params, (0.0, t_end), u0, rtol=1e-9, atol=1e-11, dense_output=True)
+    assert r.success, r.message
+    t = np.linspace(t_end - 40 * 6.28, t_end, 400_001)
+    x = r.sol(t)[0]
+    k = np.where((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]))[0] + 1
+    return np.abs(np.diff(x[k]))[-6:]
+
+
+def test_stability_flags_vs_simulation_across_the_lower_end(lugre):
+    """Below the window's lower end a perturbation of the period-1 cycle decays, above it period 2 grows."""
+    b = _branch(lugre, 60)
+    end = [s for s in b.special_points if s.kind == "period_doubling"][0].value
+    for v, stable in ((end - 3e-4, True), (end + 3e-4, False)):
+        o = _large(lugre, b, v)
+        assert o.stability == ("stable" if stable else "unstable")
+        u0 = o.orbit(np.array([0.0]))[0] + np.array([1e-3, 0.0, 0.0])
+        alt = _alternation(lugre, o.orbit.params, u0, 2500.0)
+        if stable:
+            assert alt.max() < 1e-5, alt
+        else:
+            assert alt.min() > 1e-3, alt
