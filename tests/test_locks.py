@@ -147,3 +147,39 @@ def test_two_processes_building_one_model_compile_it_once(tmp_path, how):
         for so, _ in outs:
             status, y1 = so.split()
             assert status == "0" and abs(float(y1) - 0.5) < 1e-4
+
+
+HOLDER = textwrap.dedent("""
+    import sys, time
+    from pathlib import Path
+    from codegen.build.compile import build_lock
+    with build_lock(Path(sys.argv[1])):
+        print("held", flush=True)
+        time.sleep(60)
+""")
+
+
+def test_build_lock_waits_for_its_holder_and_is_free_once_the_holder_is_killed(tmp_path):
+    import signal
+    import threading
+    import time
+
+    from codegen.build.compile import build_lock
+
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(tmp_path / "b")], stdout=subprocess.PIPE,
+                              text=True)
+    assert holder.stdout.readline().strip() == "held"
+    got = threading.Event()
+
+    def take():
+        with build_lock(tmp_path / "b"):
+            got.set()
+
+    th = threading.Thread(target=take, daemon=True)
+    th.start()
+    assert not got.wait(1.0)              # serialised: the holder (alive, mid-"build") keeps it
+    holder.send_signal(signal.SIGKILL)    # killed mid-build: the kernel drops its flock
+    holder.wait()
+    t0 = time.monotonic()
+    assert got.wait(10) and time.monotonic() - t0 < 2
+    th.join(5)
