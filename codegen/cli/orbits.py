@@ -13,7 +13,7 @@ from .common import add_model_options, check_output_file, model_from_args
 __all__ = ["main", "orbits_at"]
 
 
-def orbits_at(model, branches, value: float, tol: float = 1e-6) -> list:
+def orbits_at(model, branches, value: float, tol: float = 1e-4) -> list:
     """Every distinct orbit of ``branches`` at exactly ``vary = value``, each once.
 
     Newton at that value from each bracket of consecutive branch points, then
@@ -21,7 +21,9 @@ def orbits_at(model, branches, value: float, tol: float = 1e-6) -> list:
     until the trivial multiplier is within the branch's ``trivial_tol`` of 1;
     a point that cannot reach it has ``stability == "uncertain"``.  Two orbits
     are the same when period and every peak-to-peak agree to ``tol``
-    (relative).
+    (relative): the same orbit reached from two brackets ends on two adapted
+    meshes and differs by the discretisation error (1e-5 at 20 intervals on
+    the P0 stick-slip cycle, measured).
     """
     from ..analysis.orbits.branch import orbit_at
     from ..analysis.orbits.branch_steps import TRIVIAL_TOL, Ctx, evaluate

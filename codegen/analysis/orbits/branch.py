@@ -254,6 +254,11 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
             break
         gz_new = graze_sign(switch_values(ctx, new))
         fold = t[-1] * t_new[-1] < 0 and not natural
+        if not natural and not fold and (v_new - float(orb.params[vary])) * t[-1] < 0 and h > min_step:
+            # moved against the tangent without turning: the corrector jumped to the other piece of a
+            # corner (grazing); halve until natural-parameter steps take over
+            h *= 0.5
+            continue
         if fold and gz_new != graze:
             # a corner (grazing), not a fold: the profile's direction turns while the parameter goes
             # on; halve until natural-parameter steps take over
@@ -325,7 +330,10 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
             e[-1] = dirv
             t_new = tangent(ctx, new_orb, e)
         elif new_orb is not new:
-            t_new = carry_tangent(ctx, new, t_new, new_orb)
+            tc = carry_tangent(ctx, new, t_new, new_orb)
+            # on the orbit's own mesh (a short stick phase resolved) the profile part of the tangent can
+            # change a lot; the direction of travel in the parameter is the one seen on the branch mesh
+            t_new = -tc if tc[-1] * t_new[-1] < 0 and abs(t_new[-1]) > 0.1 else tc
         orb, t = new_orb, t_new
         points.append(bpn)
         nun, rest = nun_new, rest_new

@@ -24,7 +24,7 @@ import numpy as np
 from .branch_data import SpecialPoint
 from .branch_steps import Ctx, from_z, measures, own_mesh, switch_values, tangent, zvec
 from .collocation import Orbit, OrbitSolveError, correct, interpolate_orbit
-from .floquet import split_multipliers
+from .floquet import multipliers, split_multipliers
 from .special import illinois
 
 __all__ = ["locate_crossing", "locate_fold", "locate_grazing"]
@@ -159,10 +159,10 @@ def locate_fold(ctx: Ctx, orb: Orbit, t: np.ndarray, h: float) -> SpecialPoint |
         s = illinois(fun, 0.0, fa, h, fb, xtol=1e-10 * h, ftol=1e-9, maxiter=15)
         o = on_branch(s) if s != 0.0 else orb
         dv = abs(float(tangent(ctx, o, t)[-1])) if s != 0.0 else abs(fa)
-        o2, mu = own_mesh(ctx, o)
     except OrbitSolveError:
         return None
-    # the fold's own test is the tangent's parameter component; its orbit is reported on its own mesh
-    # at the same value (the fold of the orbit's discretisation on the branch mesh)
-    return _special(ctx, "fold", o2, mu, 0.0 if dv <= 1e-6 else dv, 1e-6,
+    # the fold's own test is the tangent's parameter component, on the mesh of the last point (a
+    # fold is smooth, and Newton at the fixed parameter is singular there: no re-adaptation)
+    mu = multipliers(ctx.ext, ctx.m, o)
+    return _special(ctx, "fold", o, mu, dv, 1e-6,
                     (float(orb.params[ctx.vary]), float(on_branch(h).params[ctx.vary])), {})

@@ -91,8 +91,10 @@ def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4) -> tuple[Orbit, np.ndarray]:
     ``ctx.trivial_tol``).
     """
     L = ctx.intervals or orb.intervals
-    mu = multipliers(ctx.ext, ctx.m, orb)
-    best = (abs(split_multipliers(mu)[0] - 1.0), orb, mu) if orb.intervals == L else None
+    # the incoming mesh never counts: the trivial multiplier can be 1 to 1e-11 on a mesh whose points
+    # miss a short stick phase while the other multipliers are wrong by O(1) (measured just below
+    # grazing, P0, Kc = 0): at least one adaptation to the orbit itself
+    best = None
     cur = orb
     for _ in range(rounds):
         # aim well below the verdict's tolerance: near a period doubling a trivial error just under

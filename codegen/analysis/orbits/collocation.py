@@ -335,8 +335,12 @@ def adapt_mesh(orb: Orbit, intervals: int | None = None, floor: float = 0.02,
 
     ``floor`` (a fraction of the mean monitor) keeps smooth stretches from
     being starved of intervals.  The same idea as AUTO's and DDE-BIFTOOL's
-    ``psol`` mesh adaptation.  ``snap``: times that get a mesh point each
-    (:func:`snap_mesh`), e.g. the switching times of the orbit.
+    ``psol`` mesh adaptation.  ``snap``: times that get a mesh point each,
+    e.g. the switching times of the orbit (kinks of the right-hand side):
+    the arcs between them get intervals in proportion to their share of the
+    monitor (at least one each) and are equidistributed separately, so two
+    kinks closer than an interval (a short stick phase just after grazing)
+    are both mesh points.
     """
     d, mesh = orb.degree, orb.mesh
     L = intervals or (len(mesh) - 1)
@@ -347,13 +351,28 @@ def adapt_mesh(orb: Orbit, intervals: int | None = None, floor: float = 0.02,
     mon = mon + floor * max(float(np.mean(mon)), 1e-300)
     h = np.diff(mesh)
     cum = np.concatenate([[0.0], np.cumsum(mon * h)])
-    targets = np.linspace(0.0, cum[-1], L + 1)
-    new = np.interp(targets, cum, mesh)
-    new[0], new[-1] = 0.0, 1.0
-    # keep it strictly increasing
+    br = np.unique(np.concatenate([[0.0], np.asarray(snap, float) % 1.0, [1.0]]))
+    br = br[np.concatenate([[True], np.diff(br) > 1e-12])]
+    br[-1] = 1.0
+    if len(br) - 1 > L // 2:
+        br = np.array([0.0, 1.0])                  # more kinks than the mesh can hold: plain equidistribution
+    cb = np.interp(br, mesh, cum)
+    share = np.diff(cb) / cb[-1]
+    k = len(share)
+    n = np.maximum(1, np.floor(share * L).astype(int))
+    while n.sum() < L:
+        n[int(np.argmax(share * L - n))] += 1
+    while n.sum() > L:
+        n[int(np.argmax(np.where(n > 1, n - share * L, -np.inf)))] -= 1
+    parts = [np.interp(np.linspace(cb[j], cb[j + 1], n[j] + 1)[:-1], cum, mesh) for j in range(k)]
+    new = np.concatenate(parts + [[1.0]])
+    new[0] = 0.0
+    for j in range(1, k):                          # exactly on the kinks
+        new[int(n[:j].sum())] = br[j]
     if np.any(np.diff(new) <= 1e-14):
         new = mesh.copy() if L == len(mesh) - 1 else uniform_mesh(L)
-    return snap_mesh(new, snap) if len(snap) else new
+        return snap_mesh(new, snap) if len(snap) else new
+    return new
 
 
 def error_estimate(orb: Orbit) -> float:
