@@ -165,3 +165,93 @@ def test_tight_tolerance_far_from_the_time_origin():
         assert abs(r.exponents[0]) < 4 * r.stderr[0] + 1e-4   # the flow direction: exponent 0
     # both runs resolve the same kinks: their step counts agree to a few per cent
     assert abs(runs[1].nsteps - runs[0].nsteps) < 0.05 * runs[0].nsteps
+
+
+@pytest.fixture(scope="module")
+def jitc_friction():
+    """``jitcdde_lyap`` of the LuGre oscillator (benchmarks/bench_lyapunov.py's form), compiled once,
+    with ``Kc`` and ``v_b`` as control parameters: the peer of the exponents inside the window."""
+    jitcdde = pytest.importorskip("jitcdde")
+    import os
+    import tempfile
+
+    import symengine as se
+    from jitcdde import t, y
+    v = codegen.get_model("friction_lugre").resolve({"Kc": 0.0})
+    Kc, vb = se.Symbol("Kc"), se.Symbol("v_b")
+    vr = vb - y(1)
+    g = v["mu_k"] + (v["mu_s"] - v["mu_k"]) * se.exp(-(vr / v["v_s"]) ** 2)
+    dz = vr - v["sigma0"] * se.sqrt(vr**2) * y(2) / g      # |v_r| as sqrt(v_r^2): see bench_lyapunov
+    f = v["sigma0"] * y(2) + v["sigma1"] * dz + v["sigma2"] * vr
+    rhs = [y(1), -2 * v["xi"] * y(1) - y(0) + (v["N0"] + Kc * (y(0, t - v["T"]) - y(0))) * f, dz]
+    dde = jitcdde.jitcdde_lyap(rhs, n_lyap=1, verbose=False, control_pars=[Kc, vb])
+    cwd = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)   # JiTCDDE's setuptools build must not see this repository
+        try:
+            dde.compile_C(verbose=False, simplify=False)
+        finally:
+            os.chdir(cwd)
+    return dde
+
+
+def _jitc_largest(dde, vb: float, t_end: float, transient: float, rtol: float) -> tuple[float, float]:
+    """Largest exponent and its block-average standard error (10 blocks), as block_exponents."""
+    u0 = codegen.equilibrium("friction_lugre", {"v_b": vb}) + np.array([1.0, 0.0, 0.0])
+    dde.purge_past()
+    dde.constant_past(u0, time=0.0)
+    dde.set_parameters(0.0, vb)
+    dde.set_integration_parameters(rtol=rtol, atol=rtol * 1e-3, first_step=1e-3, min_step=1e-16, max_step=1.0)
+    dde.step_on_discontinuities()
+    times = np.arange(dde.t + 1.0, t_end + 1e-9, 1.0)
+    L, W = [], []
+    for T in times:   # jitcdde_lyap: the local exponent over each unit step and its weight
+        _, lyap, w = dde.integrate(T)
+        L.append(lyap[0])
+        W.append(w)
+    keep = times >= transient
+    L, W = np.array(L)[keep], np.array(W)[keep]
+    ex = float(np.average(L, weights=W))
+    means = [np.average(L[b], weights=W[b]) for b in np.array_split(np.arange(len(W)), 10)]
+    return ex, float(np.std(means, ddof=1) / np.sqrt(10))
+
+
+@pytest.mark.parametrize("vb,t_end", [(0.7956, 3000.0), (0.7962, 1500.0)])
+def test_window_exponent_against_jitcdde(jitc_friction, vb, t_end):
+    """Inside the period-doubling window at Kc = 0: the largest exponent at the default tolerance against
+    JiTCDDE (explicit Bogacki-Shampine, rtol 1e-7, atol 1e-10: on the cycles of the window its value
+    there is the one at rtol 1e-8), within 4 standard errors of the difference, and the same verdict
+    on its sign.  The points are what both tools measure (chaos at 0.7956, a stable cycle at 0.7962);
+    the test asserts their agreement, not the finding."""
+    ex_peer, se_peer = _jitc_largest(jitc_friction, vb, t_end, 400.0, 1e-7)
+    m = codegen.get_model("friction_lugre")
+    prm = {"v_b": vb, "Kc": 0.0}
+    r = lyapunov_exponents(m, prm, codegen.equilibrium(m, prm) + [1.0, 0.0, 0.0], (0, t_end), n=1,
+                           transient=400)
+    assert r.success, r.message
+    ours, se = r.exponents[0], r.stderr[0]
+    assert abs(ours - ex_peer) < 4 * np.hypot(se, se_peer) + 1e-4, (ours, se, ex_peer, se_peer)
+    # the same verdict: positive beyond 4 s.e. on one side only where the other is beyond 3
+    assert not ours > 4 * se or ex_peer > 3 * se_peer, (ours, se, ex_peer, se_peer)
+    assert not ex_peer > 4 * se_peer or ours > 3 * se, (ours, se, ex_peer, se_peer)
+
+
+def test_accuracy_check_reports_the_tolerance_change():
+    """check_accuracy: the run at rtol/10 beside. On the stick-slip cycle the change is within the error;
+    on a stable cycle inside the period-doubling window (v_b = 0.7962), rtol 1e-6 with a uniform
+    atol 1e-9 gives a spurious positive exponent that the tighter run does not: status 1."""
+    m = codegen.get_model("friction_lugre")
+    u0 = codegen.equilibrium(m, STICK_SLIP) + [1.0, 0.0, 0.0]
+    r = lyapunov_exponents(m, STICK_SLIP, u0, (0, 600), n=1, transient=200, rtol=1e-6, check_accuracy=True)
+    assert r.status == 0 and r.accuracy == "met", r.accuracy_message
+    assert r.tolerance_change.shape == (1,) and abs(r.tolerance_change[0]) < 1e-3
+    assert np.allclose(r.exponents - r.exponents_tight, r.tolerance_change)
+    d = r.to_dict()
+    assert d["accuracy"] == "met" and d["tolerance_change"] == [float(r.tolerance_change[0])]
+    prm = {"v_b": 0.7962, "Kc": 0.0}
+    u0 = codegen.equilibrium(m, prm) + [1.0, 0.0, 0.0]
+    r = lyapunov_exponents(m, prm, u0, (0, 2000), n=1, transient=500, rtol=1e-6, atol=1e-9,
+                           check_accuracy=True)
+    assert r.status == 1 and r.accuracy == "not met" and r.success, r.accuracy_message
+    assert "accuracy not met" in r.message
+    assert r.exponents[0] - r.exponents_tight[0] > 3 * np.hypot(r.stderr[0], r.stderr_tight[0])
