@@ -1,7 +1,8 @@
 """Stick-slip cycles of P0 at Kc = 0: multipliers, the period-doubling window, stability flags.
 
 At ``Kc = 0`` the delayed term vanishes and the flagship is an ODE, so the
-reference is shooting with the variational equations (SciPy LSODA, rtol 1e-11),
+reference is shooting with the variational equations (SciPy LSODA, rtol 1e-11,
+``benchmarks/stick_slip_window.ode_shooting``),
 integrated piecewise between the kinks ``v = v_b`` of ``|v_r|`` (a terminal
 event stops the integrator on each kink and it restarts there; the vector field
 is continuous, so the monodromy needs no saltation matrix).  Nothing of the
@@ -20,11 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
+from stick_slip_window import ode_shooting  # benchmarks/: the reference, beside the peers
 
 import codegen
 from codegen.analysis.orbits import orbit_branch
-from codegen.build.extension import extension_for_model
 from codegen.cli.orbits import orbits_at
 
 KC0 = {"Kc": 0.0}
@@ -37,53 +37,9 @@ def lugre():
     return codegen.get_model("friction_lugre")
 
 
-def _shoot(model, params, y0, P, rtol=1e-11):
-    """Period and multipliers (largest first) of the cycle through ``y0`` (Newton with x(0) fixed)."""
-    ext = extension_for_model(model.name)
-    p = np.ascontiguousarray(model.param_vector(model.resolve(params)))
-    vb, ud = float(params["v_b"]), np.zeros(model.n)
-
-    def f(y):
-        return np.frombuffer(ext.kernel(model.name, "rhs", 0.0, np.ascontiguousarray(y), ud, p), float)
-
-    def fv(t, Y):
-        A = np.frombuffer(ext.kernel(model.name, "jac_u", 0.0, np.ascontiguousarray(Y[:3]), ud, p),
-                          float).reshape(3, 3)
-        return np.concatenate([f(Y[:3]), (A @ Y[3:].reshape(3, 3)).ravel()])
-
-    def kink(t, Y):
-        return Y[1] - vb
-    kink.terminal = True
-
-    def flow(y, T):
-        Y, t = np.concatenate([y, np.eye(3).ravel()]), 0.0
-        while t < T:
-            s = solve_ivp(fv, (t, T), Y, method="LSODA", rtol=rtol, atol=rtol * 1e-2, events=kink)
-            Y, t = s.y[:, -1], s.t[-1]
-            if s.status == 1:                     # on a kink: restart just past it
-                Y, t = s.y_events[0][0], s.t_events[0][0]
-                Y, t = Y + 1e-10 * fv(t, Y), t + 1e-10
-        return Y[:3], Y[3:].reshape(3, 3)
-
-    y0 = np.array(y0, float)
-    for _ in range(10):
-        yP, M = flow(y0, P)
-        J = np.column_stack([(M - np.eye(3))[:, 1], (M - np.eye(3))[:, 2], f(yP)])
-        dx = np.linalg.solve(J, y0 - yP)
-        y0[1:] += dx[:2]
-        P += dx[2]
-        if np.max(np.abs(dx)) < 1e-11:
-            break
-    _, M = flow(y0, P)
-    mu = np.linalg.eigvals(M)
-    mu = mu[np.argsort(-np.abs(mu))]
-    assert np.min(np.abs(mu - 1)) < 1e-7               # the reference's own accuracy monitor
-    return P, mu
-
-
 def _reference(model, orbit):
     """Shooting from the collocation orbit at its own parameters: (period, nontrivial multipliers)."""
-    P, mu = _shoot(model, orbit.params, orbit(np.array([0.0]))[0], orbit.period)
+    P, mu = ode_shooting(model, orbit.params, orbit(np.array([0.0]))[0], orbit.period)
     k = int(np.argmin(np.abs(mu - 1)))
     return P, np.delete(mu, k)
 
