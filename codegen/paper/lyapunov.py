@@ -105,7 +105,7 @@ def compute_lyapunov_scan(m, rng: tuple[float, float], quick: bool, branches=())
         ex.append(r.exponents)
         err.append(r.stderr)
     dense = []
-    dense_t, dense_tr = (1200.0, 400.0) if quick else (6000.0, 1000.0)
+    dense_t, dense_tr = (1000.0, 300.0) if quick else (6000.0, 1000.0)
     if window is not None:
         inside = np.linspace(window[0], window[1], 8 if quick else 24)
         for vb in inside:
