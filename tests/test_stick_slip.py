@@ -115,3 +115,19 @@ def test_stability_flags_vs_simulation_across_the_lower_end(lugre):
             assert alt.max() < 1e-5, alt
         else:
             assert alt.min() > 1e-3, alt
+
+
+def test_branch_joining_two_hopf_points_ends_at_the_second(lugre):
+    """P0 at Kc = 0.5, T = 1: the cycles born at the lower Hopf point die at the upper one; both ends
+    are the Hopf points of the characteristic equation (hopf_points, Newton to 1e-10)."""
+    from codegen.analysis.hopf import hopf_points
+    prm = {"Kc": 0.5, "T": 1.0}
+    pts = hopf_points(lugre, prm, "v_b", (0.05, 3.0))
+    assert len(pts) == 2
+    b = orbit_branch(lugre, prm, "v_b", (0.05, 3.0), start=pts[0], intervals=20, max_points=150)
+    assert b.status == "ok" and "reached the Hopf point" in b.reason, b.reason
+    hopf = [s for s in b.special_points if s.kind == "hopf"]
+    assert len(hopf) == 2 and all(s.located for s in hopf)
+    for s, hp in zip(hopf, pts):
+        assert s.value == pytest.approx(hp.value, abs=1e-9)
+    assert len(b.points) < 150

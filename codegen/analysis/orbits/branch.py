@@ -266,7 +266,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
             continue
         amp_max = max(max(q.peak_to_peak.values()) for q in points)
         if fold and its > 0 and start_info["kind"] == "hopf" and \
-                max(np.ptp(new.samples(4)[1], axis=0)) < 0.05 * amp_max:
+                min(max(np.ptp(o.samples(4)[1], axis=0)) for o in (orb, new)) < 0.05 * amp_max:
             hp = _hopf_between(m, vals, vary, float(orb.params[vary]), v_new)
             if hp is not None:
                 # the branch reached a Hopf point of the equilibrium (a pseudo-arclength step would be
@@ -337,7 +337,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         orb, t = new_orb, t_new
         points.append(bpn)
         nun, rest = nun_new, rest_new
-        end = _branch_end(start_info, points, max_period)
+        end = _branch_end(m, vals, vary, start_info, points, max_period)
         if end is not None:
             reason, sp_ = end
             if sp_ is not None:
@@ -365,14 +365,20 @@ def _hopf_between(m, vals: dict, vary: str, a: float, b: float):
     return min(pts, key=lambda q: abs(q.value - 0.5 * (a + b))) if pts else None
 
 
-def _branch_end(start_info: dict, points: list[BranchPoint], max_period: float):
+def _branch_end(m, vals: dict, vary: str, start_info: dict, points: list[BranchPoint], max_period: float):
     """``(reason, special point or None)`` when the branch has reached a natural end, else None."""
     bpn = points[-1]
     amp = max(bpn.peak_to_peak.values())
     if start_info["kind"] == "hopf" and len(points) > 3 and \
             amp < 1e-3 * max(max(q.peak_to_peak.values()) for q in points):
+        hp = _hopf_between(m, vals, vary, points[-2].value, bpn.value)
+        if hp is not None:
+            return (f"reached the Hopf point {vary} = {hp.value:.10g} (the amplitude vanished)",
+                    SpecialPoint("hopf", float(hp.value), 2 * math.pi / hp.omega, {s: 0.0 for s in m.states},
+                                 {"omega": float(hp.omega)}))
         return ("returned to a Hopf point (the amplitude vanished)",
-                SpecialPoint("hopf", bpn.value, bpn.period, bpn.peak_to_peak))
+                SpecialPoint("hopf", bpn.value, bpn.period, bpn.peak_to_peak, status="bracketed",
+                             bracket=(min(points[-2].value, bpn.value), max(points[-2].value, bpn.value))))
     if bpn.period > max_period:
         return (f"the period grows without bound (P = {bpn.period:.4g} > {max_period:.4g}): "
                 "homoclinic or sticking limit", None)
