@@ -17,7 +17,11 @@ SUBCRITICAL_CONTROLLED = {"Kc": 0.1, "T": 1.0}
 
 
 def compute_branches(m, case, rng: tuple, quick: bool) -> list:
-    """One branch from every Hopf point of ``case`` inside ``rng`` (not already reached by another branch)."""
+    """One branch from every Hopf point of ``case`` inside ``rng`` (not already reached by another branch).
+
+    The steps are bounded by the change of the multipliers (no step over grazing or a period-doubling
+    window), so the P0 branch at Kc = 0 needs about 90 points over (0.55, 0.95).
+    """
     out = []
     for h in case.points:
         if not rng[0] <= h.value <= rng[1]:
@@ -25,7 +29,7 @@ def compute_branches(m, case, rng: tuple, quick: bool) -> list:
         if any(s.kind == "hopf" and abs(s.value - h.value) < 1e-6 for b in out for s in b.special_points):
             continue
         out.append(orbit_branch(m, case.params, "v_b", rng, start=h, intervals=60,
-                                max_points=60 if quick else 150, min_step=1e-4))
+                                max_points=150 if quick else 300, min_step=1e-4))
     return out
 
 
