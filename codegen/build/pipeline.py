@@ -15,6 +15,7 @@ from pathlib import Path
 from ..emit.kernels import registry_file
 from ..model import DDEModel
 from ..models import BUILTIN_MODELS, get_model
+from ..outputs import write_text_atomic
 
 __all__ = ["REPO_ROOT", "GENERATED", "derive_and_emit", "generate_files", "write_files", "stale_files"]
 
@@ -61,7 +62,7 @@ def write_files(files: dict[str, str], out: Path) -> list[str]:
         if path.is_file() and path.read_text() == text:
             continue
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text)
+        write_text_atomic(path, text)  # a concurrent reader or compile never sees half a file
         written.append(rel)
     return written
 
@@ -127,5 +128,5 @@ def derive_and_emit(out: Path, models: list, jobs: int | None = None,
     written = write_files(files, out)
     if stamp is not None:
         stamp.parent.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(f"{_source_hash()} {_tree_hash(out, names)} {len(files)}\n")
+        write_text_atomic(stamp, f"{_source_hash()} {_tree_hash(out, names)} {len(files)}\n")
     return len(files), len(written), True
