@@ -71,6 +71,12 @@ def ode_shooting(model, params, y0, P, rtol=1e-11):
 
 
 
+def _leading(mu):
+    """The nontrivial multiplier of largest modulus (the trivial one is the one nearest 1)."""
+    mu = np.delete(np.asarray(mu), int(np.argmin(np.abs(np.asarray(mu) - 1))))
+    return complex(mu[np.argmax(np.abs(mu))])
+
+
 def _nontrivial(model, orbit):
     P, mu = ode_shooting(model, orbit.params, orbit(np.array([0.0]))[0], orbit.period)
     return P, np.delete(mu, int(np.argmin(np.abs(mu - 1))))
@@ -102,7 +108,7 @@ def main(argv=None) -> int:
             print(line)
         for v in (0.745, 0.76, 0.78):
             o = max(orbits_at(m, [b], v), key=lambda q: q.peak_to_peak["x"])
-            mu = sorted(o.multipliers, key=lambda z: abs(z - 1))[1].real
+            mu = _leading(o.multipliers).real
             ref = _nontrivial(m, o.orbit)[1][0].real
             print(f"  v_b = {v}: mu_2 = {mu:.10f}, shooting {ref:.10f}, difference {mu - ref:+.1e} "
                   f"({o.stability}, |mu_trivial - 1| = {o.trivial_error:.0e})")

@@ -58,6 +58,12 @@ def branch(request, lugre):
     return _branch(lugre, request.param)
 
 
+def _leading(mu):
+    """The nontrivial multiplier of largest modulus (the trivial one is the one nearest 1)."""
+    mu = np.delete(np.asarray(mu), int(np.argmin(np.abs(np.asarray(mu) - 1))))
+    return complex(mu[np.argmax(np.abs(mu))])
+
+
 def _large(model, branch, v):
     return max(orbits_at(model, [branch], v), key=lambda q: q.peak_to_peak["x"])
 
@@ -68,7 +74,7 @@ def test_leading_multipliers_vs_shooting(lugre, branch):
         o = _large(lugre, branch, v)
         assert o.stability == "stable" and o.trivial_error <= 1e-6
         P, rest = _reference(lugre, o.orbit)
-        mu = sorted(o.multipliers, key=lambda z: abs(z - 1))[1]
+        mu = _leading(o.multipliers)
         assert o.period == pytest.approx(P, rel=1e-8)
         assert abs(mu - rest[0]) < END_TOL, (v, mu, rest[0])
 
