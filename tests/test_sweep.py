@@ -341,7 +341,10 @@ def test_corrupt_middle_line_costs_only_its_point(tmp_path):
     reference = run_sweep(TASK, GRID, workers=2, progress=False)
     out = tmp_path / "sweep.nc"
     lines = _interrupted_journal(out)
-    assert len(lines) == 6                         # header + five finished points
+    # header + the five points before the failing one; a point of the second slot may finish
+    # before the failure stops the run (timing), and is journaled like the others
+    finished = len(lines) - 1
+    assert finished >= 5
     raw = open(journal_path(out)).read().split("\n")
     lost = json.loads(raw[3])["i"]
     raw[3] = raw[3][:10] + "#garbage#" + raw[3][10:]
@@ -351,7 +354,7 @@ def test_corrupt_middle_line_costs_only_its_point(tmp_path):
         ds = run_sweep(again, GRID, out=out, workers=1, progress=False)
     assert ds.identical(reference)
     # only the corrupt point and those never finished were computed again
-    assert again.calls == len(_grid_points(GRID)) - 4
+    assert again.calls == len(_grid_points(GRID)) - (finished - 1)
     assert dict(_grid_points(GRID)[lost]) in [dict(p) for p in again.finished]
 
 
