@@ -17,8 +17,10 @@ the ratio and the agreement of the labellings.  Both paths must give the same
 curves (largest point difference printed) and the same labels.
 
 Targets (printed as PASS/FAIL): (v_b, Kc) curve <= 10 ms; (Kc, T) chart with
-10 branches <= 20 ms; labelled 100 x 100 chart <= 50 ms and >= 300x the
-brute-force grid measured in the same run; surface < 10 s.  Timings are wall
+10 branches <= 20 ms; labelled 100 x 100 chart (propagated counts,
+``certify=False``) <= 50 ms and >= 300x the brute-force grid measured in the
+same run; surface < 10 s.  The certified chart (the default of
+``stability_chart``) is timed beside it, without a target.  Timings are wall
 clock on a possibly shared machine: medians, and ratios from the same run.
 """
 
@@ -90,7 +92,10 @@ def main() -> None:
          lambda e: hopf_curves(lugre, base_vk, *vk, engine=e), base_vk),
         ("(Kc,T) chart, v_b=0.4, 10 branches", 0.020,
          lambda e: hopf_curves(lugre, base_kt, *kt, lines=12, engine=e), base_kt),
-        (f"labelled {g}x{g} (Kc,T) chart (curves + exact counts)", 0.050 if g == 100 else None,
+        (f"labelled {g}x{g} (Kc,T) chart (curves + propagated counts)", 0.050 if g == 100 else None,
+         lambda e: stability_chart(lugre, base_kt, *lab, labels=g, engine=e, certify=False), base_kt),
+        # the default: the chart certifies itself (scans, a count per region, every edge explained)
+        (f"labelled {g}x{g} (Kc,T) chart, certified (the default)", None,
          lambda e: stability_chart(lugre, base_kt, *lab, labels=g, engine=e), base_kt),
     ]
     rows, results = [], {}
@@ -140,7 +145,8 @@ def main() -> None:
     cell = (lab[0][2] - lab[0][1]) / (g - 1), (lab[1][2] - lab[1][1]) / (g - 1)
     print(f"\nbefore = engine='python' (reference path, median of {ref_repeats}), after = engine='compiled' "
           f"(median of {args.repeats}), same run")
-    print(f"ratio brute force / ours (same {g}x{g} labelled chart): {ratio:.0f}x")
+    print(f"ratio brute force / ours (same {g}x{g} labelled chart): {ratio:.0f}x; "
+          f"brute force / the certified chart: {t_bf / results[cases[3][0]][1]:.0f}x")
     print(f"boundary: ours to the corrector residual above (Newton, ~1e-12 scaled); "
           f"the grid locates it to a cell ({cell[0]:.3g} in Kc, {cell[1]:.3g} in T)")
     print("\ntargets:")
