@@ -16,12 +16,10 @@ function started or stopped changing sign (grazing).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
 from ...build.extension import extension_for_model
 from .branch_data import BranchPoint
@@ -34,6 +32,7 @@ from .collocation import (
     interpolate_orbit,
     phase_row,
     profile_weights,
+    unit_tangent,
 )
 from .floquet import multipliers, split_multipliers
 from .special import switching_functions, switching_times
@@ -159,16 +158,7 @@ def tangent(ctx: Ctx, orb: Orbit, prev: np.ndarray) -> np.ndarray:
                                 sps.csc_matrix(a.dpar.reshape(-1, 1))]),
                     sps.csc_matrix(np.concatenate([prow, [0.0, 0.0]])[None, :]),
                     sps.csc_matrix((W * prev)[None, :])]).tocsc()
-    rhs = np.zeros(A.shape[0])
-    rhs[-1] = 1.0
-    try:
-        t = spla.splu(A).solve(rhs)
-    except RuntimeError as e:
-        raise OrbitSolveError(f"singular tangent system ({e})") from None
-    t /= math.sqrt(float(np.sum(W * t * t)))
-    if float(np.sum(W * t * prev)) < 0:
-        t = -t
-    return t
+    return unit_tangent(A, W, prev, "tangent")
 
 
 def carry_tangent(ctx: Ctx, old: Orbit, t: np.ndarray, new: Orbit) -> np.ndarray:

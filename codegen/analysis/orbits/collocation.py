@@ -216,6 +216,21 @@ def sparse_newton_step(A, rhs: np.ndarray, system: str, step: str) -> np.ndarray
     return dz
 
 
+def unit_tangent(A, w: np.ndarray, prev: np.ndarray, system: str) -> np.ndarray:
+    """The tangent of a continuation: ``A t = e_last`` (the last row of ``A`` is ``(w * prev)^T``),
+    scaled to unit weighted norm ``sum(w t^2) = 1`` and oriented along ``prev``.
+
+    OrbitSolveError naming ``system`` when ``A`` is singular or ``t`` not finite or zero."""
+    rhs = np.zeros(A.shape[0])
+    rhs[-1] = 1.0
+    t = sparse_newton_step(A, rhs, f"{system} system", system)
+    nrm = math.sqrt(float(np.sum(w * t * t)))
+    if not nrm > 0:
+        raise OrbitSolveError(f"{system} is zero")
+    t /= nrm
+    return -t if float(np.sum(w * t * prev)) < 0 else t
+
+
 def profile_weights(mesh: np.ndarray, d: int, n: int) -> np.ndarray:
     """Quadrature-like weights of the profile unknowns (sum 1 per component): the norm of a branch."""
     h = np.diff(mesh)

@@ -32,6 +32,7 @@ from .collocation import (
     interpolate_orbit,
     profile_weights,
     sparse_newton_step,
+    unit_tangent,
 )
 
 __all__ = ["FoldSystem", "null_vector"]
@@ -146,19 +147,7 @@ class FoldSystem:
         _, A = self.system(z, prow, qref, yref)
         w = self.weights()
         A = sps.vstack([A, sps.csc_matrix((w * prev)[None, :])]).tocsc()
-        rhs = np.zeros(A.shape[0])
-        rhs[-1] = 1.0
-        try:
-            t = spla.splu(A).solve(rhs)
-        except RuntimeError as e:
-            raise OrbitSolveError(f"singular fold tangent system ({e})") from None
-        nrm = math.sqrt(float(np.sum(w * t * t)))
-        if not (np.all(np.isfinite(t)) and nrm > 0):
-            raise OrbitSolveError("fold tangent is not finite")
-        t /= nrm
-        if float(np.sum(w * t * prev)) < 0:
-            t = -t
-        return t
+        return unit_tangent(A, w, prev, "fold tangent")
 
     def transfer(self, v, mesh) -> np.ndarray:
         """A state or tangent ``v`` of this mesh carried to ``mesh`` (profile parts interpolated)."""
