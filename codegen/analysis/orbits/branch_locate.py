@@ -78,6 +78,25 @@ def _special(ctx: Ctx, kind: str, o: Orbit, mu: np.ndarray, test: float, tol: fl
                         "located" if ok else "bracketed", None if ok else (lo, hi))
 
 
+def _bracketed_root(f, va: float, fa: float, vb: float, fb: float,
+                    ftol: float) -> tuple[float, tuple[float, float]]:
+    """Root of ``f`` between ``va`` and ``vb`` (values ``fa``, ``fb`` of opposite signs) by Illinois,
+    with the last bracket it kept (for a point reported as bracketed)."""
+    br = [va, vb]
+
+    def fun(v: float) -> float:
+        if v in (va, vb):
+            return fa if v == va else fb
+        fv = f(v)
+        if fv * fa > 0:
+            br[0] = v
+        else:
+            br[1] = v
+        return fv
+    v = illinois(fun, va, fa, vb, fb, xtol=1e-13 * max(1.0, abs(va)), ftol=ftol, maxiter=30)
+    return v, (br[0], br[1])
+
+
 def locate_crossing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.ndarray,
                     kind: str) -> SpecialPoint | None:
     """The parameter where the multiplier of ``kind`` crosses between orbits ``a`` and ``b`` (own meshes)."""
@@ -86,26 +105,13 @@ def locate_crossing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.nda
     fa, fb = _test(kind, split_multipliers(mu_a)[1]), _test(kind, split_multipliers(mu_b)[1])
     if fa * fb > 0 or va == vb:
         return None
-    br = [va, vb]
-
-    def fun(v: float) -> float:
-        if v in (va, vb):
-            return fa if v == va else fb
-        f = _test(kind, split_multipliers(at(v)[1])[1])
-        # keep the bracket for the report
-        if f * fa > 0:
-            br[0] = v
-        else:
-            br[1] = v
-        return f
     try:
-        v = illinois(fun, va, fa, vb, fb, xtol=1e-13 * max(1.0, abs(va)), ftol=0.1 * ctx.trivial_tol,
-                     maxiter=30)
+        v, br = _bracketed_root(lambda v: _test(kind, split_multipliers(at(v)[1])[1]), va, fa, vb, fb,
+                                0.1 * ctx.trivial_tol)
         o, mu = (a, mu_a) if v == va else ((b, mu_b) if v == vb else at(v))
     except OrbitSolveError:
         return None
-    return _special(ctx, kind, o, mu, _test(kind, split_multipliers(mu)[1]), ctx.trivial_tol,
-                    (br[0], br[1]), {})
+    return _special(ctx, kind, o, mu, _test(kind, split_multipliers(mu)[1]), ctx.trivial_tol, br, {})
 
 
 def locate_grazing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.ndarray,
@@ -119,23 +125,13 @@ def locate_grazing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.ndar
     fa, fb = (lo0, lo1) if pick == 0 else (hi0, hi1)
     if fa * fb > 0 or va == vb:
         return None
-    br = [va, vb]
-
-    def fun(v: float) -> float:
-        if v in (va, vb):
-            return fa if v == va else fb
-        f = switch_values(ctx, at(v)[0])[k][pick]
-        if f * fa > 0:
-            br[0] = v
-        else:
-            br[1] = v
-        return f
     try:
-        v = illinois(fun, va, fa, vb, fb, xtol=1e-13 * max(1.0, abs(va)), ftol=0.1 * GRAZE_TOL, maxiter=30)
+        v, br = _bracketed_root(lambda v: switch_values(ctx, at(v)[0])[k][pick], va, fa, vb, fb,
+                                0.1 * GRAZE_TOL)
         o, mu = (a, mu_a) if v == va else ((b, mu_b) if v == vb else at(v))
     except OrbitSolveError:
         return None
-    return _special(ctx, "grazing", o, mu, switch_values(ctx, o)[k][pick], GRAZE_TOL, (br[0], br[1]),
+    return _special(ctx, "grazing", o, mu, switch_values(ctx, o)[k][pick], GRAZE_TOL, br,
                     {"switching_function": ctx.switch[k][0]})
 
 
