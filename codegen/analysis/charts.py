@@ -187,10 +187,10 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     as good as the curves are complete.  There ``engine="compiled"`` computes
     the labels in C (``dde_chart_label``) and ``engine="python"`` is the
     reference implementation (a count per row).
-    Real roots crossing at ``lam = 0`` are not traced (they do not occur at a
-    sliding equilibrium of the friction oscillator, where ``D(0) != 0``);
-    where they change a count the certified chart reports the points as
-    unresolved.
+    Real roots crossing at ``lam = 0`` have no Hopf curve (they do not occur at
+    a sliding equilibrium of the friction oscillator, where ``D(0) != 0``): the
+    propagated labels ignore them; the certified chart locates them on the
+    grid lines where ``D(0)`` changes sign and steps the count by ``±1``.
 
     Parameters
     ----------
