@@ -3,7 +3,9 @@
  * converts the history, releases the GIL around dde_lyapunov, and turns bad
  * input and memory errors into exceptions; numerical failure (including
  * tangent vectors that lose their independence) is returned as a status
- * with the renormalisations recorded so far.
+ * with the renormalisations recorded so far.  The step loop polls for
+ * signals (dde_py_interrupt_poll) as the integrator does: Ctrl-C stops it
+ * within milliseconds and raises KeyboardInterrupt here.
  */
 #include "dde_py_common.h"
 
@@ -69,6 +71,9 @@ PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
     opt.disc_order = disc_order;
     opt.n_eval = 1;
     opt.t_eval = &t1;   /* no output but the end */
+    dde_py_pending pend = {NULL, NULL, NULL};
+    opt.interrupt = dde_py_interrupt_poll;
+    opt.interrupt_ctx = &pend;
 
     dde_result res;
     dde_lyap_record rec;
@@ -78,7 +83,9 @@ PyObject *dde_py_lyapunov(PyObject *self, PyObject *args)
     Py_BEGIN_ALLOW_THREADS
     status = dde_lyapunov(m, (const double *)bp.buf, t0, t1, &hs, &opt, nvec, interval, &res, &rec);
     Py_END_ALLOW_THREADS
-    if (status == DDE_ERR_BAD_INPUT) {
+    if (dde_py_pending_raise(&pend) != 0) {
+        /* a signal handler raised (KeyboardInterrupt): nothing to return */
+    } else if (status == DDE_ERR_BAD_INPUT) {
         PyErr_Format(PyExc_ValueError, "%s", res.message);
     } else if (status == DDE_ERR_MEMORY) {
         PyErr_Format(PyExc_MemoryError, "%s", res.message);

@@ -27,7 +27,7 @@ from .equilibrium import state_scales
 from .history import convert_history
 from .integrate import parse_atol
 from .result import STATUS
-from .validate import check_int, check_span, positive
+from .validate import C_INT_MAX, check_int, check_memory, check_span, positive
 
 __all__ = ["LyapunovResult", "lyapunov_exponents", "MAX_EXPONENTS_PER_STATE"]
 
@@ -292,7 +292,10 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
     if t1 - t0 < first + 2 * iv:
         raise ValueError(f"t_span leaves no room to average: after the transient/first renormalisation at "
                          f"t0 + {first} it needs at least 2 intervals of {iv} (t1 - t0 = {t1 - t0})")
-    nb = check_int(blocks, "blocks", 2)
+    nb = check_int(blocks, "blocks", 2, C_INT_MAX)
+    # one time and n log-norms per renormalisation, plus the copies made here
+    check_memory(3 * 8.0 * (1 + nvec) * ((t1 - t0) / iv + 2), "t_span / interval",
+                 "the renormalisation record (one per interval)")
     if method not in ("rodas4", "dopri5"):
         raise ValueError(f"method must be rodas4 or dopri5, got {method!r}")
     rtol = positive(rtol, "rtol")

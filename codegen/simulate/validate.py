@@ -124,7 +124,7 @@ def check_memory(nbytes: float, name: str, what: str = "") -> None:
     """
     budget = memory_budget()
     if not nbytes <= budget:   # also refuses nan
-        raise ValueError(f"{name} too large: {what + ' ' if what else ''}would need about {_human(nbytes)}, "
+        raise ValueError(f"{name}: {what + ' ' if what else 'this size '}would need about {_human(nbytes)}, "
                          f"over the memory budget of {_human(budget)} (CODEGEN_MEMORY_BUDGET sets it)")
 
 
