@@ -10,6 +10,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from ..simulate.validate import check_int, check_memory, check_options
 from .charfun import HopfCurve, check_range, crossing_rate, pq_coefficients
 from .chart_check import ChartCertificate, certify_chart
 from .curves import gain_delay_curves, hopf_curves
@@ -221,6 +222,8 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     D. Breda, S. Maset, R. Vermiglio, SIAM J. Sci. Comput. 27 (2005) 482-495.
     """
     m = as_model(model)
+    check_options(kw, ("lines", "h", "hmax", "tol", "maxpts"), "stability_chart")
+    check_int(labels, "labels", 2, 1000, "labels * labels counts of the characteristic roots")
     if len(m.delays) != 1:
         check_engine(engine)
         engine = "python"  # the chart core is one-delay: labels counted per row
@@ -289,6 +292,10 @@ def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[
     tlo, thi = check_range(*T, argname="T range")
     if vlo <= 0:
         raise ValueError(f"v_b range must be > 0 (pure sliding), got ({vlo}, {vhi})")
+    n_vb, n_omega = check_int(n_vb, "n_vb", 2, 10**5), check_int(n_omega, "n_omega", 2, 10**6)
+    check_int(branches, "branches", 1, 10**4)
+    check_memory(16.0 * branches * n_vb * (n_omega if omega is None else np.size(omega)), "n_vb",
+                 "the surface")
     vbs = np.linspace(vlo, vhi, n_vb)
     w = np.linspace(6.0 / n_omega, 6.0, n_omega) if omega is None else np.asarray(omega, dtype=float)
     Ks = np.full((branches, n_vb, len(w)), np.nan)
