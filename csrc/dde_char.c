@@ -9,6 +9,7 @@
 #include <math.h>
 
 #include "dde_char.h"
+#include "dde_linalg.h"
 
 size_t dde_char_work_size(const dde_model *m)
 {
@@ -72,5 +73,117 @@ int dde_char_eval(const dde_model *m, const double *p, double complex lam,
     *D = sum;
     if (dD_dlam != NULL)
         *dD_dlam = dsum;
+    return 0;
+}
+
+/* J = jac_u + sum_k jac_ud_k and f at the constant state u (ud = u, ..., u). */
+static int eq_residual(const dde_model *m, const double *p, const double *u,
+                       double *ud, double *f, double *J, double *Jd)
+{
+    const int n = m->n, nd = m->nd;
+    for (int k = 0; k < nd; ++k)
+        for (int i = 0; i < n; ++i)
+            ud[k * n + i] = u[i];
+    if (m->rhs(0.0, u, ud, p, f) != 0)
+        return DDE_EQ_ERR_KERNEL;
+    if (J != NULL) {
+        if (m->jac_u(0.0, u, ud, p, J) != 0)
+            return DDE_EQ_ERR_KERNEL;
+        if (nd > 0) {
+            if (m->jac_ud(0.0, u, ud, p, Jd) != 0)
+                return DDE_EQ_ERR_KERNEL;
+            for (int k = 0; k < nd; ++k)
+                for (int i = 0; i < n * n; ++i)
+                    J[i] += Jd[k * n * n + i];
+        }
+        for (int i = 0; i < n * n; ++i)
+            if (!isfinite(J[i]))
+                return DDE_EQ_ERR_KERNEL;
+    }
+    for (int i = 0; i < n; ++i)
+        if (!isfinite(f[i]))
+            return DDE_EQ_ERR_KERNEL;
+    return 0;
+}
+
+static double norm_inf(int n, const double *x)
+{
+    double r = 0;
+    for (int i = 0; i < n; ++i)
+        r = fmax(r, fabs(x[i]));
+    return r;
+}
+
+int dde_equilibrium_newton(const dde_model *m, const double *p, const double *guess,
+                           double *u)
+{
+    if (m == NULL || m->rhs == NULL || m->jac_u == NULL || m->n <= 0)
+        return DDE_EQ_ERR_KERNEL;
+    const int n = m->n, nd = m->nd;
+    double ud[nd > 0 ? nd * n : 1], f[n], ft[n], ut[n], du[n], J[n * n];
+    double Jd[nd > 0 ? nd * n * n : 1];
+    int piv[n];
+    for (int i = 0; i < n; ++i)
+        u[i] = guess != NULL && isfinite(guess[i]) ? guess[i] : 0.0;
+    int rc = eq_residual(m, p, u, ud, f, J, Jd);
+    if (rc != 0)
+        return rc;
+    double r = norm_inf(n, f);
+    for (int it = 0; it < 100; ++it) {
+        if (dde_lu_factor(n, J, piv) != 0)
+            return DDE_EQ_ERR_NOCONV;
+        for (int i = 0; i < n; ++i)
+            du[i] = -f[i];
+        dde_lu_solve(n, J, piv, du);
+        /* damped step: halve until the residual decreases (Newton's own
+         * quadratic convergence is untouched near the root) */
+        double lam = 1.0, rt = INFINITY;
+        for (int h = 0; h < 30; ++h, lam *= 0.5) {
+            for (int i = 0; i < n; ++i)
+                ut[i] = u[i] + lam * du[i];
+            if (eq_residual(m, p, ut, ud, ft, NULL, NULL) == 0 && (rt = norm_inf(n, ft)) < r)
+                break;
+        }
+        if (!(rt < r))  /* at rounding level the residual cannot decrease further */
+            return r <= 1e-11 ? 0 : DDE_EQ_ERR_NOCONV;
+        double step = lam * norm_inf(n, du);
+        for (int i = 0; i < n; ++i)
+            u[i] = ut[i];
+        if ((rc = eq_residual(m, p, u, ud, f, J, Jd)) != 0)
+            return rc;
+        r = norm_inf(n, f);
+        if (step <= 1e-14 * fmax(1.0, norm_inf(n, u)) || r == 0.0)
+            return 0;
+    }
+    return DDE_EQ_ERR_NOCONV;
+}
+
+int dde_equilibrium_dp(const dde_model *m, const double *p, const double *u, double *dudp)
+{
+    if (m == NULL || m->jac_p == NULL || m->n <= 0)
+        return DDE_EQ_ERR_KERNEL;
+    const int n = m->n, nd = m->nd, np = m->np;
+    double ud[nd > 0 ? nd * n : 1], f[n], J[n * n], Jd[nd > 0 ? nd * n * n : 1];
+    double fp[np > 0 ? n * np : 1], col[n];
+    int piv[n];
+    int rc = eq_residual(m, p, u, ud, f, J, Jd);
+    if (rc != 0)
+        return rc;
+    if (np == 0)
+        return 0;
+    if (m->jac_p(0.0, u, ud, p, fp) != 0)
+        return DDE_EQ_ERR_KERNEL;
+    if (dde_lu_factor(n, J, piv) != 0)
+        return DDE_EQ_ERR_NOCONV;
+    for (int l = 0; l < np; ++l) {
+        for (int i = 0; i < n; ++i)
+            col[i] = -fp[i * np + l];
+        dde_lu_solve(n, J, piv, col);
+        for (int i = 0; i < n; ++i) {
+            if (!isfinite(col[i]))
+                return DDE_EQ_ERR_KERNEL;
+            dudp[i * np + l] = col[i];
+        }
+    }
     return 0;
 }

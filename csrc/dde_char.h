@@ -30,6 +30,19 @@ int dde_char_eval(const dde_model *m, const double *p, double complex lam,
                   double complex *D, double complex *dD_dlam,
                   double complex *dD_dp, double *work);
 
+/* The equilibrium f(u, u, ..., u; p) = 0 by Newton on the rhs kernel with the
+ * Jacobian jac_u + sum_k jac_ud_k, started from guess[n] (zeros if NULL),
+ * with step halving when the residual does not decrease.  u[n] receives the
+ * solution.  Returns 0, or DDE_EQ_ERR_NOCONV / DDE_EQ_ERR_KERNEL. */
+#define DDE_EQ_ERR_NOCONV (-22)
+#define DDE_EQ_ERR_KERNEL (-23)
+int dde_equilibrium_newton(const dde_model *m, const double *p, const double *guess,
+                           double *u);
+
+/* d u* / d p at an equilibrium u: solves J dudp = -f_p (J = jac_u + sum_k jac_ud_k,
+ * f_p = jac_p), dudp[n*np] row-major.  Returns 0 or < 0 (singular J: a fold). */
+int dde_equilibrium_dp(const dde_model *m, const double *p, const double *u, double *dudp);
+
 #ifdef __cplusplus
 }
 #endif

@@ -80,6 +80,14 @@ typedef struct dde_model {
     /* content hash of the model's equations (codegen/models/identity.py):
      * the driver compares it with the model it was asked to run */
     const char *hash;
+    /* The equilibrium u*(p), out[n], and its parameter Jacobian d u* / d p,
+     * out[n*np] row-major (out[i*np + l] = d u*_i / d p_l): emitted from the
+     * closed form, else Newton on rhs from eq_guess (dde_char.c).  NULL in
+     * hand-written models.  eq_guess (n values, may be NULL) is the start of
+     * that Newton; the driver may overwrite it (the equilibrium a user names). */
+    dde_pkernel equilibrium;
+    dde_pkernel equilibrium_dp;
+    double *eq_guess;
 } dde_model;
 
 #define DDE_GATE_NONE (-1)

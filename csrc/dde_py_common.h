@@ -91,6 +91,8 @@ PyObject *dde_py_solve(PyObject *self, PyObject *args);
 PyObject *dde_py_methods(PyObject *self, PyObject *noargs);
 PyObject *dde_py_char_eval(PyObject *self, PyObject *args);
 PyObject *dde_py_char_coef(PyObject *self, PyObject *args);
+PyObject *dde_py_equilibrium(PyObject *self, PyObject *args);
+PyObject *dde_py_equilibrium_guess(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_newton(PyObject *self, PyObject *args);
 PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args);
 PyObject *dde_py_dense_eval(PyObject *self, PyObject *args);

@@ -5,6 +5,7 @@
  */
 #include "dde_py_common.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "dde_char.h"
@@ -177,4 +178,93 @@ PyObject *dde_py_hopf_continue(PyObject *self, PyObject *args)
     PyMem_Free(buf);
     dde_py_char_call_end(&c);
     return out;
+}
+
+/* equilibrium(name, p, guess) -> (u* bytes, d u* / d p bytes or None): the model's
+ * equilibrium kernel when guess is None, else Newton on the rhs from guess. */
+PyObject *dde_py_equilibrium(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *op, *og;
+    if (!PyArg_ParseTuple(args, "sOO", &name, &op, &og))
+        return NULL;
+    const dde_model *m = dde_py_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    if (m->equilibrium == NULL) {
+        PyErr_Format(PyExc_ValueError, "model %s has no equilibrium kernel", name);
+        return NULL;
+    }
+    Py_buffer bp, bg;
+    if (dde_py_get_doubles(op, &bp, m->np, "p") != 0)
+        return NULL;
+    int have_g = og != Py_None;
+    if (have_g && dde_py_get_doubles(og, &bg, m->n, "guess") != 0) {
+        PyBuffer_Release(&bp);
+        return NULL;
+    }
+    PyObject *u = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)m->n * (Py_ssize_t)sizeof(double));
+    PyObject *du = PyBytes_FromStringAndSize(NULL, (Py_ssize_t)(m->n * (m->np > 0 ? m->np : 1))
+                                             * (Py_ssize_t)sizeof(double));
+    PyObject *out = NULL;
+    if (u != NULL && du != NULL) {
+        double *pu = (double *)PyBytes_AS_STRING(u);
+        const double *p = (const double *)bp.buf;
+        int rc = have_g ? dde_equilibrium_newton(m, p, (const double *)bg.buf, pu)
+                        : m->equilibrium(p, pu);
+        for (int i = 0; rc == 0 && i < m->n; ++i)
+            if (!isfinite(pu[i]))
+                rc = DDE_EQ_ERR_KERNEL;
+        if (rc != 0) {
+            PyErr_Format(PyExc_ValueError, "no equilibrium of model %s found %s", name,
+                         have_g ? "by Newton from the guess" : "(Newton from the model's guess)");
+        } else {
+            int rd = have_g || m->equilibrium_dp == NULL || m->eq_guess == NULL
+                ? dde_equilibrium_dp(m, p, pu, (double *)PyBytes_AS_STRING(du))
+                : m->equilibrium_dp(p, (double *)PyBytes_AS_STRING(du));
+            out = rd == 0 ? Py_BuildValue("(OO)", u, du) : Py_BuildValue("(OO)", u, Py_None);
+        }
+    }
+    Py_XDECREF(u);
+    Py_XDECREF(du);
+    PyBuffer_Release(&bp);
+    if (have_g)
+        PyBuffer_Release(&bg);
+    return out;
+}
+
+/* equilibrium_guess(name, guess or None) -> the previous guess (bytes) or None:
+ * the start of the equilibrium Newton used by the characteristic and MMS kernels */
+PyObject *dde_py_equilibrium_guess(PyObject *self, PyObject *args)
+{
+    (void)self;
+    const char *name;
+    PyObject *og;
+    if (!PyArg_ParseTuple(args, "sO", &name, &og))
+        return NULL;
+    const dde_model *m = dde_py_model_or_raise(name);
+    if (m == NULL)
+        return NULL;
+    if (m->eq_guess == NULL)
+        Py_RETURN_NONE;
+    PyObject *prev = dde_py_bytes_of(m->eq_guess, m->n);
+    if (prev == NULL || og == Py_None)
+        return prev;
+    Py_buffer bg;
+    if (dde_py_get_doubles(og, &bg, m->n, "guess") != 0) {
+        Py_DECREF(prev);
+        return NULL;
+    }
+    const double *g = (const double *)bg.buf;
+    for (int i = 0; i < m->n; ++i)
+        if (!isfinite(g[i])) {
+            PyBuffer_Release(&bg);
+            Py_DECREF(prev);
+            PyErr_SetString(PyExc_ValueError, "guess must be finite");
+            return NULL;
+        }
+    memcpy(m->eq_guess, g, (size_t)m->n * sizeof(double));
+    PyBuffer_Release(&bg);
+    return prev;
 }

@@ -54,7 +54,7 @@ from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium
-from ..simulate.validate import check_int
+from ..simulate.validate import check_int, check_memory, check_options
 from .pseudospectral import N_MIN, balance, generator_matrix
 
 __all__ = [
@@ -421,12 +421,13 @@ def rightmost_roots(model: str | DDEModel, params: Mapping[str, float] | None = 
     """
     k = check_int(k, "k", 1)
     if N is not None:
-        N = check_int(N, "N", N_MIN)
+        N = check_int(N, "N", N_MIN, 1000, "a dense eigenproblem of size n (N + 1)")
     if not isinstance(polish, bool):
         raise ValueError(f"polish must be a bool, got {polish!r}")
     m = as_model(model)
     u, A0, A, taus = linearization(m, params)
     n = m.n
+    check_memory(64.0 * (n * ((N or N_MAX) + 1)) ** 2, "N", "the discretised spectrum")
     # only delays with a nonzero Jacobian enter the linearisation (and set the interval)
     live = [i for i in range(len(taus)) if np.any(A[i] != 0.0)]
     Ad, td = A[live], taus[live]
@@ -535,6 +536,7 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         raise ValueError(f"tol must be finite and >= 0, got {tol!r}")
     if "return_info" in kw:
         raise ValueError("return_info is not an argument of count_unstable")
+    check_options(kw, ("k", "N", "polish"), "count_unstable")
     k = check_int(kw.pop("k", 6), "k", 1)
     m = as_model(model)
     while True:

@@ -32,7 +32,7 @@ def _model_files(name: str | DDEModel) -> dict[str, str]:
 
     model = get_model(name)
     la = derive_linear(model, gain=model.control_gain)
-    mms = derive_mms(model, la) if la.equilibrium.values is not None and model.n <= 5 else None
+    mms = derive_mms(model, la) if model.n <= 5 else None
     files = formula_files(model, linear_formulas(model, la) + (mms_formulas(model, mms) if mms else []))
     files.update(kernel_files(model, la, mms))
     return files

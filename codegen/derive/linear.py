@@ -41,6 +41,8 @@ __all__ = [
     "LinearAnalysis",
     "derive_equilibrium",
     "derive_linear",
+    "eq_dp_symbol",
+    "eq_symbol",
     "exp_symbol",
 ]
 
@@ -53,6 +55,16 @@ KIDX = sp.Symbol("branch", integer=True)
 def exp_symbol(delay: str) -> sp.Symbol:
     """Placeholder for ``exp(-lam * delay)`` while collecting ``D(lam)``."""
     return sp.Symbol(f"E_{delay}")
+
+
+def eq_symbol(state: str) -> sp.Symbol:
+    """Symbol of the equilibrium value ``u*_i`` of ``state`` when it has no closed form."""
+    return sp.Symbol(f"{state}_eq", real=True)
+
+
+def eq_dp_symbol(state: str, param: str) -> sp.Symbol:
+    """Symbol of ``d u*_i / d p`` (numeric equilibrium: from the implicit function theorem)."""
+    return sp.Symbol(f"d{state}_eq_d{param}", real=True)
 
 
 def _tidy(e: sp.Expr) -> sp.Expr:
@@ -111,10 +123,15 @@ class Equilibrium:
         Closed form per state, or ``None`` when only a numeric solve is possible.
     method : str
         ``"given"`` (from the model, verified), ``"solve"`` (SymPy) or ``"numeric"``.
+    notes : list of str
+        Symbolic solutions that were skipped, each naming the term of the
+        right-hand side that is not differentiable there (e.g. ``x**n`` at
+        ``x = 0`` for a symbolic exponent ``n``).
     """
 
     values: dict[str, sp.Expr] | None
     method: str
+    notes: list[str] = field(default_factory=list)
 
     def evaluate(self, model: DDEModel, params: Mapping[str, float]) -> list[float]:
         """Numeric ``u*`` (length n) at ``params`` (resolved in the equilibrium scope)."""
@@ -173,8 +190,19 @@ def derive_equilibrium(model: DDEModel) -> Equilibrium:
     except NotImplementedError:
         sols = []
     sols = [s for s in sols if all(v in s for v in syms)]
+    notes: list[str] = []
+    kept = []
+    for sol in sols:
+        bad = _nondifferentiable_term(model, eqs, sol)
+        if bad is None:
+            kept.append(sol)
+        else:
+            at = ", ".join(f"{v} = {sol[v]}" for v in syms)
+            notes.append(f"equilibrium {at} skipped: the term {bad} of the right-hand side "
+                         "is not differentiable there")
+    sols = kept
     if not sols:
-        return Equilibrium(None, "numeric")
+        return Equilibrium(None, "numeric", notes)
     if len(sols) > 1:
         guess = model.equilibrium_guess or {}
         sub = model.substitutions(model.defaults)
@@ -187,7 +215,47 @@ def derive_equilibrium(model: DDEModel) -> Equilibrium:
                 return float("inf")
         sols = sorted(sols, key=lambda s: (dist(s), sp.default_sort_key(tuple(s[v] for v in syms))))
     best = sols[0]
-    return Equilibrium({s: _tidy(best[state_symbol(s)]) for s in model.states}, "solve")
+    return Equilibrium({s: _tidy(best[state_symbol(s)]) for s in model.states}, "solve", notes)
+
+
+def _bad(e: sp.Expr) -> bool:
+    # 0**n with a symbolic exponent: 0, 1 or zoo depending on n (no value to linearise at)
+    return e.has(sp.zoo, sp.nan, sp.oo, -sp.oo) or any(
+        a.base == 0 and not a.exp.is_number for a in e.atoms(sp.Pow))
+
+
+def _nondifferentiable_term(model: DDEModel, eqs: list[sp.Expr],
+                            sol: Mapping[sp.Symbol, sp.Expr]) -> str | None:
+    """The smallest term of the rhs whose Jacobian is not finite at ``sol``, or ``None``.
+
+    A solution such as ``x = 0`` of ``x**n`` terms (symbolic ``n``) has no
+    linearisation in general: the derivative ``n x**(n-1)`` is ``zoo`` there.
+    """
+    sub: dict[sp.Symbol, sp.Expr] = {}
+    for s in model.states:
+        sub[state_symbol(s)] = sol[state_symbol(s)]
+        for d in model.delays:
+            sub[delayed_symbol(s, d)] = sol[state_symbol(s)]
+    xs = [*model.state_symbols, *(v for d in model.delays for v in model.delayed_symbols(d))]
+
+    def bad_at(e: sp.Expr) -> bool:
+        try:
+            return any(_bad(sp.sympify(sp.diff(e, x)).xreplace(sub).doit()) for x in xs) \
+                or _bad(sp.sympify(e).xreplace(sub))
+        except (TypeError, ZeroDivisionError):
+            return True
+
+    if not any(bad_at(f) for f in model.rhs):
+        return None
+    # name the culprit: the smallest subexpression that is itself bad
+    cands = sorted({a for f in model.rhs for a in sp.preorder_traversal(f)
+                    if isinstance(a, sp.Basic) and a.free_symbols & set(xs)},
+                   key=lambda a: (sp.count_ops(a), sp.default_sort_key(a)))
+    shown = {delayed_symbol(s, d): sp.Symbol(f"{s}(t - {d})") for s in model.states for d in model.delays}
+    for a in cands:
+        if bad_at(a):
+            return str(a.xreplace(shown))
+    return "of the right-hand side"
 
 
 @dataclass
@@ -228,7 +296,7 @@ def _equilibrium_subs(model: DDEModel, eq: Equilibrium) -> dict[sp.Symbol, sp.Ex
     sub: dict[sp.Symbol, sp.Expr] = {}
     for s in model.states:
         # numeric equilibrium: keep symbols u*_i (states at equilibrium)
-        val = eq.values[s] if eq.values is not None else sp.Symbol(f"{s}_eq", real=True)
+        val = eq.values[s] if eq.values is not None else eq_symbol(s)
         sub[state_symbol(s)] = val
         for d in model.delays:
             sub[delayed_symbol(s, d)] = val

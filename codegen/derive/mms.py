@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..model import DDEModel
-from .linear import OMEGA, LinearAnalysis, _equilibrium_subs
+from .linear import OMEGA, LinearAnalysis, _equilibrium_subs, eq_dp_symbol, eq_symbol
 
 __all__ = ["MMSResult", "derive_mms"]
 
@@ -78,9 +78,14 @@ def _stacked(model: DDEModel) -> list[sp.Symbol]:
 
 
 def derive_mms(model: DDEModel, la: LinearAnalysis) -> MMSResult:
-    """Carry out the MMS to third order for ``model`` (closed-form equilibrium required)."""
-    if la.equilibrium.values is None:
-        raise ValueError(f"MMS of {model.name} needs a closed-form equilibrium")
+    """Carry out the MMS to third order for ``model``.
+
+    Without a closed-form equilibrium the results hold the symbols
+    :func:`~codegen.derive.linear.eq_symbol` of ``u*`` and, in the parameter
+    derivatives ``dDelta``, :func:`~codegen.derive.linear.eq_dp_symbol` of
+    ``d u*/d p`` (the equilibrium moves with every parameter); the kernel gets
+    both as inputs from a numeric solve.
+    """
     n, K = model.n, len(model.delays)
     X = _stacked(model)
     nx = len(X)
@@ -177,6 +182,12 @@ def derive_mms(model: DDEModel, la: LinearAnalysis) -> MMSResult:
     for prm in model.params:
         s = prm.symbol
         M = A0.diff(s) + sum((Ak[k].diff(s) * zeta[k] for k in range(K)), sp.zeros(n, n))
+        if la.equilibrium.values is None:
+            # chain rule through u*(p): d/dp = partial + sum_i d/du*_i du*_i/dp
+            for st in model.states:
+                e = eq_symbol(st)
+                M = M + (A0.diff(e) + sum((Ak[k].diff(e) * zeta[k] for k in range(K)),
+                                          sp.zeros(n, n))) * eq_dp_symbol(st, prm.name)
         for k, d in enumerate(model.delays):
             if d == prm.name:
                 # the delay itself moves: d/dT e^{-i omega T} = -i omega e^{-i omega T}

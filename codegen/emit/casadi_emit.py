@@ -165,10 +165,14 @@ def model_kernels(model: DDEModel, prefix: str, la=None, mms=None
 
     Kernel signature (CasADi): inputs ``(t, u[n], ud[nd*n], p[np])``; outputs
     ``rhs[n]``, ``jac_u[n*n]``, ``jac_ud[nd*n*n]`` and ``jac_p[n*np]`` (with the
-    delayed states held fixed), row-major, dense.  With a
-    linear analysis ``la`` whose equilibrium is in closed form, also the
-    characteristic-function coefficients ``char_coef(p)`` and their parameter
-    Jacobian ``char_coef_dp(p)`` (see ``csrc/dde_kernel.h``).
+    delayed states held fixed), row-major, dense.  With a linear analysis
+    ``la``, also the characteristic-function coefficients and their parameter
+    Jacobian (see ``csrc/dde_kernel.h``): with a closed-form equilibrium
+    ``char_coef(p)``, ``char_coef_dp(p)`` and the equilibrium ``equilibrium(p)``,
+    ``equilibrium_dp(p)``; without one, the linearisation at a generic point,
+    ``char_coef(ueq[n], p)`` and ``char_coef_dp(ueq, dueq[n*np], p)`` (total
+    derivative ``dc/dp + dc/du* du*/dp``), and likewise ``mms(ueq, dueq, p,
+    omega)``; the C glue of the model table then solves for ``u*`` by Newton.
     """
     n, nd = model.n, len(model.delays)
     t = ca.SX.sym("t")
@@ -183,6 +187,15 @@ def model_kernels(model: DDEModel, prefix: str, la=None, mms=None
             symbols[s] = ud[k * n + i]
     for j, s in enumerate(model.param_symbols):
         symbols[s] = p[j]
+    numeric_eq = la is not None and la.equilibrium.values is None
+    ueq = ca.SX.sym("ueq", n)
+    dueq = ca.SX.sym("dueq", n * len(model.params))
+    if numeric_eq:
+        from ..derive.linear import eq_dp_symbol, eq_symbol
+        for i, st in enumerate(model.states):
+            symbols[eq_symbol(st)] = ueq[i]
+            for j, prm in enumerate(model.param_names):
+                symbols[eq_dp_symbol(st, prm)] = dueq[i * len(model.params) + j]
     memo: dict = {}
     f = ca.vertcat(*[sympy_to_casadi(e, symbols, memo) for e in model.rhs])
     J0 = _row_major(ca.jacobian(f, u))
@@ -199,27 +212,37 @@ def model_kernels(model: DDEModel, prefix: str, la=None, mms=None
         cg.add(fn)
         kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()), int(fn.sz_w())))
     info = None
-    if la is not None and la.equilibrium.values is not None:
+
+    def add(role, ins, expr):
+        fn = ca.Function(f"{prefix}{role}", ins, [expr])
+        cg.add(fn)
+        kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()), int(fn.sz_w())))
+
+    if la is not None and not numeric_eq:
         info, flat = char_coefficients(model, la)
         c = ca.vertcat(*[sympy_to_casadi(e, symbols, memo) for e in flat])
-        for role, expr in (("char_coef", c), ("char_coef_dp", _row_major(ca.jacobian(c, p)))):
-            fn = ca.Function(f"{prefix}{role}", [p], [expr])
-            cg.add(fn)
-            kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()),
-                                  int(fn.sz_w())))
+        add("char_coef", [p], c)
+        add("char_coef_dp", [p], _row_major(ca.jacobian(c, p)))
+        ue = ca.vertcat(*[sympy_to_casadi(la.equilibrium.values[st], symbols, memo) for st in model.states])
+        add("equilibrium", [p], ue)
+        add("equilibrium_dp", [p], _row_major(ca.jacobian(ue, p)))
+    elif numeric_eq:
+        info, flat = char_coefficients(model, la)
+        c = ca.vertcat(*[sympy_to_casadi(e, symbols, memo) for e in flat])
+        dudp = ca.reshape(dueq, len(model.params), n).T      # row-major n x np
+        total = ca.jacobian(c, p) + ca.mtimes(ca.jacobian(c, ueq), dudp) if len(model.params) \
+            else ca.SX(0, 1)
+        add("char_coef", [ueq, p], c)
+        add("char_coef_dp", [ueq, dueq, p], _row_major(total))
     from .mms_emit import derivative_functions, mms_functions
     X = ca.vertcat(u, ud)
     d2, d3, q = derivative_functions(f, X, n * (1 + nd))
     for role, expr, ins in (("d2", d2, [u, ud, p, q[0], q[1]]), ("d3", d3, [u, ud, p, q[0], q[1], q[2]])):
-        fn = ca.Function(f"{prefix}{role}", ins, [expr])
-        cg.add(fn)
-        kernels.append(Kernel(role, f"{prefix}{role}", int(expr.numel()), int(fn.sz_iw()), int(fn.sz_w())))
+        add(role, ins, expr)
     if mms is not None:
         w = ca.SX.sym("omega")
         out = mms_functions(model, mms, lambda e: sympy_to_casadi(e, symbols, memo), p, w)
-        fn = ca.Function(f"{prefix}mms", [p, w], [out])
-        cg.add(fn)
-        kernels.append(Kernel("mms", f"{prefix}mms", int(out.numel()), int(fn.sz_iw()), int(fn.sz_w())))
+        add("mms", [ueq, dueq, p, w] if numeric_eq else [p, w], out)
     return _deterministic(cg.dump()), kernels, info
 
 

@@ -34,9 +34,14 @@ def kernel_files(model: DDEModel, la=None, mms=None) -> dict[str, str]:
     src, kernels, info = model_kernels(model, prefix, la, mms)
     names = model.param_names
     roles = {k.role: k for k in kernels}
+    numeric_eq = la is not None and la.equilibrium.values is None
+    guess = model.equilibrium_guess or {}
     table = _env().get_template("model.c.j2").render(
         model=model, kernels=[roles[r] for r in ("rhs", "jac_u", "jac_ud", "jac_p")],
-        pkernels=[k for k in kernels if k.role.startswith("char")], char=info,
+        pkernels=[] if numeric_eq else [k for k in kernels if k.role.startswith(("char", "equilibrium"))],
+        ekernels=[k for k in kernels if k.role.startswith("char")] if numeric_eq else [],
+        numeric_eq=numeric_eq, has_eq=la is not None,
+        eq_guess=[float(guess.get(st, 0.0)) for st in model.states], char=info,
         mms=roles.get("mms"), d2=roles["d2"], d3=roles["d3"], nx=model.n * (1 + len(model.delays)),
         delay_index=[names.index(d) for d in model.delays], delay_gate=delay_gates(model),
         hash=model_hash(model))

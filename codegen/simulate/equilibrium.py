@@ -37,6 +37,14 @@ def equilibrium(model: str | DDEModel, params: Mapping[str, float] | None = None
     if guess is None:
         g = model.equilibrium_guess or {}
         u = np.array([float(g.get(s, 0.0)) for s in model.states])
+        if hasattr(ext, "equilibrium"):
+            # the compiled equilibrium: the closed form where one was derived (a trivial
+            # solution without a linearisation skipped), else Newton from the start the
+            # characteristic kernels use (see equilibrium_guess); polished below
+            try:
+                u = np.frombuffer(ext.equilibrium(model.name, p, None)[0], dtype=float).copy()
+            except ValueError:
+                pass
     else:
         u = np.asarray(guess, dtype=float).copy()
         if u.shape != (n,):

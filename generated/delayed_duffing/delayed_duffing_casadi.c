@@ -22,6 +22,7 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -29,6 +30,7 @@
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -651,8 +653,174 @@ CASADI_SYMBOL_EXPORT int delayed_duffing_k_char_coef_dp_work_bytes(casadi_int *s
   return 0;
 }
 
-/* delayed_duffing_k_d2:(i0[2],i1[2],i2[4],i3[4],i4[4])->(o0[2]) */
+/* delayed_duffing_k_equilibrium:(i0[4])->(o0[2]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_equilibrium_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_equilibrium_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_equilibrium_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_equilibrium_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_equilibrium_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real delayed_duffing_k_equilibrium_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_equilibrium_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_equilibrium_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_equilibrium_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_equilibrium_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* delayed_duffing_k_equilibrium_dp:(i0[4])->(o0[8]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[0]!=0) res[0][1]=a0;
+  if (res[0]!=0) res[0][2]=a0;
+  if (res[0]!=0) res[0][3]=a0;
+  if (res[0]!=0) res[0][4]=a0;
+  if (res[0]!=0) res[0][5]=a0;
+  if (res[0]!=0) res[0][6]=a0;
+  if (res[0]!=0) res[0][7]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_dp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_dp_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_equilibrium_dp_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_equilibrium_dp_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void delayed_duffing_k_equilibrium_dp_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_equilibrium_dp_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int delayed_duffing_k_equilibrium_dp_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real delayed_duffing_k_equilibrium_dp_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_equilibrium_dp_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* delayed_duffing_k_equilibrium_dp_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_equilibrium_dp_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* delayed_duffing_k_equilibrium_dp_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_dp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int delayed_duffing_k_equilibrium_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* delayed_duffing_k_d2:(i0[2],i1[2],i2[4],i3[4],i4[4])->(o0[2]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -678,7 +846,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f8(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2_checkout(void) {
@@ -757,7 +925,7 @@ CASADI_SYMBOL_EXPORT int delayed_duffing_k_d2_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* delayed_duffing_k_d3:(i0[2],i1[2],i2[4],i3[4],i4[4],i5[4])->(o0[2]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -783,7 +951,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3_checkout(void) {
@@ -864,7 +1032,7 @@ CASADI_SYMBOL_EXPORT int delayed_duffing_k_d3_work_bytes(casadi_int *sz_arg, cas
 }
 
 /* delayed_duffing_k_mms:(i0[4],i1)->(o0[10]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14;
   a00=-2.;
@@ -983,7 +1151,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int delayed_duffing_k_mms_checkout(void) {

@@ -16,6 +16,8 @@ int delayed_duffing_k_jac_ud(const double **arg, double **res, int *iw, double *
 int delayed_duffing_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_equilibrium(const double **arg, double **res, int *iw, double *w, int mem);
+int delayed_duffing_k_equilibrium_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
 int delayed_duffing_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
@@ -96,6 +98,28 @@ static int delayed_duffing_char_coef_dp(const double *p, double *out)
     return delayed_duffing_k_char_coef_dp(arg, res, iw, w, 0);
 }
 
+static int delayed_duffing_equilibrium(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = p;
+    res[0] = out;
+    return delayed_duffing_k_equilibrium(arg, res, iw, w, 0);
+}
+
+static int delayed_duffing_equilibrium_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = p;
+    res[0] = out;
+    return delayed_duffing_k_equilibrium_dp(arg, res, iw, w, 0);
+}
+
 
 static int delayed_duffing_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
@@ -121,6 +145,11 @@ static int delayed_duffing_d3(const double *u, const double *ud, const double *p
     res[0] = out;
     return delayed_duffing_k_d3(arg, res, iw, w, 0);
 }
+
+
+/* start of the equilibrium Newton: the model's equilibrium_guess; the driver may set it */
+static double eq_guess[2] = { 0.0, 0.0 };
+
 
 
 static int delayed_duffing_mms(const double *p, double omega, double *out)
@@ -164,5 +193,8 @@ const dde_model dde_model_delayed_duffing = {
     delayed_duffing_d3,
     delayed_duffing_jac_p,
     delay_gate,
-    "v1:d102b56a00d46593:states=94fe4e10:params=efa72503:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442"
+    "v1:d102b56a00d46593:states=94fe4e10:params=efa72503:delays=e632b709:rhs=0354084f:equilibrium=e3b0c442",
+    delayed_duffing_equilibrium,
+    delayed_duffing_equilibrium_dp,
+    eq_guess
 };

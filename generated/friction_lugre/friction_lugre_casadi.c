@@ -22,6 +22,7 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -29,6 +30,7 @@
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_fabs CASADI_PREFIX(fabs)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
@@ -2187,8 +2189,285 @@ CASADI_SYMBOL_EXPORT int friction_lugre_k_char_coef_dp_work_bytes(casadi_int *sz
   return 0;
 }
 
-/* friction_lugre_k_d2:(i0[3],i1[3],i2[11],i3[6],i4[6])->(o0[3]) */
+/* friction_lugre_k_equilibrium:(i0[11])->(o0[3]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6, a7;
+  a0=arg[0]? arg[0][1] : 0;
+  a1=arg[0]? arg[0][3] : 0;
+  a2=(a0*a1);
+  a3=arg[0]? arg[0][2] : 0;
+  a4=(a0*a3);
+  a5=arg[0]? arg[0][8] : 0;
+  a6=casadi_sq(a5);
+  a7=arg[0]? arg[0][4] : 0;
+  a7=casadi_sq(a7);
+  a6=(a6/a7);
+  a6=(-a6);
+  a6=exp(a6);
+  a4=(a4*a6);
+  a2=(a2+a4);
+  a4=arg[0]? arg[0][7] : 0;
+  a4=(a0*a4);
+  a4=(a4*a5);
+  a2=(a2+a4);
+  a0=(a0*a1);
+  a0=(a0*a6);
+  a2=(a2-a0);
+  if (res[0]!=0) res[0][0]=a2;
+  a2=0.;
+  if (res[0]!=0) res[0][1]=a2;
+  a2=arg[0]? arg[0][5] : 0;
+  a0=(a1/a2);
+  a3=(a3/a2);
+  a3=(a3*a6);
+  a0=(a0+a3);
+  a1=(a1/a2);
+  a1=(a1*a6);
+  a0=(a0-a1);
+  if (res[0]!=0) res[0][2]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_lugre_k_equilibrium_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_lugre_k_equilibrium_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_lugre_k_equilibrium_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_lugre_k_equilibrium_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_lugre_k_equilibrium_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_lugre_k_equilibrium_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_lugre_k_equilibrium_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_lugre_k_equilibrium_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_lugre_k_equilibrium_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_lugre_k_equilibrium_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_lugre_k_equilibrium_dp:(i0[11])->(o0[33]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=0.;
+  if (res[0]!=0) res[0][0]=a00;
+  a01=arg[0]? arg[0][7] : 0;
+  a02=arg[0]? arg[0][8] : 0;
+  a03=(a01*a02);
+  a04=arg[0]? arg[0][3] : 0;
+  a05=casadi_sq(a02);
+  a06=arg[0]? arg[0][4] : 0;
+  a07=casadi_sq(a06);
+  a05=(a05/a07);
+  a08=(-a05);
+  a08=exp(a08);
+  a09=(a04*a08);
+  a03=(a03-a09);
+  a09=arg[0]? arg[0][2] : 0;
+  a10=(a09*a08);
+  a03=(a03+a10);
+  a03=(a03+a04);
+  if (res[0]!=0) res[0][1]=a03;
+  a03=arg[0]? arg[0][1] : 0;
+  a10=(a03*a08);
+  if (res[0]!=0) res[0][2]=a10;
+  a10=(a03*a08);
+  a10=(a03-a10);
+  if (res[0]!=0) res[0][3]=a10;
+  a06=(2.*a06);
+  a05=(a05/a07);
+  a10=(a03*a09);
+  a11=(a03*a04);
+  a10=(a10-a11);
+  a10=(a08*a10);
+  a11=(a05*a10);
+  a11=(a06*a11);
+  if (res[0]!=0) res[0][4]=a11;
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[0]!=0) res[0][6]=a00;
+  a11=(a03*a02);
+  if (res[0]!=0) res[0][7]=a11;
+  a03=(a03*a01);
+  a02=(2.*a02);
+  a10=(a10/a07);
+  a10=(a02*a10);
+  a03=(a03-a10);
+  if (res[0]!=0) res[0][8]=a03;
+  if (res[0]!=0) res[0][9]=a00;
+  if (res[0]!=0) res[0][10]=a00;
+  if (res[0]!=0) res[0][11]=a00;
+  if (res[0]!=0) res[0][12]=a00;
+  if (res[0]!=0) res[0][13]=a00;
+  if (res[0]!=0) res[0][14]=a00;
+  if (res[0]!=0) res[0][15]=a00;
+  if (res[0]!=0) res[0][16]=a00;
+  if (res[0]!=0) res[0][17]=a00;
+  if (res[0]!=0) res[0][18]=a00;
+  if (res[0]!=0) res[0][19]=a00;
+  if (res[0]!=0) res[0][20]=a00;
+  if (res[0]!=0) res[0][21]=a00;
+  if (res[0]!=0) res[0][22]=a00;
+  if (res[0]!=0) res[0][23]=a00;
+  a03=arg[0]? arg[0][5] : 0;
+  a10=(a08/a03);
+  if (res[0]!=0) res[0][24]=a10;
+  a10=(1./a03);
+  a01=(a08/a03);
+  a10=(a10-a01);
+  if (res[0]!=0) res[0][25]=a10;
+  a09=(a09/a03);
+  a10=(a04/a03);
+  a01=(a09-a10);
+  a01=(a08*a01);
+  a05=(a05*a01);
+  a06=(a06*a05);
+  if (res[0]!=0) res[0][26]=a06;
+  a10=(a10/a03);
+  a10=(a10*a08);
+  a09=(a09/a03);
+  a09=(a09*a08);
+  a10=(a10-a09);
+  a04=(a04/a03);
+  a04=(a04/a03);
+  a10=(a10-a04);
+  if (res[0]!=0) res[0][27]=a10;
+  if (res[0]!=0) res[0][28]=a00;
+  if (res[0]!=0) res[0][29]=a00;
+  a01=(a01/a07);
+  a02=(a02*a01);
+  a02=(-a02);
+  if (res[0]!=0) res[0][30]=a02;
+  if (res[0]!=0) res[0][31]=a00;
+  if (res[0]!=0) res[0][32]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_dp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_dp_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void friction_lugre_k_equilibrium_dp_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_lugre_k_equilibrium_dp_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void friction_lugre_k_equilibrium_dp_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_lugre_k_equilibrium_dp_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int friction_lugre_k_equilibrium_dp_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real friction_lugre_k_equilibrium_dp_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_lugre_k_equilibrium_dp_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* friction_lugre_k_equilibrium_dp_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_lugre_k_equilibrium_dp_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* friction_lugre_k_equilibrium_dp_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s4;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_dp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int friction_lugre_k_equilibrium_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* friction_lugre_k_d2:(i0[3],i1[3],i2[11],i3[6],i4[6])->(o0[3]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   a00=0.;
@@ -2312,7 +2591,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int friction_lugre_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f8(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int friction_lugre_k_d2_checkout(void) {
@@ -2391,7 +2670,7 @@ CASADI_SYMBOL_EXPORT int friction_lugre_k_d2_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* friction_lugre_k_d3:(i0[3],i1[3],i2[11],i3[6],i4[6],i5[6])->(o0[3]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -2606,7 +2885,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int friction_lugre_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int friction_lugre_k_d3_checkout(void) {
@@ -2687,7 +2966,7 @@ CASADI_SYMBOL_EXPORT int friction_lugre_k_d3_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* friction_lugre_k_mms:(i0[11],i1)->(o0[24]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -4732,7 +5011,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int friction_lugre_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int friction_lugre_k_mms_checkout(void) {

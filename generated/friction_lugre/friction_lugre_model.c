@@ -16,6 +16,8 @@ int friction_lugre_k_jac_ud(const double **arg, double **res, int *iw, double *w
 int friction_lugre_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_k_equilibrium(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_lugre_k_equilibrium_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_lugre_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
@@ -96,6 +98,28 @@ static int friction_lugre_char_coef_dp(const double *p, double *out)
     return friction_lugre_k_char_coef_dp(arg, res, iw, w, 0);
 }
 
+static int friction_lugre_equilibrium(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[8];
+    arg[0] = p;
+    res[0] = out;
+    return friction_lugre_k_equilibrium(arg, res, iw, w, 0);
+}
+
+static int friction_lugre_equilibrium_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[12];
+    arg[0] = p;
+    res[0] = out;
+    return friction_lugre_k_equilibrium_dp(arg, res, iw, w, 0);
+}
+
 
 static int friction_lugre_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
@@ -121,6 +145,11 @@ static int friction_lugre_d3(const double *u, const double *ud, const double *p,
     res[0] = out;
     return friction_lugre_k_d3(arg, res, iw, w, 0);
 }
+
+
+/* start of the equilibrium Newton: the model's equilibrium_guess; the driver may set it */
+static double eq_guess[3] = { 0.25, 0.0, 0.0 };
+
 
 
 static int friction_lugre_mms(const double *p, double omega, double *out)
@@ -164,5 +193,8 @@ const dde_model dde_model_friction_lugre = {
     friction_lugre_d3,
     friction_lugre_jac_p,
     delay_gate,
-    "v1:f71cf7eea24fa29e:states=385f073a:params=45fb44d8:delays=e632b709:rhs=a837e3a7:equilibrium=e3b0c442"
+    "v1:f71cf7eea24fa29e:states=385f073a:params=45fb44d8:delays=e632b709:rhs=a837e3a7:equilibrium=e3b0c442",
+    friction_lugre_equilibrium,
+    friction_lugre_equilibrium_dp,
+    eq_guess
 };

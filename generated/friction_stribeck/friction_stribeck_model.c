@@ -16,6 +16,8 @@ int friction_stribeck_k_jac_ud(const double **arg, double **res, int *iw, double
 int friction_stribeck_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_stribeck_k_equilibrium(const double **arg, double **res, int *iw, double *w, int mem);
+int friction_stribeck_k_equilibrium_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
 int friction_stribeck_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
@@ -96,6 +98,28 @@ static int friction_stribeck_char_coef_dp(const double *p, double *out)
     return friction_stribeck_k_char_coef_dp(arg, res, iw, w, 0);
 }
 
+static int friction_stribeck_equilibrium(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[7];
+    arg[0] = p;
+    res[0] = out;
+    return friction_stribeck_k_equilibrium(arg, res, iw, w, 0);
+}
+
+static int friction_stribeck_equilibrium_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[11];
+    arg[0] = p;
+    res[0] = out;
+    return friction_stribeck_k_equilibrium_dp(arg, res, iw, w, 0);
+}
+
 
 static int friction_stribeck_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
@@ -121,6 +145,11 @@ static int friction_stribeck_d3(const double *u, const double *ud, const double 
     res[0] = out;
     return friction_stribeck_k_d3(arg, res, iw, w, 0);
 }
+
+
+/* start of the equilibrium Newton: the model's equilibrium_guess; the driver may set it */
+static double eq_guess[2] = { 0.25, 0.0 };
+
 
 
 static int friction_stribeck_mms(const double *p, double omega, double *out)
@@ -164,5 +193,8 @@ const dde_model dde_model_friction_stribeck = {
     friction_stribeck_d3,
     friction_stribeck_jac_p,
     delay_gate,
-    "v1:83d1f00eb861af8f:states=94fe4e10:params=9f887f4a:delays=e632b709:rhs=b538b3cd:equilibrium=e3b0c442"
+    "v1:83d1f00eb861af8f:states=94fe4e10:params=9f887f4a:delays=e632b709:rhs=b538b3cd:equilibrium=e3b0c442",
+    friction_stribeck_equilibrium,
+    friction_stribeck_equilibrium_dp,
+    eq_guess
 };

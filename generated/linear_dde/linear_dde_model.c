@@ -16,6 +16,8 @@ int linear_dde_k_jac_ud(const double **arg, double **res, int *iw, double *w, in
 int linear_dde_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int linear_dde_k_equilibrium(const double **arg, double **res, int *iw, double *w, int mem);
+int linear_dde_k_equilibrium_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
 int linear_dde_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
@@ -96,6 +98,28 @@ static int linear_dde_char_coef_dp(const double *p, double *out)
     return linear_dde_k_char_coef_dp(arg, res, iw, w, 0);
 }
 
+static int linear_dde_equilibrium(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = p;
+    res[0] = out;
+    return linear_dde_k_equilibrium(arg, res, iw, w, 0);
+}
+
+static int linear_dde_equilibrium_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = p;
+    res[0] = out;
+    return linear_dde_k_equilibrium_dp(arg, res, iw, w, 0);
+}
+
 
 static int linear_dde_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
@@ -121,6 +145,11 @@ static int linear_dde_d3(const double *u, const double *ud, const double *p,
     res[0] = out;
     return linear_dde_k_d3(arg, res, iw, w, 0);
 }
+
+
+/* start of the equilibrium Newton: the model's equilibrium_guess; the driver may set it */
+static double eq_guess[1] = { 0.0 };
+
 
 
 static int linear_dde_mms(const double *p, double omega, double *out)
@@ -164,5 +193,8 @@ const dde_model dde_model_linear_dde = {
     linear_dde_d3,
     linear_dde_jac_p,
     delay_gate,
-    "v1:f18f31f7073eba8e:states=a1fce436:params=dee607c4:delays=e632b709:rhs=6a029c79:equilibrium=e3b0c442"
+    "v1:f18f31f7073eba8e:states=a1fce436:params=dee607c4:delays=e632b709:rhs=6a029c79:equilibrium=e3b0c442",
+    linear_dde_equilibrium,
+    linear_dde_equilibrium_dp,
+    eq_guess
 };

@@ -22,6 +22,7 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -29,6 +30,7 @@
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -747,8 +749,197 @@ CASADI_SYMBOL_EXPORT int mackey_glass_k_char_coef_dp_work_bytes(casadi_int *sz_a
   return 0;
 }
 
-/* mackey_glass_k_d2:(i0,i1,i2[4],i3[2],i4[2])->(o0) */
+/* mackey_glass_k_equilibrium:(i0[4])->(o0) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2;
+  a0=-1.;
+  a1=arg[0]? arg[0][0] : 0;
+  a2=arg[0]? arg[0][1] : 0;
+  a1=(a1/a2);
+  a0=(a0+a1);
+  a1=arg[0]? arg[0][2] : 0;
+  a1=(1./a1);
+  a0=pow(a0,a1);
+  if (res[0]!=0) res[0][0]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void mackey_glass_k_equilibrium_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void mackey_glass_k_equilibrium_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void mackey_glass_k_equilibrium_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int mackey_glass_k_equilibrium_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int mackey_glass_k_equilibrium_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real mackey_glass_k_equilibrium_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* mackey_glass_k_equilibrium_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* mackey_glass_k_equilibrium_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* mackey_glass_k_equilibrium_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* mackey_glass_k_equilibrium_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s0;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* mackey_glass_k_equilibrium_dp:(i0[4])->(o0[4]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0, a1, a2, a3, a4, a5, a6;
+  a0=-1.;
+  a1=arg[0]? arg[0][0] : 0;
+  a2=arg[0]? arg[0][1] : 0;
+  a1=(a1/a2);
+  a0=(a0+a1);
+  a3=arg[0]? arg[0][2] : 0;
+  a4=(1./a3);
+  a5=1.;
+  a5=(a4-a5);
+  a5=pow(a0,a5);
+  a5=(a5/a3);
+  a6=(a5/a2);
+  if (res[0]!=0) res[0][0]=a6;
+  a1=(a1/a2);
+  a1=(a1*a5);
+  a1=(-a1);
+  if (res[0]!=0) res[0][1]=a1;
+  a3=(a4/a3);
+  a1=log(a0);
+  a0=pow(a0,a4);
+  a1=(a1*a0);
+  a3=(a3*a1);
+  a3=(-a3);
+  if (res[0]!=0) res[0][2]=a3;
+  a3=0.;
+  if (res[0]!=0) res[0][3]=a3;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_dp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_dp_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void mackey_glass_k_equilibrium_dp_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void mackey_glass_k_equilibrium_dp_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void mackey_glass_k_equilibrium_dp_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int mackey_glass_k_equilibrium_dp_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int mackey_glass_k_equilibrium_dp_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real mackey_glass_k_equilibrium_dp_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* mackey_glass_k_equilibrium_dp_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* mackey_glass_k_equilibrium_dp_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* mackey_glass_k_equilibrium_dp_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* mackey_glass_k_equilibrium_dp_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_dp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int mackey_glass_k_equilibrium_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* mackey_glass_k_d2:(i0,i1,i2[4],i3[2],i4[2])->(o0) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12;
   a00=arg[2]? arg[2][0] : 0;
@@ -799,7 +990,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int mackey_glass_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f8(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int mackey_glass_k_d2_checkout(void) {
@@ -878,7 +1069,7 @@ CASADI_SYMBOL_EXPORT int mackey_glass_k_d2_work_bytes(casadi_int *sz_arg, casadi
 }
 
 /* mackey_glass_k_d3:(i0,i1,i2[4],i3[2],i4[2],i5[2])->(o0) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=arg[2]? arg[2][0] : 0;
@@ -997,7 +1188,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int mackey_glass_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int mackey_glass_k_d3_checkout(void) {
@@ -1078,7 +1269,7 @@ CASADI_SYMBOL_EXPORT int mackey_glass_k_d3_work_bytes(casadi_int *sz_arg, casadi
 }
 
 /* mackey_glass_k_mms:(i0[4],i1)->(o0[10]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25;
@@ -1379,7 +1570,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int mackey_glass_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int mackey_glass_k_mms_checkout(void) {

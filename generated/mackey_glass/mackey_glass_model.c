@@ -16,6 +16,8 @@ int mackey_glass_k_jac_ud(const double **arg, double **res, int *iw, double *w, 
 int mackey_glass_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int mackey_glass_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int mackey_glass_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int mackey_glass_k_equilibrium(const double **arg, double **res, int *iw, double *w, int mem);
+int mackey_glass_k_equilibrium_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int mackey_glass_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
 int mackey_glass_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
 int mackey_glass_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
@@ -96,6 +98,28 @@ static int mackey_glass_char_coef_dp(const double *p, double *out)
     return mackey_glass_k_char_coef_dp(arg, res, iw, w, 0);
 }
 
+static int mackey_glass_equilibrium(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[3];
+    arg[0] = p;
+    res[0] = out;
+    return mackey_glass_k_equilibrium(arg, res, iw, w, 0);
+}
+
+static int mackey_glass_equilibrium_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[7];
+    arg[0] = p;
+    res[0] = out;
+    return mackey_glass_k_equilibrium_dp(arg, res, iw, w, 0);
+}
+
 
 static int mackey_glass_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
@@ -121,6 +145,11 @@ static int mackey_glass_d3(const double *u, const double *ud, const double *p,
     res[0] = out;
     return mackey_glass_k_d3(arg, res, iw, w, 0);
 }
+
+
+/* start of the equilibrium Newton: the model's equilibrium_guess; the driver may set it */
+static double eq_guess[1] = { 1.0 };
+
 
 
 static int mackey_glass_mms(const double *p, double omega, double *out)
@@ -164,5 +193,8 @@ const dde_model dde_model_mackey_glass = {
     mackey_glass_d3,
     mackey_glass_jac_p,
     delay_gate,
-    "v1:21d83279e4f0eac6:states=a1fce436:params=bb4e2320:delays=2bfcf64c:rhs=3e21f8e3:equilibrium=e3b0c442"
+    "v1:21d83279e4f0eac6:states=a1fce436:params=bb4e2320:delays=2bfcf64c:rhs=3e21f8e3:equilibrium=e3b0c442",
+    mackey_glass_equilibrium,
+    mackey_glass_equilibrium_dp,
+    eq_guess
 };

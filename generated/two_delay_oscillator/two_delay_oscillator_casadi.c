@@ -22,6 +22,7 @@
 /* Add prefix to internal symbols */
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
+#define casadi_f10 CASADI_PREFIX(f10)
 #define casadi_f2 CASADI_PREFIX(f2)
 #define casadi_f3 CASADI_PREFIX(f3)
 #define casadi_f4 CASADI_PREFIX(f4)
@@ -29,6 +30,7 @@
 #define casadi_f6 CASADI_PREFIX(f6)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
+#define casadi_f9 CASADI_PREFIX(f9)
 #define casadi_s0 CASADI_PREFIX(s0)
 #define casadi_s1 CASADI_PREFIX(s1)
 #define casadi_s2 CASADI_PREFIX(s2)
@@ -705,8 +707,178 @@ CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_char_coef_dp_work_bytes(casadi_i
   return 0;
 }
 
-/* two_delay_oscillator_k_d2:(i0[2],i1[4],i2[6],i3[6],i4[6])->(o0[2]) */
+/* two_delay_oscillator_k_equilibrium:(i0[6])->(o0[2]) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[0]!=0) res[0][1]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f6(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void two_delay_oscillator_k_equilibrium_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void two_delay_oscillator_k_equilibrium_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void two_delay_oscillator_k_equilibrium_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int two_delay_oscillator_k_equilibrium_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int two_delay_oscillator_k_equilibrium_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real two_delay_oscillator_k_equilibrium_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* two_delay_oscillator_k_equilibrium_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* two_delay_oscillator_k_equilibrium_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* two_delay_oscillator_k_equilibrium_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* two_delay_oscillator_k_equilibrium_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* two_delay_oscillator_k_equilibrium_dp:(i0[6])->(o0[12]) */
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a0;
+  a0=0.;
+  if (res[0]!=0) res[0][0]=a0;
+  if (res[0]!=0) res[0][1]=a0;
+  if (res[0]!=0) res[0][2]=a0;
+  if (res[0]!=0) res[0][3]=a0;
+  if (res[0]!=0) res[0][4]=a0;
+  if (res[0]!=0) res[0][5]=a0;
+  if (res[0]!=0) res[0][6]=a0;
+  if (res[0]!=0) res[0][7]=a0;
+  if (res[0]!=0) res[0][8]=a0;
+  if (res[0]!=0) res[0][9]=a0;
+  if (res[0]!=0) res[0][10]=a0;
+  if (res[0]!=0) res[0][11]=a0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_dp(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f7(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_dp_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void two_delay_oscillator_k_equilibrium_dp_release(int mem) {
+}
+
+CASADI_SYMBOL_EXPORT void two_delay_oscillator_k_equilibrium_dp_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void two_delay_oscillator_k_equilibrium_dp_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int two_delay_oscillator_k_equilibrium_dp_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int two_delay_oscillator_k_equilibrium_dp_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real two_delay_oscillator_k_equilibrium_dp_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* two_delay_oscillator_k_equilibrium_dp_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "i0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* two_delay_oscillator_k_equilibrium_dp_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "o0";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* two_delay_oscillator_k_equilibrium_dp_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* two_delay_oscillator_k_equilibrium_dp_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s5;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_dp_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_equilibrium_dp_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* two_delay_oscillator_k_d2:(i0[2],i1[4],i2[6],i3[6],i4[6])->(o0[2]) */
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -732,7 +904,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_d2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f6(arg, res, iw, w, mem);
+  return casadi_f8(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_d2_checkout(void) {
@@ -811,7 +983,7 @@ CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_d2_work_bytes(casadi_int *sz_arg
 }
 
 /* two_delay_oscillator_k_d3:(i0[2],i1[4],i2[6],i3[6],i4[6],i5[6])->(o0[2]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a0, a1, a2, a3, a4, a5;
   a0=0.;
   if (res[0]!=0) res[0][0]=a0;
@@ -837,7 +1009,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_d3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_d3_checkout(void) {
@@ -918,7 +1090,7 @@ CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_d3_work_bytes(casadi_int *sz_arg
 }
 
 /* two_delay_oscillator_k_mms:(i0[6],i1)->(o0[14]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
   a00=-2.;
@@ -1100,7 +1272,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_mms(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f8(arg, res, iw, w, mem);
+  return casadi_f10(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int two_delay_oscillator_k_mms_checkout(void) {

@@ -16,6 +16,8 @@ int two_delay_oscillator_k_jac_ud(const double **arg, double **res, int *iw, dou
 int two_delay_oscillator_k_jac_p(const double **arg, double **res, int *iw, double *w, int mem);
 int two_delay_oscillator_k_char_coef(const double **arg, double **res, int *iw, double *w, int mem);
 int two_delay_oscillator_k_char_coef_dp(const double **arg, double **res, int *iw, double *w, int mem);
+int two_delay_oscillator_k_equilibrium(const double **arg, double **res, int *iw, double *w, int mem);
+int two_delay_oscillator_k_equilibrium_dp(const double **arg, double **res, int *iw, double *w, int mem);
 int two_delay_oscillator_k_d2(const double **arg, double **res, int *iw, double *w, int mem);
 int two_delay_oscillator_k_d3(const double **arg, double **res, int *iw, double *w, int mem);
 int two_delay_oscillator_k_mms(const double **arg, double **res, int *iw, double *w, int mem);
@@ -96,6 +98,28 @@ static int two_delay_oscillator_char_coef_dp(const double *p, double *out)
     return two_delay_oscillator_k_char_coef_dp(arg, res, iw, w, 0);
 }
 
+static int two_delay_oscillator_equilibrium(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = p;
+    res[0] = out;
+    return two_delay_oscillator_k_equilibrium(arg, res, iw, w, 0);
+}
+
+static int two_delay_oscillator_equilibrium_dp(const double *p, double *out)
+{
+    const double *arg[1];
+    double *res[1];
+    int iw[1];
+    double w[1];
+    arg[0] = p;
+    res[0] = out;
+    return two_delay_oscillator_k_equilibrium_dp(arg, res, iw, w, 0);
+}
+
 
 static int two_delay_oscillator_d2(const double *u, const double *ud, const double *p,
         const double *q, double *out)
@@ -121,6 +145,11 @@ static int two_delay_oscillator_d3(const double *u, const double *ud, const doub
     res[0] = out;
     return two_delay_oscillator_k_d3(arg, res, iw, w, 0);
 }
+
+
+/* start of the equilibrium Newton: the model's equilibrium_guess; the driver may set it */
+static double eq_guess[2] = { 0.0, 0.0 };
+
 
 
 static int two_delay_oscillator_mms(const double *p, double omega, double *out)
@@ -164,5 +193,8 @@ const dde_model dde_model_two_delay_oscillator = {
     two_delay_oscillator_d3,
     two_delay_oscillator_jac_p,
     delay_gate,
-    "v1:cd41c8dd6b1e1543:states=94fe4e10:params=61b97da2:delays=95e5c6c7:rhs=30cb0967:equilibrium=4f2d96af"
+    "v1:cd41c8dd6b1e1543:states=94fe4e10:params=61b97da2:delays=95e5c6c7:rhs=30cb0967:equilibrium=4f2d96af",
+    two_delay_oscillator_equilibrium,
+    two_delay_oscillator_equilibrium_dp,
+    eq_guess
 };
