@@ -21,7 +21,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
-from ..simulate.validate import positive
+from ..simulate.validate import check_int, check_memory, check_real, positive
 from .charfun import (
     HopfCurve,
     HopfPoint,
@@ -50,16 +50,17 @@ def delay_switches(model: str | DDEModel, params: Mapping[str, float] | None = N
     if len(m.delays) != 1:
         raise ValueError("delay_switches needs a model with one delay")
     T_name = m.delays[0]
-    T_max = float(T_max)
-    if not (math.isfinite(T_max) and T_max > 0):
-        raise ValueError(f"T_max must be > 0, got {T_max}")
+    T_max = check_real(T_max, "T_max", 0.0, lo_open=True)
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     iT = m.param_names.index(T_name)
     P, Q = pq_coefficients(ext, m.name, p)
     out = []
-    for w in crossing_omegas(P, Q):
+    ws = crossing_omegas(P, Q)
+    if sum(T_max * w / (2 * math.pi) + 1 for w in ws) > 10**6:
+        raise ValueError(f"T_max={T_max:g} gives more than 10**6 delay switches; lower T_max")
+    for w in ws:
         pv = np.polynomial.polynomial.polyval(1j * w, P)
         qv = np.polynomial.polynomial.polyval(1j * w, Q)
         base = float(np.mod(np.angle(-qv / pv), 2 * math.pi)) / w
@@ -89,8 +90,7 @@ def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None 
     g = m.control_gain
     if g is None or len(m.delays) != 1:
         raise ValueError(f"model {m.name} has no control gain with closed-form (gain, delay) curves")
-    if not isinstance(branches, int) or branches < 1:
-        raise ValueError(f"branches must be a positive integer, got {branches!r}")
+    check_int(branches, "branches", 1, 10**6)
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
     ig = m.param_names.index(g)
@@ -103,6 +103,7 @@ def gain_delay_curves(model: str | DDEModel, params: Mapping[str, float] | None 
     w = np.linspace(6.0 / 4000, 6.0, 4000) if omega is None else np.asarray(omega, dtype=float)
     if w.ndim != 1 or np.any(~np.isfinite(w)) or np.any(w <= 0):
         raise ValueError("omega must be a 1-D array of positive frequencies")
+    check_memory(5 * 8.0 * branches * w.size, "branches", "the curves")
     W = -np.polynomial.polynomial.polyval(1j * w, P0) / np.polynomial.polynomial.polyval(1j * w, R)
     with np.errstate(divide="ignore", invalid="ignore"):
         gain = np.abs(W) ** 2 / (2 * W.real)
@@ -203,6 +204,8 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
         raise ValueError(f"h must be <= hmax={hmax!r}, got {h!r}")
     if tol >= 1e-3:
         raise ValueError(f"tol must be < 1e-3 (box-scaled units), got {tol!r}")
+    check_real(h, "h", 1e-6, why="box-scaled units: the continuation's smallest step is 1e-7")
+    check_real(hmax, "hmax", 1e-4, why="box-scaled units: finer steps need more than maxpts points per curve")
     if isinstance(maxpts, bool) or not isinstance(maxpts, (int, np.integer)) or not 2 <= maxpts <= 10**7:
         raise ValueError(f"maxpts must be an integer in [2, 10**7], got {maxpts!r}")
     if not (isinstance(x, tuple) and isinstance(y, tuple) and len(x) == 3 and len(y) == 3):
@@ -213,8 +216,7 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
         raise ValueError(f"x and y must be different parameters, got {x[0]!r} twice")
     xlo, xhi = check_range(x[1], x[2], "x range")
     ylo, yhi = check_range(y[1], y[2], "y range")
-    if not isinstance(lines, int) or lines < 2:
-        raise ValueError(f"lines must be an integer >= 2, got {lines!r}")
+    check_int(lines, "lines", 2, 10**4, "each line is scanned for Hopf points")
     check_engine(engine)
     if len(m.delays) != 1:
         engine = "python"  # the chart core is one-delay; seeds from the several-delay scan

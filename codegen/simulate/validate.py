@@ -72,10 +72,13 @@ def check_real(x, name: str, lo: float | None = None, hi: float | None = None, *
     if ok and hi is not None:
         ok = v < hi if hi_open else v <= hi
     if not ok:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        rng = f" in {left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
-        raise ValueError(f"{name} must be a finite number{rng if lo is not None or hi is not None else ''}"
+        if lo is not None and hi is not None:
+            rng = f" in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        elif lo is not None:
+            rng = f" {'>' if lo_open else '>='} {lo:g}"
+        else:
+            rng = "" if hi is None else f" {'<' if hi_open else '<='} {hi:g}"
+        raise ValueError(f"{name} must be a finite number{rng}"
                          f"{f' ({why})' if why else ''}, got {x!r}")
     return v
 
