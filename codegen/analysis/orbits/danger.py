@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...models import as_model as _as_model
+from ...simulate.validate import check_int
 from ..charfun import HopfPoint
 from ..charts import stability_chart
 from ..criticality import criticality_along
@@ -175,9 +176,10 @@ def _on_curves(xf: float, yf: float, folds: list[FoldCurve], widths, tol: float 
 
 def _check_args(labels, intervals, offset, fraction_rows, verify, margin) -> None:
     check_mesh_size(intervals, 4)
-    for nm, v, lo in (("labels", labels, 2), ("fraction_rows", fraction_rows, 1), ("verify", verify, 0)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{nm} must be an integer >= {lo}, got {v!r}")
+    # bounded before any work: labels**2 root counts, a raster row each, a set of simulations each
+    for nm, v, lo, hi in (("labels", labels, 2, 1000), ("fraction_rows", fraction_rows, 1, 10**5),
+                          ("verify", verify, 0, 10**4)):
+        check_int(v, nm, lo, hi)
     for nm, v, lo, hi in (("offset", offset, 0.0, 0.5), ("margin", margin, 0.0, 2.0)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and lo < v < hi):
             raise ValueError(f"{nm} must be a number in ({lo:g}, {hi:g}), got {v!r}")
