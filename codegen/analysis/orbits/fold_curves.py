@@ -40,6 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...models import as_model as _as_model
+from ...simulate.validate import check_int
 from .collocation import Orbit, phase_row
 from .fold_system import FoldSystem, null_vector
 from .fold_trace import FAIL as _FAIL
@@ -239,9 +240,8 @@ def _check(m, fold_orbit, x, y, step, max_step, max_points, adapt_every, params,
         raise ValueError(f"step must be <= max_step, got step = {step} > max_step = {max_step}")
     if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not (0 <= margin <= 10):
         raise ValueError(f"margin must be a number in [0, 10], got {margin!r}")
-    for nm, v, lo in (("max_points", max_points, 2), ("adapt_every", adapt_every, 1)):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ValueError(f"{nm} must be an integer >= {lo}, got {v!r}")
+    check_int(max_points, "max_points", 2, 10**5, "each point is a corrected orbit")
+    check_int(adapt_every, "adapt_every", 1, 10**5)
     base = dict(fold_orbit.params)
     if params is not None:
         if not isinstance(params, Mapping):
