@@ -29,6 +29,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from ...models import as_model as _as_model
+from ...simulate.validate import check_int, check_real
 from .branch_data import BranchPoint, OrbitBranch, SpecialPoint
 from .branch_locate import locate_crossing, locate_fold, locate_grazing
 from .branch_starts import from_simulation, hopf_start, orbit_at
@@ -179,6 +180,10 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
             raise ValueError(f"{nm} must be a number > 0, got {v!r}")
     if not (min_step <= step <= max_step):
         raise ValueError("need min_step <= step <= max_step")
+    check_int(max_points, "max_points", 2, 10**5, "each point is a corrected orbit")
+    for nm, v in (("max_period", max_period), ("max_dvalue", max_dvalue)):
+        if v is not None:
+            check_real(v, nm, 0.0, lo_open=True)
     if not isinstance(max_points, int) or max_points < 2:
         raise ValueError(f"max_points must be an integer >= 2, got {max_points!r}")
     if not (isinstance(trivial_tol, (int, float)) and 0 < trivial_tol < 1):
