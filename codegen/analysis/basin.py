@@ -25,8 +25,8 @@ from ..model import DDEModel
 from ..models import as_model
 from ..simulate.settle import settle
 
-__all__ = ["BasinAttractor", "BasinResult", "SMOOTH_MODES", "classify", "draw_perturbations",
-           "perturbation_norm", "run_ray", "run_samples", "wilson_interval"]
+__all__ = ["BasinAttractor", "BasinResult", "SMOOTH_MODES", "classify", "draw_perturbations", "match_orbit",
+           "orbit_candidates", "perturbation_norm", "run_ray", "run_samples", "wilson_interval"]
 
 #: Fourier modes of a random smooth past (``history="smooth"``)
 SMOOTH_MODES = 3
@@ -204,9 +204,9 @@ class BasinAttractor:
         Peak-to-peak of every state over one window of a representative sample
         (zeros for the equilibrium).
     orbit : dict or None
-        The continued orbit it matches (``index`` into the orbits given,
-        ``period``, ``ptp_x``, ``stable``) when one agrees within 2 % in period and
-        peak-to-peak of the first state.
+        The continued orbit it matches (``period``, ``ptp_x``, ``stable``,
+        ``source``; :func:`orbit_candidates`) when one agrees within 2 % in period
+        and peak-to-peak of the first state.
     """
 
     label: str
@@ -318,12 +318,39 @@ def group_cycles(ptp: np.ndarray, period: np.ndarray, rel: float) -> np.ndarray:
     return new[gid] if len(gid) else gid
 
 
-def match_orbit(period: float, ptp_x: float, orbits: Sequence) -> dict | None:
-    """The first of ``orbits`` (``Orbit`` objects) within 2 % in period and peak-to-peak of state 0."""
-    for i, o in enumerate(orbits or ()):
-        _, u = o.samples()
-        op = float(np.ptp(u[:, 0]))
-        if abs(o.period - period) <= 0.02 * o.period and abs(op - ptp_x) <= 0.02 * max(op, 1e-300):
-            st = o.info.get("stable") if isinstance(getattr(o, "info", None), dict) else None
-            return {"index": i, "period": float(o.period), "ptp_x": op, "stable": st}
+def orbit_candidates(orbits, vals: Mapping[str, float], state0: str) -> list[dict]:
+    """Continued orbits at this parameter point: ``{"period", "ptp_x", "stable", "source"}`` each.
+
+    ``orbits`` holds :class:`~codegen.analysis.orbits.OrbitBranch` objects (interpolated
+    linearly in the continuation parameter between the two points that bracket
+    its value here; stability when both agree, else None), branch points or
+    :class:`~codegen.analysis.orbits.Orbit` objects (stability unknown).
+    """
+    out: list[dict] = []
+    for k, o in enumerate(orbits or ()):
+        if hasattr(o, "points") and hasattr(o, "vary"):
+            v = float(vals[o.vary])
+            pts = o.points
+            for a, b in zip(pts[:-1], pts[1:]):
+                if min(a.value, b.value) <= v <= max(a.value, b.value) and a.value != b.value:
+                    w = (v - a.value) / (b.value - a.value)
+                    out.append({"period": (1 - w) * a.period + w * b.period,
+                                "ptp_x": (1 - w) * a.peak_to_peak[state0] + w * b.peak_to_peak[state0],
+                                "stable": a.stable if a.stable == b.stable else None,
+                                "source": f"branch {k} at {o.vary} = {v:g}"})
+        elif hasattr(o, "peak_to_peak") and isinstance(o.peak_to_peak, Mapping):
+            out.append({"period": float(o.period), "ptp_x": float(o.peak_to_peak[state0]), "stable": o.stable,
+                        "source": f"orbit {k}"})
+        else:
+            _, u = o.samples()
+            out.append({"period": float(o.period), "ptp_x": float(np.ptp(u[:, 0])), "stable": None,
+                        "source": f"orbit {k}"})
+    return out
+
+
+def match_orbit(period: float, ptp_x: float, candidates: Sequence[dict], rel: float = 0.02) -> dict | None:
+    """The first of ``candidates`` (:func:`orbit_candidates`) within ``rel`` in period and ptp of state 0."""
+    for c in candidates:
+        if abs(c["period"] - period) <= rel * c["period"] and abs(c["ptp_x"] - ptp_x) <= rel * c["ptp_x"]:
+            return dict(c)
     return None

@@ -26,6 +26,7 @@ from ..analysis.basin import (
     draw_perturbations,
     group_cycles,
     match_orbit,
+    orbit_candidates,
     perturbation_norm,
     run_ray,
     run_samples,
@@ -82,7 +83,7 @@ def _settle_options(m, vals, u_eq, *, t_settle, window, t_max, tol, eq_tol, rtol
                 dt_eval=dt_eval, dt_hist=dt_hist)
 
 
-def _attractor(m, vals, u_eq, d, opts, label, count, orbits) -> BasinAttractor:
+def _attractor(m, vals, u_eq, d, opts, label, count, cands) -> BasinAttractor:
     """Period and peak-to-peak of every state over one more window of a representative sample."""
     meas, hist = settle(m, vals, (u_eq + d) if not isinstance(d, tuple) else
                         (d[0], u_eq[:, None] + d[1], d[2]), **opts)
@@ -92,7 +93,7 @@ def _attractor(m, vals, u_eq, d, opts, label, count, orbits) -> BasinAttractor:
                   atol=opts["atol"], t_eval=np.linspace(0.0, opts["window"], 4001), check_accuracy=False)
     ptp = {s: float(np.ptp(r.y[i])) for i, s in enumerate(m.states)} if r.status == 0 else {}
     return BasinAttractor(label, count, float(meas["period"]), ptp,
-                          match_orbit(float(meas["period"]), float(meas["ptp_x"]), orbits))
+                          match_orbit(float(meas["period"]), float(meas["ptp_x"]), cands))
 
 
 def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = None, *,
@@ -150,8 +151,12 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
     margin_tol : float
         Relative width of each ray's final bracket.
     cycle_tol : float
-    orbits : sequence of Orbit, optional
-        Continued orbits (:func:`codegen.orbit_branch` points, ...) to match the cycles to.
+    orbits : sequence, optional
+        Continued orbits to match the cycles to: :class:`~codegen.OrbitBranch`
+        objects (interpolated at this point), their points, or :class:`~codegen.Orbit`
+        objects (:func:`~codegen.analysis.basin.orbit_candidates`).  Samples on a
+        "cycle" that matches an *unstable* orbit lingered near it (their
+        amplitude looked converged) and are relabelled ``unsettled``.
     workers : int, optional
         Local threads (default ``os.cpu_count()``); not with ``scheduler``.
     scheduler : None, dask.distributed.Client, a cluster or str
@@ -233,7 +238,24 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
         chunks = [perts[k:k + size] for k in range(0, len(perts), size)]
         recs = [r for part in run(run_samples, [(ref, vals, u_eq, c, opts, eq_tol) for c in chunks])
                 for r in part]
-        labels, norms, t_used, escaping = _label(recs, perts, cycle_tol)
+        labels, norms, t_used = _label(recs, perts, cycle_tol)
+        cands = orbit_candidates(orbits, vals, m.states[0])
+        attractors, near_unstable = [], 0
+        for lab in sorted({str(s) for s in labels if s.startswith("cycle")}, key=lambda s: int(s[5:])):
+            idx = np.nonzero(labels == lab)[0]
+            rep = idx[np.argsort([recs[i][1] for i in idx])[len(idx) // 2]]
+            a = _attractor(m, vals, u_eq, perts[rep], opts, lab, len(idx), cands)
+            if a.orbit is not None and a.orbit["stable"] is False:
+                labels[idx] = "unsettled"        # lingered near the unstable cycle: not an attractor
+                near_unstable += len(idx)
+            else:
+                attractors.append(a)
+        for k, a in enumerate(attractors):       # renumber by decreasing count
+            labels[labels == a.label] = f"cycle{k}"
+            a.label = f"cycle{k}"
+        attractors.insert(0, BasinAttractor("equilibrium", int(np.sum(labels == "equilibrium")), math.nan,
+                                            {s: 0.0 for s in m.states}))
+        escaping = [i for i, lab in enumerate(labels) if lab.startswith("cycle") or lab == "steady"]
         unstable = count_unstable(m, vals) > 0
         rays = []
         if margin_rays and escaping and not unstable:
@@ -241,12 +263,7 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
             known = [(recs[i][1], recs[i][2]) for i in escaping if recs[i][0] == "cycle"]
             rays = run(run_ray, [(ref, vals, u_eq, perts[i], opts, eq_tol, margin_tol, known, cycle_tol)
                                  for i in near])
-        attractors = [BasinAttractor("equilibrium", int(np.sum(labels == "equilibrium")), math.nan,
-                                     {s: 0.0 for s in m.states})]
-        for lab in sorted({str(s) for s in labels if s.startswith("cycle")}, key=lambda s: int(s[5:])):
-            idx = np.nonzero(labels == lab)[0]
-            rep = idx[np.argsort([recs[i][1] for i in idx])[len(idx) // 2]]
-            attractors.append(_attractor(m, vals, u_eq, perts[rep], opts, lab, len(idx), orbits))
+        settings["near_unstable_cycle"] = near_unstable
     finally:
         close()
     return _assemble(vals, u_eq, perts, labels, norms, t_used, escaping, rays, attractors, unstable, settings)
@@ -263,8 +280,7 @@ def _label(recs, perts, cycle_tol):
                            cycle_tol)
         for i, g in zip(cyc, gid):
             labels[i] = f"cycle{g}"
-    escaping = [i for i, k in enumerate(kinds) if k in ("cycle", "steady")]
-    return labels.astype(str), norms, t_used, escaping
+    return labels.astype("<U32"), norms, t_used
 
 
 def _assemble(vals, u_eq, perts, labels, norms, t_used, escaping, rays, attractors, unstable, settings):
@@ -285,6 +301,8 @@ def _assemble(vals, u_eq, perts, labels, norms, t_used, escaping, rays, attracto
     apart = {k: int(np.sum(labels == k)) for k in APART if np.any(labels == k)}
     if apart:
         notes.append(", ".join(f"{v} {k}" for k, v in apart.items()) + " (counted apart)")
+    if settings.get("near_unstable_cycle"):
+        notes.append(f"{settings['near_unstable_cycle']} sample(s) on an unstable continued orbit: unsettled")
     stopped = [r["stopped"] for r in rays if r["stopped"]]
     if stopped:
         notes.append(f"{len(stopped)} margin ray(s) stopped at an unclassified step (bracket kept)")
