@@ -186,6 +186,9 @@ def criticality_along(model: str | DDEModel, params: Mapping[str, float] | None,
     is steep), until the bracket in the box-scaled coordinate is below ``tol``.
     """
     m = as_model(model)
+    if not (isinstance(curve, HopfCurve) and {curve.x_name, curve.y_name} <= set(m.param_names)):
+        raise ValueError(f"curve must be a HopfCurve (hopf_curves) in two parameters of {m.name}, "
+                         f"got {curve!r:.80}")
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
     ix, iy = m.param_names.index(curve.x_name), m.param_names.index(curve.y_name)
