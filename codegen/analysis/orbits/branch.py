@@ -31,6 +31,7 @@ import numpy as np
 from ...models import as_model as _as_model
 from ...simulate.validate import check_int, check_real
 from .branch_data import BranchPoint, OrbitBranch, SpecialPoint
+from .branch_ends import branch_end, hopf_between
 from .branch_locate import locate_crossing, locate_fold, locate_grazing
 from .branch_starts import from_simulation, hopf_start, orbit_at
 from .branch_steps import (
@@ -49,6 +50,7 @@ from .branch_steps import (
 )
 from .collocation import Orbit, OrbitSolveError, check_mesh_size, correct
 from .special import classify_crossing
+from .switch import carry_direction, collapse_end, collapsed, max_antiperiodic, switch_start
 
 __all__ = ["BranchPoint", "OrbitBranch", "SpecialPoint", "from_simulation", "orbit_branch", "orbit_at"]
 
@@ -58,6 +60,13 @@ def _start(ctx: Ctx, m, vals: dict, vary: str, lo: float, hi: float, start, dire
     """The first orbit, the side the branch leaves to, and the start's description."""
     from ..charfun import HopfPoint
     from ..hopf import hopf_points
+    if isinstance(start, SpecialPoint):
+        # branch switching: the direction leaving the special point orients the first tangent
+        orb, t2, info = switch_start(ctx, start)
+        dv = float(orb.params[vary]) - float(start.value)
+        if not lo <= orb.params[vary] <= hi:
+            raise ValueError(f"start: the switched branch leaves {vary} in [{lo:g}, {hi:g}] at once")
+        return orb, (t2, 1 if dv >= 0 else -1), info
     if isinstance(start, Orbit):
         orb = start
         if orb.params.get(vary) is None or not lo <= orb.params[vary] <= hi:
@@ -85,7 +94,8 @@ def _start(ctx: Ctx, m, vals: dict, vary: str, lo: float, hi: float, start, dire
                              "(locate Hopf points with hopf_points)")
         hp = min(pts, key=lambda q: abs(q.value - v0))
     else:
-        raise ValueError(f"start must be 'hopf', a parameter value, a HopfPoint or an Orbit, got {start!r}")
+        raise ValueError("start must be 'hopf', a parameter value, a HopfPoint, an Orbit or a SpecialPoint "
+                         f"(period_doubling, branch_point), got {start!r}")
     orb, side, crit = hopf_start(ctx, vals, hp, intervals, degree, None)
     info = {"kind": "hopf", "value": float(hp.value), "omega": float(hp.omega)}
     if crit is not None:
@@ -96,7 +106,7 @@ def _start(ctx: Ctx, m, vals: dict, vary: str, lo: float, hi: float, start, dire
 
 
 def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "v_b",
-                 bounds: Sequence[float] = (0.05, 3.0), start="hopf", *, intervals: int = 60,
+                 bounds: Sequence[float] = (0.05, 3.0), start="hopf", *, intervals: int | None = None,
                  degree: int = 4, step: float = 0.02, max_step: float = 0.25, min_step: float = 1e-5,
                  max_dvalue: float | None = None, max_points: int = 400, adapt: bool = True,
                  max_period: float | None = None, direction: int | None = None,
@@ -174,6 +184,9 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         raise ValueError(f"bounds must be two numbers, got {bounds!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise ValueError(f"bounds must be finite with lo < hi, got {bounds!r}")
+    if intervals is None:
+        intervals = (start.orbit.intervals * (2 if start.kind == "period_doubling" else 1)
+                     if isinstance(start, SpecialPoint) and start.orbit is not None else 60)
     intervals, degree = check_mesh_size(intervals, degree)
     for nm, v in (("step", step), ("max_step", max_step), ("min_step", min_step)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -201,15 +214,23 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
     orb, side, start_info = _start(ctx, m, vals, vary, lo, hi, start, direction, intervals, degree, specials)
     max_period = max_period or 20 * orb.period
     prev = np.zeros(orb.profile.size + 2)
-    prev[-1] = side
-    t = tangent(ctx, orb, prev)
-    bp, nun, rest = evaluate(ctx, orb, adapt)
+    switched = isinstance(side, tuple)
+    if switched:
+        # next to the special point the tangent system is nearly singular: the first tangent is the
+        # switching direction, and the first steps are a few times the distance from the point
+        prev, side = side
+        t = prev
+        min_step = min(min_step, 1e-2 * start_info["eps"])
+    else:
+        prev[-1] = side
+        t = tangent(ctx, orb, prev)
+    bp, nun, rest = evaluate(ctx, orb, adapt, t if switched else None)
     if bp.orbit is not orb:
-        t = carry_tangent(ctx, orb, t, bp.orbit)
+        t = carry_direction(ctx, t, orb, bp.orbit) if switched else carry_tangent(ctx, orb, t, bp.orbit)
     orb = bp.orbit
     points = [bp]
     graze = graze_sign(switch_values(ctx, orb))
-    h = step
+    h = min(step, 2 * start_info["eps"]) if switched else step
     dv_nat = 0.5 * dvmax
     dv_cap = dvmax          # the structure bound on the next change of the parameter
     dirv = float(side)      # the direction of travel in the parameter
@@ -257,6 +278,12 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
                 pass
             reason = f"reached the bound {vary} = {vb:g}"
             break
+        if switched and start_info["kind"] == "period_doubling" and h > 2 * min_step and \
+                max_antiperiodic(new) < 0.1 * max_antiperiodic(orb):
+            # the two halves of the orbit became equal in one step: the corrector fell onto the doubled
+            # cycle of half the period (it crosses this branch at both ends of a window); halve
+            h *= 0.5
+            continue
         gz_new = graze_sign(switch_values(ctx, new))
         fold = t[-1] * t_new[-1] < 0 and not natural
         if not natural and not fold and (v_new - float(orb.params[vary])) * t[-1] < 0 and h > min_step:
@@ -272,7 +299,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         amp_max = max(max(q.peak_to_peak.values()) for q in points)
         if fold and its > 0 and start_info["kind"] == "hopf" and \
                 min(max(np.ptp(o.samples(4)[1], axis=0)) for o in (orb, new)) < 0.05 * amp_max:
-            hp = _hopf_between(m, vals, vary, float(orb.params[vary]), v_new)
+            hp = hopf_between(m, vals, vary, float(orb.params[vary]), v_new)
             if hp is not None:
                 # the branch reached a Hopf point of the equilibrium (a pseudo-arclength step would be
                 # reflected onto the same branch there): it ends
@@ -281,7 +308,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
                 reason = f"reached the Hopf point {vary} = {hp.value:.10g}"
                 break
         try:
-            bpn, nun_new, rest_new = evaluate(ctx, new, adapt)
+            bpn, nun_new, rest_new = evaluate(ctx, new, adapt, t_new if switched else None)
         except OrbitSolveError:
             bpn, nun_new, rest_new = evaluate(ctx, new, False)
         # ---- the structure bound: a step that moves the multipliers too far is halved
@@ -312,6 +339,12 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         new_orb = bpn.orbit
         if fold and its > 0:
             sp_ = locate_fold(ctx, orb, t, h)
+            end = None if sp_ is None else collapse_end(
+                ctx, sp_, start_info, max(max_antiperiodic(q.orbit) for q in points))
+            if end is not None:
+                reason, sp_ = end
+                specials.append(sp_)
+                break
             if sp_ is not None:
                 specials.append(sp_)
                 if stop_at_fold:
@@ -342,7 +375,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         orb, t = new_orb, t_new
         points.append(bpn)
         nun, rest = nun_new, rest_new
-        end = _branch_end(m, vals, vary, start_info, points, max_period)
+        end = branch_end(m, vals, vary, start_info, points, max_period) if not switched else \
+            collapsed(ctx, start_info, points)
         if end is not None:
             reason, sp_ = end
             if sp_ is not None:
@@ -356,43 +390,3 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
                        specials, status, reason,
                        {"intervals": intervals, "degree": degree, "adapt": adapt, "trivial_tol": trivial_tol,
                         "stop_at_fold": stop_at_fold, **counts})
-
-
-def _hopf_between(m, vals: dict, vary: str, a: float, b: float):
-    """The Hopf point of the equilibrium nearest to the step ``[a, b]`` (padded), or None."""
-    from ..hopf import hopf_points
-    lo, hi = min(a, b), max(a, b)
-    pad = max(hi - lo, 1e-6 * max(1.0, abs(lo)))
-    try:
-        pts = hopf_points(m, vals, vary, (lo - pad, hi + pad))
-    except ValueError:
-        return None
-    return min(pts, key=lambda q: abs(q.value - 0.5 * (a + b))) if pts else None
-
-
-def _branch_end(m, vals: dict, vary: str, start_info: dict, points: list[BranchPoint], max_period: float):
-    """``(reason, special point or None)`` when the branch has reached a natural end, else None."""
-    bpn = points[-1]
-    amp = max(bpn.peak_to_peak.values())
-    if start_info["kind"] == "hopf" and len(points) > 3 and \
-            amp < 1e-3 * max(max(q.peak_to_peak.values()) for q in points):
-        hp = _hopf_between(m, vals, vary, points[-2].value, bpn.value)
-        if hp is not None:
-            return (f"reached the Hopf point {vary} = {hp.value:.10g} (the amplitude vanished)",
-                    SpecialPoint("hopf", float(hp.value), 2 * math.pi / hp.omega, {s: 0.0 for s in m.states},
-                                 {"omega": float(hp.omega)}))
-        return ("returned to a Hopf point (the amplitude vanished)",
-                SpecialPoint("hopf", bpn.value, bpn.period, bpn.peak_to_peak, status="bracketed",
-                             bracket=(min(points[-2].value, bpn.value), max(points[-2].value, bpn.value))))
-    if bpn.period > max_period:
-        return (f"the period grows without bound (P = {bpn.period:.4g} > {max_period:.4g}): "
-                "homoclinic or sticking limit", None)
-    if start_info["kind"] == "orbit" and len(points) > 4:
-        # closed on itself: back at the first orbit (value, period and amplitude to 1e-6)
-        p0 = points[0]
-        if abs(bpn.value - p0.value) <= 1e-6 * max(1.0, abs(p0.value)) and \
-                abs(bpn.period - p0.period) <= 1e-6 * p0.period and \
-                all(abs(bpn.peak_to_peak[s] - p0.peak_to_peak[s]) <= 1e-6 * max(1.0, p0.peak_to_peak[s])
-                    for s in p0.peak_to_peak):
-            return "the branch closed on itself", None
-    return None

@@ -80,7 +80,8 @@ def verdict(mu: np.ndarray, tol: float) -> tuple[bool | None, int, float, np.nda
     return nun == 0, nun, err, rest
 
 
-def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4) -> tuple[Orbit, np.ndarray]:
+def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4,
+             direction: np.ndarray | None = None) -> tuple[Orbit, np.ndarray]:
     """``orb`` corrected on a mesh adapted to itself (switching times snapped) and its multipliers.
 
     Adapt and correct at the same parameter until the trivial multiplier is
@@ -88,6 +89,13 @@ def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4) -> tuple[Orbit, np.ndarray]:
     mesh points onto the corrected orbit's kinks), at most ``rounds`` times;
     the round with the smallest trivial error is returned (the verdict needs
     ``ctx.trivial_tol``).
+
+    With ``direction`` (a unit vector in ``z = (profile, period, parameter)``
+    on ``orb``'s mesh) each correction is made with the parameter free in the
+    plane through the interpolated orbit orthogonal to the interpolated
+    ``direction``, instead of at the fixed parameter: next to a branch point
+    Newton at a fixed parameter can fall onto the other branch (the period-2
+    orbit next to a period doubling onto the doubled cycle).
     """
     L = ctx.intervals or orb.intervals
     # the incoming mesh never counts: the trivial multiplier can be 1 to 1e-11 on a mesh whose points
@@ -103,7 +111,15 @@ def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4) -> tuple[Orbit, np.ndarray]:
         nm = adapt_mesh(cur, L, snap=switching_times(ctx.m, cur, ctx.switch))
         guess = Orbit(dict(cur.params), nm, cur.degree, interpolate_orbit(cur, nm), cur.period)
         try:
-            cur, _ = correct(ctx.ext, ctx.m, guess, maxiter=15)
+            if direction is None:
+                cur, _ = correct(ctx.ext, ctx.m, guess, maxiter=15)
+            else:
+                n, N = ctx.m.n, cur.profile.size
+                tp = Orbit(cur.params, cur.mesh, cur.degree, direction[:N].reshape(-1, n), 1.0)
+                direction = np.concatenate([interpolate_orbit(tp, nm).ravel(), direction[N:]])
+                direction /= np.sqrt(np.sum(weights(guess, n) * direction ** 2))
+                zg = zvec(ctx, guess)
+                cur, _ = correct(ctx.ext, ctx.m, guess, ivary=ctx.iv, plane=(zg, direction), maxiter=15)
         except OrbitSolveError:
             break
         mu = multipliers(ctx.ext, ctx.m, cur)
@@ -117,10 +133,12 @@ def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4) -> tuple[Orbit, np.ndarray]:
     return best[1], best[2]
 
 
-def evaluate(ctx: Ctx, orb: Orbit, remesh: bool = True) -> tuple[BranchPoint, int, np.ndarray]:
-    """The branch point of ``orb`` (on its own mesh when ``remesh``), its unstable count and multipliers."""
+def evaluate(ctx: Ctx, orb: Orbit, remesh: bool = True,
+             direction: np.ndarray | None = None) -> tuple[BranchPoint, int, np.ndarray]:
+    """The branch point of ``orb`` (on its own mesh when ``remesh``, corrected in the plane orthogonal
+    to ``direction`` when given, see :func:`own_mesh`), its unstable count and multipliers."""
     if remesh:
-        orb, mu = own_mesh(ctx, orb)
+        orb, mu = own_mesh(ctx, orb, direction=direction)
     else:
         mu = multipliers(ctx.ext, ctx.m, orb)
     stable, nun, err, rest = verdict(mu, ctx.trivial_tol)
