@@ -379,6 +379,16 @@ static void scan(line_ctx *L, double qa, const sample *sa, double qb, const samp
         scan(L, qm, &sm, qb, sb, depth + 1);
         return;
     }
+    if (sa->mode == sb->mode && sa->nb != sb->nb) {
+        /* A pair of crossing frequencies is born (or dies) inside this shortest interval: a Hopf
+           point between the birth and the next sample leaves no sign change of the phase to
+           bracket (e.g. a stability lobe near its lowest point), so every branch of the side
+           that has them goes to Newton; a candidate that does not converge is dropped. */
+        const sample *sw = sa->nb > sb->nb ? sa : sb;
+        double qw = sa->nb > sb->nb ? qa : qb;
+        for (int i = 0; i < sw->nb; ++i)
+            add_found(L, qw, sw->w[i]);
+    }
     int nb = sa->nb < sb->nb ? sa->nb : sb->nb;
     for (int i = 0; i < nb; ++i) {
         double pa = sa->ph[i], pb = sb->ph[i];

@@ -64,9 +64,11 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     Guarantee: a grid interval is bisected (up to 12 times) until along every
     branch ``|psi|`` changes by less than ``pi/4`` and the number of branches is
     the same at both ends; every transversal zero of ``psi_i`` is then
-    bracketed.  Points missed are those where two branches are born at a
-    tangency of the crossing polynomial exactly at a Hopf point (a
-    codimension-two degeneracy).
+    bracketed.  Where two branches are born (or die) at a tangency of the
+    crossing polynomial, inside an interval bisected to the limit, a Hopf point
+    just after the birth has no sign change to bracket (a stability lobe near
+    its lowest point, swept along the gain): every branch there is handed to
+    Newton, and candidates that do not converge are dropped.
 
     Parameters
     ----------
@@ -150,6 +152,11 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
             scan(qa, sa, qm, sm, depth + 1)
             scan(qm, sm, qb, sb, depth + 1)
             return
+        if ma == mb and len(wa) != len(wb):
+            # a pair of branches born (or dying) inside the shortest interval: a Hopf point
+            # between the birth and the next sample has no sign change to bracket
+            q_w, w_w = (qa, wa) if len(wa) > len(wb) else (qb, wb)
+            found.extend((q_w, w) for w in w_w)
         for i in range(min(len(wa), len(wb))):
             if pa[i] == 0.0:
                 found.append((qa, wa[i]))
