@@ -135,3 +135,41 @@ def test_mackey_glass_orbit_branch_and_lyapunov():
     lam = codegen.rightmost_roots(MG, {"tau": 0.3}, 1)[0]
     le = codegen.lyapunov_exponents(MG, {"tau": 0.3}, codegen.equilibrium(MG, {}) + 1e-3, (0, 60.0))
     assert le.status == 0 and abs(le.exponents[0] - lam.real) < 3 * le.stderr[0]   # its statistical error
+
+
+def test_equilibrium_branch_folds_and_naming_the_equilibrium():
+    from codegen.analysis.equilibria import equilibrium_near
+
+    prm = {"a": 3.0, "c": 0.3}
+    br = codegen.equilibrium_branch(TANH, dict(prm, b=-2.0), "b", (-2.0, 2.0))
+    assert br.status == "ok" and br.values[0] == -2.0 and br.values[-1] == 2.0
+    g = [(lambda x, b=b: -x + 3 * math.tanh(x) + b + 0.3 * math.sin(x)) for b in br.values]
+    assert max(abs(gk(u[0])) for gk, u in zip(g, br.states)) < 1e-10
+    # folds: g(x) = 0 = g'(x) (by hand), g' = -1 + 3 sech^2 x + 0.3 cos x
+    def g1(x):
+        return -1 + 3 / math.cosh(x) ** 2 + 0.3 * math.cos(x)
+    ref = sorted(x - 3 * math.tanh(x) - 0.3 * math.sin(x) for x in (brentq(g1, 0.1, 3, xtol=1e-15),
+                                                                    brentq(g1, -3, -0.1, xtol=1e-15)))
+    assert [f.status for f in br.folds] == ["located", "located"]
+    assert [f.value for f in br.folds] == pytest.approx(ref, abs=1e-10)
+    # three equilibria at b = 0: the outer two stable, the middle one with one real unstable root
+    roots = [brentq(lambda x: -x + 3 * math.tanh(x) + 0.3 * math.sin(x), lo, hi, xtol=1e-14)
+             for lo, hi in ((-5, -1), (-0.5, 0.5), (1, 5))]
+    assert sorted(u[0] for u in br.at(0.0)) == pytest.approx(roots, abs=1e-3)   # linear interpolation
+    p0 = dict(prm, b=0.0)
+    for r in roots:
+        with equilibrium_near(TANH, [r + 0.1]):
+            assert codegen.equilibrium(TANH, p0)[0] == pytest.approx(r, abs=1e-12)
+            # the count by the argument principle on D(lam) = lam + 1 - 0.3 cos x* - 3 sech^2(x*) e^{-lam}
+            # (T = 1) around [0, 6] x [-6, 6]: a root with Re lam >= 0 has |lam| <= 1.3 + 3
+            k0, k1 = -1 + 0.3 * math.cos(r), 3 / math.cosh(r) ** 2
+            z = np.concatenate([np.linspace(-6j, 6 - 6j, 4000), np.linspace(6 - 6j, 6 + 6j, 4000),
+                                np.linspace(6 + 6j, 6j, 4000), np.linspace(6j, -6j, 4000)]) + 1e-9
+            dz = z - k0 - k1 * np.exp(-z)
+            wind = round(np.sum(np.angle(dz[1:] / dz[:-1])) / (2 * math.pi))
+            assert codegen.count_unstable(TANH, p0) == wind
+            assert wind == (1 if abs(r) < 1 else 0)
+    with pytest.raises(ValueError, match="vary"):
+        codegen.equilibrium_branch(TANH, prm, None, (-2, 2))
+    with pytest.raises(ValueError, match="bounds"):
+        codegen.equilibrium_branch(TANH, prm, "b")
