@@ -328,6 +328,81 @@ def test_bifurcation_sweep_shows_hysteresis_around_subcritical_hopf():
     assert ds.attrs["model"] == "friction_lugre" and ds.attrs["vary"] == "v_b"
 
 
+# -- (5b) along a delay; never settled on an unstable equilibrium -------------------------
+
+WRIGHT_OPTS = dict(t_settle=50.0, t_max=400.0, window=20.0, tol=1e-2, amp_tol=1e-6, rtol=1e-6, atol=1e-9,
+                   method="auto", dt_eval=0.01, dt_hist=0.01)
+
+
+def _wright_cycle_ptp(alpha: float) -> float:
+    """Peak-to-peak of Wright's cycle near its Hopf point alpha = pi/2 (Chow & Mallet-Paret 1977):
+    y ~ A cos(pi s / 2), A^2 = 40 (alpha - pi/2) / (3 pi - 2); relative error O(alpha - pi/2)."""
+    return 2 * math.sqrt(40 * (alpha - math.pi / 2) / (3 * math.pi - 2))
+
+
+def test_bifurcation_sweep_along_a_delay_across_the_hopf_point():
+    """Wright's y' = -a y(t - T)(1 + y), T swept across its Hopf point a T = pi/2.
+
+    Each step up in T needs a longer past than the previous point hands on (it is
+    extended); the linear count is 0 below T* = pi/(2a) and 2 above (closed form); no
+    point is settled on the equilibrium above T*, and the cycle matches the asymptotic
+    amplitude near T* and is the same going up and down away from it.
+    """
+    a = 1.5
+    t_star = math.pi / (2 * a)
+    (h,) = hopf_points("wright", {"a": a}, "T", (0.5, 1.45))
+    assert h.value == pytest.approx(t_star, rel=1e-9) and h.crossing == "+"
+    values = np.linspace(0.8, 1.4, 7)
+    ds = bifurcation_sweep("wright", {"a": a}, "T", values, perturb={"y": 0.05}, t_settle=50.0,
+                           window=20.0, t_max=400.0, tol=1e-2, progress=False)
+    assert (ds["status"] == 0).all()
+    assert list(ds["unstable_roots"].values) == [2 if t > t_star else 0 for t in values]
+    for d in ("up", "down"):
+        r = ds.sel(direction=d)
+        settled = ~r["capped"].values
+        eq = r["ptp_x"].values <= 1e-6
+        assert not np.any(settled & eq & (values > t_star)), f"{d}: settled on an unstable equilibrium"
+        assert not np.any(settled & ~eq & (values < t_star)), f"{d}: a cycle below the Hopf point"
+    down = ds.sel(direction="down")
+    at = values[3]   # T = 1.1, just past T*: the small cycle, to the O(alpha - pi/2) of the asymptotics
+    eps = a * at - math.pi / 2
+    assert not down["capped"].sel(T=at)
+    assert float(down["ptp_x"].sel(T=at)) == pytest.approx(_wright_cycle_ptp(a * at), rel=eps)
+    far = values >= 1.2   # the up chain continues the cycle with its past extended by whole periods
+    up = ds.sel(direction="up")
+    assert not up["capped"].values[far].any() and not down["capped"].values[far].any()
+    np.testing.assert_allclose(up["ptp_x"].values[far], down["ptp_x"].values[far], rtol=2e-2)
+
+
+def test_a_growing_oscillation_on_an_unstable_equilibrium_is_not_settled():
+    """At a T = 1.65 > pi/2 a past of 1e-9 grows at Re lam ~ 0.03: two windows stay below amp_tol,
+    which settle alone takes for an equilibrium; settle_point follows it to the cycle."""
+    import codegen
+    from codegen.models import get_model
+    from codegen.simulate.settle import settle
+    from codegen.sweep.points import settle_point
+
+    m = get_model("wright")
+    vals = m.resolve({"a": 1.5, "T": 1.1})
+    n_unstable = codegen.count_unstable(m, vals)
+    assert n_unstable == 2                       # 1.65 > pi/2: one pair past the Hopf point
+    past = np.array([1e-9])
+    plain, _ = settle(m, vals, past, **WRIGHT_OPTS)
+    assert not plain["capped"] and plain["ptp_x"] < 1e-6      # the trap: an "equilibrium"
+    for count in (n_unstable, -1):               # by the linear count, or (unknown) by the growth seen
+        short, _ = settle_point(m, vals, past, WRIGHT_OPTS, count)
+        assert short["capped"] and short["t_used"] <= WRIGHT_OPTS["t_max"]
+        # the amplitude grew at the rate of the rightmost root over the extra time
+        lam = max(codegen.rightmost_roots(m, vals, k=2).real)
+        grown = math.log(short["ptp_x"] / plain["ptp_x"]) / (short["t_used"] - plain["t_used"])
+        # (one window's peak-to-peak against another's: the decayed modes and the sampled peaks
+        # leave a few per cent at most)
+        assert grown == pytest.approx(lam, rel=0.05)
+    res, nxt = settle_point(m, vals, past, {**WRIGHT_OPTS, "t_max": 3000.0}, n_unstable)
+    assert not res["capped"] and nxt is not None
+    assert res["ptp_x"] == pytest.approx(_wright_cycle_ptp(1.65), rel=1.65 - math.pi / 2)
+
+
 # -- (5) a journal that went wrong, and two runs on one out ------------------------------
 
 def _interrupted_journal(out):

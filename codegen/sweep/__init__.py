@@ -38,7 +38,8 @@ hysteresis where a stable equilibrium and a cycle coexist.
 
 Files: ``engine`` (:func:`run_sweep`), ``plan`` (points), ``journal`` (resume),
 ``backends`` (threads, Dask), ``progress``, ``dataset``, ``describe`` (sweep
-identity), ``tasks`` (ready tasks), ``bifurcation`` (:func:`bifurcation_sweep`).
+identity), ``tasks`` (ready tasks), ``bifurcation`` (:func:`bifurcation_sweep`), ``points`` (one
+point of it: the past extended along a delay, never settled on an unstable equilibrium).
 May import: ``analysis``, ``simulate`` and the rooms below them; never ``paper`` or ``cli``.
 """
 

@@ -13,9 +13,9 @@ import numpy as np
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
-from ..simulate.settle import settle
 from ..simulate.validate import positive
 from .describe import canonical, import_xarray, package_version
+from .points import cover, settle_point, unstable_count
 from .progress import Progress
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -43,13 +43,15 @@ def _agree(a: dict, b: dict, tol: float, amp_tol: float) -> bool:
 
 
 def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: list[str], nseg: int,
-                  workers: int, opts: dict, tick=None) -> list[list[dict]]:
+                  workers: int, opts: dict, tick=None, unstable: list[int] | None = None) -> list[list[dict]]:
     """Coarse chains through the segment starts, the segments, the junction checks (see bifurcation_sweep).
 
     ``tick()``, if given, is called once per point of the first pass (``len(dirs) * n`` calls in
     all); the junction checks that recompute points after it are not counted."""
     tick = tick if tick is not None else (lambda: None)
     n = len(all_vals)
+    unstable = unstable if unstable is not None else [-1] * n
+    taus = [max((v[d] for d in m.delays), default=0.0) for v in all_vals]
     cuts = [round(k * n / nseg) for k in range(nseg)]
     rows = {d: [None] * n for d in dirs}
     # per direction, the segments kept so far as [first, end) positions along the direction, the
@@ -64,10 +66,10 @@ def _run_segments(m: DDEModel, all_vals: list[dict], pert: np.ndarray, dirs: lis
     def order(d: str) -> list[int]:
         return list(range(n)) if d == "up" else list(range(n - 1, -1, -1))
 
-    def point(d: str, j: int, hist):
-        if hist is None:
-            hist = equilibrium(m, all_vals[j]) + pert
-        return settle(m, all_vals[j], hist, **opts)
+    def point(d: str, j: int, past):
+        # the previous point's past, extended to this point's largest delay (a sweep along a delay)
+        hist = equilibrium(m, all_vals[j]) + pert if past is None else cover(past, taus[j])
+        return settle_point(m, all_vals[j], hist, opts, unstable[j])
 
     def junction(d: str, k: int) -> None:
         """Continue segment k - 1's end into segment k until it agrees with what is there."""
@@ -180,7 +182,16 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     are at most ``amp_tol`` (an equilibrium), or when the next window would
     exceed ``t_max`` (then ``capped`` is True).  The measures are those of the
     last window.  A failed integration records its status (measures NaN) and
-    the next point restarts from the equilibrium plus ``perturb``.
+    the next point restarts from the equilibrium plus ``perturb``.  Any parameter may
+    be swept, a delay included: when the next point's largest delay is longer, the
+    past handed on is extended backwards (by whole periods of a measured cycle, else
+    held at its earliest value; :func:`codegen.sweep.points.cover`).
+
+    A point is never settled on an unstable equilibrium: where the linear count
+    (``unstable_roots``) is positive, the equilibrium shortcut (two windows below
+    ``amp_tol``) does not end the point; it goes on until the grown oscillation
+    converges and stops growing over successive windows, or is ``capped``
+    (:func:`codegen.sweep.points.settle_point`).
 
     Parallel work: each direction is split into ``segments`` runs of
     consecutive values.  A coarse pass continues each direction through the
@@ -254,7 +265,9 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         (fraction of samples with ``v_b - x' <= 0``; NaN without a parameter
         ``v_b``), ``period`` (upward crossings of the mean; NaN for an
         equilibrium), ``capped`` (bool), ``t_used`` (time integrated at the
-        point), ``status`` (int32, 0 on success).  Attributes: ``model``,
+        point), ``status`` (int32, 0 on success); ``unstable_roots`` (dim ``vary``
+        only, int32: the equilibrium's characteristic roots in the right half-plane,
+        :func:`codegen.count_unstable`, -1 where not computable).  Attributes: ``model``,
         ``vary``, ``param_<name>`` of the fixed parameters, ``settings``
         (JSON), ``codegen_version``.
     """
@@ -301,8 +314,10 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     nseg = _segment_count(segments, len(vs), bool(parallel))
     bar = Progress(len(dirs) * len(vs), 0, bool(progress), desc=f"bifurcation sweep in {vary}",
                    leave=progress_leave)
+    unstable = [unstable_count(m, vals) for vals in all_vals]
     try:
-        rows = _run_segments(m, all_vals, pert, dirs, nseg, workers if parallel else 1, opts, tick=bar.update)
+        rows = _run_segments(m, all_vals, pert, dirs, nseg, workers if parallel else 1, opts,
+                             tick=bar.update, unstable=unstable)
     finally:
         bar.close()
     names = ["ptp_x", "max_abs_v", "stick_fraction", "period", "capped", "t_used", "status"]
@@ -311,6 +326,7 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         a = np.array([[r[k] for r in row] for row in rows])
         a = a.astype(bool) if k == "capped" else a.astype(np.int32) if k == "status" else a.astype(float)
         data[k] = (("direction", vary), a)
+    data["unstable_roots"] = ((vary,), np.array(unstable, dtype=np.int32))
     fixed = {k: float(v) for k, v in m.resolve(base).items() if k != vary}
     attrs: dict[str, Any] = {"model": m.name, "vary": vary}
     attrs.update({f"param_{k}": fixed[k] for k in sorted(fixed)})
