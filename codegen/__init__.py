@@ -34,6 +34,7 @@ from .analysis import (
     stability_surface,
     verify_danger,
 )
+from .analysis.equilibria import EquilibriumBranch, equilibrium_branch, equilibrium_near
 from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 from .models import FrictionLaw, friction_oscillator, get_model
 from .simulate import DDEResult, DenseSolution, LyapunovResult, equilibrium, integrate, lyapunov_exponents
@@ -52,3 +53,4 @@ __all__ = [
     "stability_surface", "state_symbol",
 ]
 __all__ += ["DangerVerification", "verify_danger"]
+__all__ += ["EquilibriumBranch", "equilibrium_branch", "equilibrium_near"]

@@ -8,6 +8,7 @@ charts, the stability surface), ``chart_check`` and ``chart_curves`` (the
 self-check of a chart: labels by counts, every change of count explained by a
 curve, missing curves reseeded), ``raster`` (fine rasters of a chart),
 ``criticality`` (MMS alpha/beta, Lyapunov coefficient, generalised Hopf points),
+``equilibria`` (branches of equilibria and their folds; which equilibrium is analysed),
 ``orbits/`` (periodic orbits: collocation, Floquet multipliers, branches, folds of
 cycles, the danger-zone chart).
 May import: ``simulate``, ``build.extension``, ``models``, ``model``; never ``sweep``, ``paper`` or ``cli``.
@@ -23,6 +24,7 @@ from .criticality import (
            mms_coefficients,
 )
 from .curves import delay_switches, gain_delay_curves, hopf_curves
+from .equilibria import EquilibriumBranch, EquilibriumFold, equilibrium_branch, equilibrium_near
 from .hopf import hopf_points
 from .orbits import (
            DangerChart,
@@ -46,3 +48,4 @@ __all__ = ["Criticality", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "O
            "hopf_points", "linearization", "lyapunov_coefficient", "mms_coefficients", "rightmost_roots",
            "stability_chart", "stability_surface"]
 __all__ += ["DangerVerification", "verify_danger"]
+__all__ += ["EquilibriumBranch", "EquilibriumFold", "equilibrium_branch", "equilibrium_near"]
