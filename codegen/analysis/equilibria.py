@@ -152,7 +152,8 @@ class _System:
         u = np.ascontiguousarray(u)
         ud = np.ascontiguousarray(np.tile(u, nd))
         p = self._p(q)
-        J = np.frombuffer(self.ext.kernel(self.m.name, "jac_u", 0.0, u, ud, p), dtype=float).reshape(n, n).copy()
+        J = np.frombuffer(self.ext.kernel(self.m.name, "jac_u", 0.0, u, ud, p),
+                          dtype=float).reshape(n, n).copy()
         if nd:
             J += np.frombuffer(self.ext.kernel(self.m.name, "jac_ud", 0.0, u, ud, p),
                                dtype=float).reshape(nd, n, n).sum(axis=0)
@@ -246,7 +247,8 @@ def equilibrium_branch(model: str | DDEModel, params: Mapping[str, float] | None
     for name, v in (("step", step), ("max_step", max_step), ("tol", tol)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
             raise ValueError(f"{name} must be a positive number, got {v!r}")
-    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or not 2 <= max_points <= 10**6:
+    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) \
+            or not 2 <= max_points <= 10**6:
         raise ValueError(f"max_points must be an integer in [2, 1e6], got {max_points!r}")
     vals = m.resolve(params, scope="always")
     q0 = float(vals[vary]) if params and vary in params and lo <= float(params[vary]) <= hi else lo
