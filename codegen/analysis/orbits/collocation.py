@@ -3,7 +3,7 @@
 The residual and its exact Jacobian come from ``csrc/dde_orbit.c`` (see its
 header for the discretisation).  This module adds the integral phase
 condition, builds the sparse system and solves it with SuperLU
-(``scipy.sparse.linalg.splu``, COLAMD column ordering).
+(``scipy.sparse.linalg.splu``; ordering and chord steps in :mod:`.linsolve`).
 
 Why sparse LU: the collocation equations of one mesh interval couple its own
 ``(d + 1) n`` unknowns and, through each delay, the ``(d + 1) n`` unknowns of
@@ -23,7 +23,8 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
+
+from .linsolve import factorize, finite, settings
 
 __all__ = ["Orbit", "OrbitSolveError", "adapt_mesh", "assemble", "correct", "eval_profile", "gauss",
            "interpolate_orbit", "phase_row", "uniform_mesh", "MIN_INTERVALS", "MAX_INTERVALS"]
@@ -207,13 +208,24 @@ def assemble(ext, model, p: np.ndarray, mesh: np.ndarray, d: int, y: np.ndarray,
 
 def sparse_newton_step(A, rhs: np.ndarray, system: str, step: str) -> np.ndarray:
     """``A^-1 rhs`` by SuperLU; OrbitSolveError naming ``system`` (singular) or ``step`` (not finite)."""
-    try:
-        dz = spla.splu(A).solve(rhs)
-    except RuntimeError as e:
-        raise OrbitSolveError(f"singular {system} ({e})") from None
-    if not np.all(np.isfinite(dz)):
-        raise OrbitSolveError(f"{step} is not finite")
-    return dz
+    return finite(factorize(A, system).solve(rhs), step)
+
+
+def bordered(a: Assembly, Ld: int, n: int, cols: list[np.ndarray], rows: list[np.ndarray]) -> sps.csc_matrix:
+    """``[[J, cols], [rows]]`` in one CSC build (``J`` periodic; ``cols`` of length ``Ld n``, ``rows``
+    of length ``Ld n + len(cols)``, dense): no ``hstack``/``vstack`` of sparse blocks."""
+    N = Ld * n
+    k = len(cols)
+    r = [a.rows.astype(np.int64)] + [np.arange(N)] * k
+    c = [(a.pos % Ld) * n + a.comp] + [np.full(N, N + j) for j in range(k)]
+    v = [a.vals] + list(cols)
+    for i, row in enumerate(rows):
+        nz = np.flatnonzero(row)
+        r.append(np.full(len(nz), N + i))
+        c.append(nz)
+        v.append(row[nz])
+    M = N + len(rows)
+    return sps.csc_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(M, N + k))
 
 
 def unit_tangent(A, w: np.ndarray, prev: np.ndarray, system: str) -> np.ndarray:
@@ -271,41 +283,51 @@ def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1
         raise ValueError("ivary is needed for a continuation step")
     W = profile_weights(mesh, d, n)
     scale = max(1.0, float(np.sqrt(np.sum(W * y * y) / n)))
+    yc = orb.profile - np.sum(W.reshape(Ld, n) * orb.profile, axis=0)     # minus the mean
+    amp = float(np.sqrt(np.sum(W * yc.ravel() ** 2) / n))
     last = math.inf
+    opt = settings()
+    lu, reuse = None, False
     for it in range(1, maxiter + 1):
-        a = assemble(ext, m, p, mesh, d, y.reshape(Ld, n), P, ivary if free else -1)
-        J = a.periodic_matrix(Ld, n)
+        a = assemble(ext, m, p, mesh, d, y.reshape(Ld, n), P, ivary if free else -1, jacobian=not reuse)
         ph = float(prow @ (y - yref))
-        colsP = sps.csc_matrix(a.dP.reshape(-1, 1))
         if free:
             zp, tv = plane
             z = np.concatenate([y, [P, p[ivary]]])
             wt = np.concatenate([W, [1.0, 1.0]]) * tv
             arc = float(wt @ (z - zp))
-            top = sps.hstack([J, colsP, sps.csc_matrix(a.dpar.reshape(-1, 1))])
-            A = sps.vstack([top, sps.csc_matrix(np.concatenate([prow, [0.0, 0.0]])[None, :]),
-                            sps.csc_matrix(wt[None, :])]).tocsc()
             rhs = -np.concatenate([a.res, [ph, arc]])
+            if not reuse:
+                lu = factorize(bordered(a, Ld, n, [a.dP, a.dpar], [np.concatenate([prow, [0.0, 0.0]]), wt]),
+                               "collocation system")
         else:
-            A = sps.vstack([sps.hstack([J, colsP]),
-                            sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])]).tocsc()
             rhs = -np.concatenate([a.res, [ph]])
-        dz = sparse_newton_step(A, rhs, "collocation system", "Newton step")
+            if not reuse:
+                lu = factorize(bordered(a, Ld, n, [a.dP], [np.concatenate([prow, [0.0]])]),
+                               "collocation system")
+        dz = finite(lu.solve(rhs), "Newton step")
+        dy = math.sqrt(float(np.sum(W * dz[:N] ** 2)) / n)
+        step = dy / scale + abs(dz[N]) / max(P + dz[N], 1.0)
+        if free:
+            step += abs(dz[N + 1]) / max(1.0, abs(p[ivary] + dz[N + 1]))
+        if reuse and not step < opt.chord_rate * last:
+            reuse = False                           # a chord step that does not contract: refactor here
+            continue
         y += dz[:N]
         P += dz[N]
         if free:
             p[ivary] += dz[N + 1]
         if not (P > 0 and math.isfinite(P)):
             raise OrbitSolveError(f"the period left the positive numbers (P = {P:g})")
-        step = math.sqrt(float(np.sum(W * dz[:N] ** 2)) / n) / scale + abs(dz[N]) / max(P, 1.0)
-        if free:
-            step += abs(dz[N + 1]) / max(1.0, abs(p[ivary]))
         if step < tol:
             vals = dict(orb.params)
             vals.update({k: float(v) for k, v in zip(names, p)})
             return Orbit(vals, mesh, d, y.reshape(Ld, n), P), it
         if it > 3 and step > 2 * last:
             raise OrbitSolveError(f"Newton diverges (step {step:.3g} after {it} iterations)")
+        # chord: keep this LU once the step is small against the scale and the orbit's amplitude (the
+        # Jacobian of a small cycle near its Hopf point changes on the amplitude's scale; linsolve)
+        reuse = opt.chord and step < opt.chord_start and dy < opt.chord_start * amp
         last = step
     raise OrbitSolveError(f"Newton did not converge in {maxiter} iterations (last step {last:.3g})")
 
