@@ -70,12 +70,17 @@ class Param:
         the sliding equilibrium); values are then checked to be > 0.
     doc : str
         One-line description.
+    bounds : (lo, hi), optional
+        The declared range of the parameter: the default bounds of analyses that
+        vary it (Hopf points, charts, branches) when none are given; without it
+        those analyses require bounds.
     """
 
     name: str
     default: float
     positive: bool = False
     doc: str = ""
+    bounds: tuple[float, float] | None = None
 
     @property
     def symbol(self) -> sp.Symbol:
@@ -131,6 +136,12 @@ class DDEModel:
         A gain parameter ``g`` with ``D = P_0 + g R (1 - e^{-lam T})`` (delayed
         feedback of a difference ``u(t-T) - u(t)``): its ``(g, T)``-plane Hopf
         curves are derived in closed form.
+    default_vary : str, optional
+        The parameter analyses along one parameter vary when none is named (the
+        friction oscillator: ``v_b``); without it they require ``vary``.
+    default_plane : (str, str), optional
+        The parameter plane of charts when none is given (the friction oscillator:
+        ``("Kc", "T")``); ranges from the parameters' ``bounds``.
     """
 
     name: str
@@ -144,6 +155,8 @@ class DDEModel:
     constraints: Sequence[Constraint] = field(default_factory=tuple)
     latex_names: Mapping[str, str] = field(default_factory=dict)
     control_gain: str | None = None
+    default_vary: str | None = None
+    default_plane: tuple[str, str] | None = None
 
     def __post_init__(self) -> None:
         self.states = tuple(self.states)
@@ -171,6 +184,16 @@ class DDEModel:
                 raise ValueError(f"delay {d!r} is not a parameter of model {self.name}")
         if self.control_gain is not None and self.control_gain not in pnames:
             raise ValueError(f"control_gain {self.control_gain!r} is not a parameter of {self.name}")
+        named = [self.default_vary] if self.default_vary is not None else []
+        for nm in named + list(self.default_plane or []):
+            if nm not in pnames:
+                raise ValueError(f"default_vary/default_plane: {nm!r} is not a parameter of {self.name}")
+        for p in self.params:
+            if p.bounds is not None:
+                lo, hi = (float(b) for b in p.bounds)
+                if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                    raise ValueError(f"bounds of parameter {p.name} must be finite with lo < hi, "
+                                     f"got {p.bounds}")
         for p in self.params:
             if not math.isfinite(p.default):
                 raise ValueError(f"default of parameter {p.name} must be finite, got {p.default}")

@@ -25,9 +25,9 @@ _OSC_PARAMS = (
 )
 _CONTROL_PARAMS = (
     # v_b > 0 is the pure-sliding assumption of the equilibrium analysis.
-    Param("v_b", 0.5, positive=True, doc="belt velocity"),
-    Param("Kc", 0.0, doc="control gain"),
-    Param("T", 1.0, doc="control delay"),
+    Param("v_b", 0.5, positive=True, doc="belt velocity", bounds=(0.05, 3.0)),
+    Param("Kc", 0.0, doc="control gain", bounds=(0.0, 3.0)),
+    Param("T", 1.0, doc="control delay", bounds=(0.05, 10.0)),
 )
 
 _LATEX = {
@@ -78,6 +78,8 @@ def friction_oscillator(friction: str | FrictionLaw = "lugre") -> DDEModel:
                       "(v_r = v_b > 0), got v_b={v_b:g}", scope="equilibrium"),),
         latex_names=_LATEX,
         control_gain="Kc",
+        default_vary="v_b",
+        default_plane=("Kc", "T"),
     )
 
 
