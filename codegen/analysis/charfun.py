@@ -21,7 +21,8 @@ import numpy as np
 from ..model import DDEModel
 
 __all__ = ["HopfCurve", "HopfPoint", "at_i_omega", "check_name", "check_range", "crossing_omegas",
-           "crossing_rate", "phase", "polish_candidates", "pq_coefficients", "resolve_ranges"]
+           "crossing_rate", "default_axis", "default_bounds", "default_vary", "phase", "polish_candidates",
+           "pq_coefficients", "resolve_ranges"]
 
 
 @dataclass(frozen=True)
@@ -69,6 +70,51 @@ def check_range(lo: float, hi: float, argname: str) -> tuple[float, float]:
     if not hi > lo:
         raise ValueError(f"{argname} must have hi > lo (an empty or inverted range), got ({lo}, {hi})")
     return lo, hi
+
+
+def default_vary(model: DDEModel, vary: str | None, argname: str = "vary") -> str:
+    """``vary``, else the model's ``default_vary``; ``ValueError`` naming ``argname`` if neither."""
+    if vary is None:
+        if model.default_vary is None:
+            raise ValueError(f"{argname} is required: model {model.name} declares no default_vary; "
+                             f"one of {', '.join(model.param_names)}")
+        vary = model.default_vary
+    check_name(model, vary, argname)
+    return vary
+
+
+def default_bounds(model: DDEModel, name: str, bounds, argname: str = "bounds") -> tuple[float, float]:
+    """``bounds`` checked, else the declared ``Param.bounds`` of ``name``; else ``ValueError``."""
+    if bounds is None:
+        b = model.params[model.param_names.index(name)].bounds
+        if b is None:
+            raise ValueError(f"{argname} is required: parameter {name!r} of model {model.name} "
+                             "declares no bounds")
+        bounds = b
+    try:
+        lo, hi = bounds
+    except (TypeError, ValueError):
+        raise ValueError(f"{argname} must be two numbers (lo, hi), got {bounds!r}") from None
+    return check_range(lo, hi, argname=argname)
+
+
+def default_axis(model: DDEModel, axis, which: int, argname: str) -> tuple[str, float, float]:
+    """A chart axis ``(name, lo, hi)``; ``None`` takes ``default_plane[which]`` and its bounds,
+    a bare name its declared bounds."""
+    if axis is None:
+        if model.default_plane is None:
+            raise ValueError(f"{argname} is required: model {model.name} declares no default_plane; "
+                             f"give ({argname}_name, lo, hi)")
+        axis = model.default_plane[which]
+    if isinstance(axis, str):
+        check_name(model, axis, argname)
+        return (axis, *default_bounds(model, axis, None, argname))
+    try:
+        name, lo, hi = axis
+    except (TypeError, ValueError):
+        raise ValueError(f"{argname} must be (name, lo, hi), got {axis!r}") from None
+    check_name(model, name, argname)
+    return (name, *check_range(lo, hi, argname=argname))
 
 
 def resolve_ranges(model: DDEModel, params: Mapping[str, float] | None,

@@ -11,7 +11,7 @@ from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.validate import check_int, check_memory, check_options
-from .charfun import HopfCurve, check_range, crossing_rate, pq_coefficients
+from .charfun import HopfCurve, check_range, crossing_rate, default_axis, pq_coefficients
 from .chart_check import ChartCertificate, certify_chart
 from .curves import gain_delay_curves, hopf_curves
 from .hopf import check_engine
@@ -161,7 +161,7 @@ _NEED_REF = -43  # DDE_CHART_NEED_REF (csrc/dde_chart.h)
 
 
 def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = None,
-                    x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
+                    x: tuple | str | None = None, y: tuple | str | None = None, *,
                     labels: int = 20, engine: str = "compiled", certify: bool = True,
                     rounds: int = 4, **kw) -> StabilityChart:
     """Hopf curves (continuation) and region labels: the number of unstable roots on a grid.
@@ -197,7 +197,9 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     ----------
     model : str or DDEModel
     params : mapping, optional
-    x, y : (name, lo, hi)
+    x, y : (name, lo, hi), optional
+        A bare name takes the parameter's declared ``bounds``; ``None`` the model's
+        ``default_plane`` (``Kc``, ``T`` for the friction oscillator; required otherwise).
     labels : int
         Grid points per axis (>= 2).
     engine : {"compiled", "python"}
@@ -227,6 +229,7 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
     if len(m.delays) != 1:
         check_engine(engine)
         engine = "python"  # the chart core is one-delay: labels counted per row
+    x, y = default_axis(m, x, 0, "x"), default_axis(m, y, 1, "y")
     curves = hopf_curves(m, params, x, y, engine=engine, **kw)
     if not isinstance(labels, int) or isinstance(labels, bool) or labels < 2:
         raise ValueError(f"labels must be an integer >= 2, got {labels!r}")
@@ -287,6 +290,11 @@ def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[
     ``(n_vb, len(omega))`` (NaN outside the box and where ``T <= 0``).
     """
     m = as_model(model)
+    missing = [p for p in ("v_b", "Kc", "T") if p not in m.param_names]
+    if missing or m.control_gain != "Kc":
+        raise ValueError(f"stability_surface needs the friction oscillator's structure (parameters v_b, Kc, "
+                         f"T and the closed-form (Kc, T) curves of control_gain Kc); model {m.name} "
+                         + (f"has no {', '.join(missing)}" if missing else "declares no control_gain Kc"))
     vlo, vhi = check_range(*v_b, argname="v_b range")
     klo, khi = check_range(*Kc, argname="Kc range")
     tlo, thi = check_range(*T, argname="T range")

@@ -29,6 +29,7 @@ from .charfun import (
     check_range,
     crossing_omegas,
     crossing_rate,
+    default_axis,
     pq_coefficients,
     resolve_ranges,
 )
@@ -143,7 +144,7 @@ def _near(curves: list[HopfCurve], x: float, y: float, w: float, Lx: float, Ly: 
 
 
 def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None,
-                x: tuple = ("Kc", 0.0, 3.0), y: tuple = ("T", 0.05, 10.0), *,
+                x: tuple | str | None = None, y: tuple | str | None = None, *,
                 lines: int = 5, h: float = 0.01, hmax: float = 0.03, tol: float = 1e-12,
                 maxpts: int = 20000, engine: str = "compiled") -> list[HopfCurve]:
     """Hopf curves in the plane of two parameters, by pseudo-arclength continuation in C.
@@ -166,8 +167,10 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     model : str or DDEModel
     params : mapping, optional
         The other parameters.
-    x, y : (name, lo, hi)
-        The plane and the box.
+    x, y : (name, lo, hi), optional
+        The plane and the box; a bare name takes the parameter's declared
+        ``bounds``, ``None`` the model's ``default_plane`` (``Kc``, ``T`` for the
+        friction oscillator; required otherwise).
     lines : int
         Seed lines per direction (>= 2), the box edges included.
     h, hmax : float
@@ -208,8 +211,7 @@ def hopf_curves(model: str | DDEModel, params: Mapping[str, float] | None = None
     check_real(hmax, "hmax", 1e-4, why="box-scaled units: finer steps need more than maxpts points per curve")
     if isinstance(maxpts, bool) or not isinstance(maxpts, (int, np.integer)) or not 2 <= maxpts <= 10**7:
         raise ValueError(f"maxpts must be an integer in [2, 10**7], got {maxpts!r}")
-    if not (isinstance(x, tuple) and isinstance(y, tuple) and len(x) == 3 and len(y) == 3):
-        raise ValueError("x and y must be (name, lo, hi) tuples")
+    x, y = default_axis(m, x, 0, "x"), default_axis(m, y, 1, "y")
     ix = check_name(m, x[0], "x")
     iy = check_name(m, y[0], "y")
     if ix == iy:

@@ -18,8 +18,9 @@ from ..models import as_model
 from .charfun import (
     HopfPoint,
     check_name,
-    check_range,
     crossing_omegas,
+    default_bounds,
+    default_vary,
     phase,
     polish_candidates,
     pq_coefficients,
@@ -45,7 +46,7 @@ def check_engine(engine) -> str:
 
 
 def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None,
-                vary: str = "v_b", bounds: Sequence[float] = (0.05, 3.0), *,
+                vary: str | None = None, bounds: Sequence[float] | None = None, *,
                 grid: int = 400, tol: float = 1e-13, engine: str = "compiled") -> list[HopfPoint]:
     """All Hopf points of the equilibrium as ``vary`` runs over ``bounds``.
 
@@ -75,9 +76,11 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
     model : str or DDEModel
     params : mapping, optional
         The other parameters (defaults otherwise).
-    vary : str
-        The parameter to vary.
-    bounds : (lo, hi)
+    vary : str, optional
+        The parameter to vary; default the model's ``default_vary`` (``v_b`` for the
+        friction oscillator), required otherwise.
+    bounds : (lo, hi), optional
+        Default the declared ``Param.bounds`` of ``vary``, required otherwise.
     grid : int
         Initial number of grid points, in ``[8, MAX_GRID]`` (``MAX_GRID = 10**6``: each
         point costs a characteristic-function evaluation, and the bisection up to 12
@@ -96,8 +99,9 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         Sorted by ``value``.
     """
     m = as_model(model)
+    vary = default_vary(m, vary)
     iv = check_name(m, vary, "vary")
-    lo, hi = check_range(*bounds, argname="bounds")
+    lo, hi = default_bounds(m, vary, bounds)
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 8 <= grid <= MAX_GRID:
         raise ValueError(f"grid must be an integer in [8, {MAX_GRID}], got {grid!r}")
     grid = int(grid)
