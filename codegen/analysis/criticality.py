@@ -53,6 +53,12 @@ class Criticality:
     side: int
 
 
+def _omega(omega) -> float:
+    if isinstance(omega, bool) or not isinstance(omega, (int, float, np.integer, np.floating)):
+        raise ValueError(f"omega must be a finite number, got {omega!r}")
+    return float(omega)
+
+
 def _check_hopf(m: DDEModel, ext, p: np.ndarray, omega: float) -> None:
     if not (isinstance(omega, (int, float)) and math.isfinite(omega)):
         raise ValueError(f"omega must be a finite number, got {omega!r}")
@@ -90,13 +96,14 @@ def mms_coefficients(model: str | DDEModel, params: Mapping[str, float], vary: s
         for an unknown ``vary``.
     """
     m = as_model(model)
-    if vary not in m.param_names:
-        raise ValueError(f"vary: model {m.name} has no parameter {vary!r}")
+    if not isinstance(vary, str) or vary not in m.param_names:
+        raise ValueError(f"vary: model {m.name} has no parameter {vary!r}; it has {', '.join(m.param_names)}")
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-    _check_hopf(m, ext, p, float(omega))
-    out = ext.mms(m.name, p, float(omega))
+    omega = _omega(omega)
+    _check_hopf(m, ext, p, omega)
+    out = ext.mms(m.name, p, omega)
     iv = m.param_names.index(vary)
     alpha = complex(out[2 * iv], out[2 * iv + 1])
     beta = complex(out[-2], out[-1])
@@ -120,7 +127,8 @@ def lyapunov_coefficient(model: str | DDEModel, params: Mapping[str, float], ome
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
-    _check_hopf(m, ext, p, float(omega))
+    omega = _omega(omega)
+    _check_hopf(m, ext, p, omega)
     ue, A0, A, taus = linearization(m, vals)
     n = m.n
     lam = 1j * omega
@@ -189,8 +197,20 @@ def criticality_along(model: str | DDEModel, params: Mapping[str, float] | None,
     if not (isinstance(curve, HopfCurve) and {curve.x_name, curve.y_name} <= set(m.param_names)):
         raise ValueError(f"curve must be a HopfCurve (hopf_curves) in two parameters of {m.name}, "
                          f"got {curve!r:.80}")
+    try:
+        pts = [np.asarray(a, dtype=float).ravel() for a in (curve.x, curve.y, curve.omega)]
+    except (TypeError, ValueError):
+        raise ValueError("curve: x, y and omega must be arrays of numbers") from None
+    if len({len(a) for a in pts}) != 1:
+        raise ValueError("curve: x, y and omega must have one length, got "
+                         + ", ".join(str(len(a)) for a in pts))
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not math.isfinite(tol) or tol <= 0:
+        raise ValueError(f"tol must be a positive number, got {tol!r}")
     vals = m.resolve(params, scope="equilibrium")
     ext = extension_for_model(m)
+    if not ext.info(m.name)["has_mms"]:
+        raise ValueError(f"criticality_along needs the MMS kernel; model {m.name} has none "
+                         "(derived for at most 5 states)")
     ix, iy = m.param_names.index(curve.x_name), m.param_names.index(curve.y_name)
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
 
