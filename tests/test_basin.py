@@ -178,3 +178,25 @@ def test_bad_input_names_the_parameter(kw, name):
         basin_stability(LUGRE, BISTABLE, **kw)
     with pytest.raises(ValueError, match="v_b"):
         basin_stability(LUGRE, {"v_b": -1.0})
+
+
+def test_reproduce_step_draws_and_reports_what_it_computed(tmp_path, monkeypatch):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.image as mpimg
+
+    from codegen.paper import basin as step
+    from codegen.paper.report import Report
+    monkeypatch.setitem(step.SETTINGS, True, dict(a=16, b=8, b_vb=(0.6,), map=4, grid=(2, 2)))
+    rep, files = Report(), []
+    bs = step.basin_step(LUGRE, True, [], None, None, tmp_path, files, rep)
+    assert sorted(files) == sorted(f"basin_{k}.{e}" for k in ("uncontrolled", "map") for e in ("png", "pdf"))
+    img = mpimg.imread(tmp_path / "basin_map.png")[..., :3]
+    assert (img < 0.9).any(axis=2).mean() > 0.03
+    text = "\n".join(rep.lines)
+    r, (c,) = bs["uncontrolled"], bs["controlled"]
+    assert f"equilibrium {r.count('equilibrium')}/16" in text
+    assert f"{c.count('equilibrium')} of 8 samples with |x - x*|, |v| <= 1 returned" in text
+    nums = rep.numbers["basin_stability"]
+    assert np.array(nums["map"]["fraction"]).shape == (2, 2)
+    assert nums["uncontrolled"]["counts"] == {k: r.count(k) for k in r.fractions}
