@@ -173,3 +173,13 @@ def test_equilibrium_branch_folds_and_naming_the_equilibrium():
         codegen.equilibrium_branch(TANH, prm, None, (-2, 2))
     with pytest.raises(ValueError, match="bounds"):
         codegen.equilibrium_branch(TANH, prm, "b")
+
+
+def test_simulation_task_measures_what_the_model_has():
+    task = codegen.SimulationTask(model=MG, t_end=40.0, window=20.0)
+    out = task({"tau": 2.5})
+    assert set(out) == {"ptp_y", "period", "status"} and out["status"] == 0
+    assert task.perturb == {"y": 1.0}
+    # tau = 2.5 is past the first Hopf point (0.47): the equilibrium is unstable, the solution oscillates
+    assert codegen.count_unstable(MG, {"tau": 2.5}) > 0
+    assert out["ptp_y"] > 0.1 and math.isfinite(out["period"])

@@ -77,7 +77,7 @@ def test_grid_sweep_equals_serial_calls_exactly():
     assert ds.sizes == {"v_b": 4, "Kc": 2}
     np.testing.assert_array_equal(ds["v_b"].values, GRID["v_b"])
     np.testing.assert_array_equal(ds["Kc"].values, GRID["Kc"])
-    assert set(ds.data_vars) == {"ptp_x", "max_abs_v", "stick_fraction", "period", "status"}
+    assert set(ds.data_vars) == {"ptp_x", "ptp_v", "ptp_z", "max_abs_v", "stick_fraction", "period", "status"}
     for i, vb in enumerate(GRID["v_b"]):
         for j, kc in enumerate(GRID["Kc"]):
             ref = TASK({"v_b": vb, "Kc": kc})

@@ -6,6 +6,8 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+
 from ..analysis.hopf import hopf_points
 from ..model import DDEModel
 from ..models import as_model
@@ -33,8 +35,9 @@ class SimulationTask:
         Fixed parameter overrides; each point overrides them in turn.
     t_end : float
         Integration time.
-    perturb : mapping
-        Offsets added to the equilibrium, by state name.
+    perturb : mapping, optional
+        Offsets added to the equilibrium, by state name (default: 1 on the first
+        state).
     window : float
         Length of the measured window ``[t_end - window, t_end]``.
     rtol, atol : float
@@ -46,19 +49,20 @@ class SimulationTask:
 
     Notes
     -----
-    A call returns a dict over the window: ``ptp_x`` (peak-to-peak of the
-    first state), ``max_abs_v`` (max ``|v|``, NaN without a state ``v``),
-    ``stick_fraction`` (fraction of samples with relative velocity
-    ``v_b - v <= 0``, NaN without ``v`` or ``v_b``), ``period`` (mean spacing
-    of the upward crossings of the mean; NaN with fewer than two, so make the
-    window a few periods long), ``status`` (integrator status, 0 on success;
-    on failure the measures use the samples reached, NaN if none).
+    A call returns a dict over the window: ``ptp_<state>`` (peak-to-peak of
+    each state, e.g. ``ptp_x``), ``period`` (mean spacing of the upward
+    crossings of the mean of the first state; NaN with fewer than two, so make
+    the window a few periods long), ``status`` (integrator status, 0 on
+    success; on failure the measures use the samples reached, NaN if none).
+    Friction models (a state ``v`` and a parameter ``v_b``) add ``max_abs_v``
+    (max ``|v|``) and ``stick_fraction`` (fraction of samples with relative
+    velocity ``v_b - v <= 0``).
     """
 
     model: str | DDEModel = "friction_lugre"
     params: Mapping[str, float] = dataclasses.field(default_factory=dict)
     t_end: float = 100.0
-    perturb: Mapping[str, float] = dataclasses.field(default_factory=lambda: {"x": 1.0})
+    perturb: Mapping[str, float] | None = None
     window: float = 50.0
     rtol: float = 1e-6
     atol: float = 1e-9
@@ -78,7 +82,7 @@ class SimulationTask:
         self.atol = positive(self.atol, "atol")
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        self.perturb = dict(self.perturb)
+        self.perturb = {m.states[0]: 1.0} if self.perturb is None else dict(self.perturb)
         state_offsets(m, self.perturb, "perturb")
 
     @property
@@ -100,8 +104,13 @@ class SimulationTask:
         te = window_times(self.t_end - self.window, self.t_end, self.dt_eval)
         r = integrate(m, vals, (0.0, self.t_end), u0, method=self.method, rtol=self.rtol,
                       atol=self.atol, t_eval=te)
-        v = r.y[m.states.index("v")] if "v" in m.states else None
-        out = window_measures(r.t, r.y[0], v, vals.get("v_b"))
+        friction = "v" in m.states and "v_b" in vals
+        v = r.y[m.states.index("v")] if friction else None
+        meas = window_measures(r.t, r.y[0], v, vals.get("v_b"))
+        out = {f"ptp_{s}": (float(np.ptp(r.y[i])) if len(r.t) else math.nan) for i, s in enumerate(m.states)}
+        out["period"] = meas["period"]
+        if friction:
+            out["max_abs_v"], out["stick_fraction"] = meas["max_abs_v"], meas["stick_fraction"]
         out["status"] = int(r.status)
         return out
 
