@@ -55,6 +55,8 @@ from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium
 from ..simulate.validate import check_int, check_memory, check_options
+from .count_arg import MARGIN as ARG_MARGIN
+from .count_arg import count_by_argument
 from .pseudospectral import N_MIN, balance, generator_matrix
 
 __all__ = [
@@ -515,7 +517,12 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
     **kw
         Passed to :func:`rightmost_roots` (``N``, ``polish``); ``k`` defaults
         to 6 and is doubled until the rightmost root not counted has
-        ``Re <= 0`` (so every unstable root is counted).
+        ``Re <= 0`` (so every unstable root is counted).  Without ``N`` (and
+        ``tol <= 1e-7``) the count is first tried by the argument principle
+        on the imaginary axis (:mod:`codegen.analysis.count_arg`: certified
+        or refused, then this method decides; ``method="pseudospectral"``
+        skips it); ``info={}`` is filled with how (``method``, ``reason``,
+        ``samples``).
 
     Returns
     -------
@@ -536,9 +543,22 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         raise ValueError(f"tol must be finite and >= 0, got {tol!r}")
     if "return_info" in kw:
         raise ValueError("return_info is not an argument of count_unstable")
-    check_options(kw, ("k", "N", "polish"), "count_unstable")
+    check_options(kw, ("k", "N", "polish", "info", "method"), "count_unstable")
     k = check_int(kw.pop("k", 6), "k", 1)
     m = as_model(model)
+    debug, method = kw.pop("info", None), kw.pop("method", "auto")
+    if debug is not None and not isinstance(debug, dict):
+        raise ValueError(f"info must be a dict to fill, got {type(debug).__name__}")
+    if method not in ("auto", "pseudospectral"):
+        raise ValueError(f"method must be 'auto' or 'pseudospectral', got {method!r}")
+    if method == "auto" and "N" not in kw and tol <= ARG_MARGIN:   # argument principle first, certified
+        _, A0, A, taus = linearization(m, params)
+        if np.any(A != 0.0):
+            cnt, why = count_by_argument(A0, A, taus)
+            if debug is not None:
+                debug.update(why, method="argument" if cnt is not None else "pseudospectral")
+            if cnt is not None:
+                return cnt
     while True:
         roots, info = rightmost_roots(m, params, k, return_info=True, **kw)
         live = [t for Ak, t in zip(info.A, info.taus) if np.any(Ak != 0.0)]
