@@ -105,8 +105,8 @@ def _start(ctx: Ctx, m, vals: dict, vary: str, lo: float, hi: float, start, dire
     return orb, side, info
 
 
-def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "v_b",
-                 bounds: Sequence[float] = (0.05, 3.0), start="hopf", *, intervals: int | None = None,
+def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | None = None,
+                 bounds: Sequence[float] | None = None, start="hopf", *, intervals: int | None = None,
                  degree: int = 4, step: float = 0.02, max_step: float = 0.25, min_step: float = 1e-5,
                  max_dvalue: float | None = None, max_points: int = 400, adapt: bool = True,
                  max_period: float | None = None, direction: int | None = None,
@@ -120,11 +120,13 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         A compiled model with constant delays (autonomous).
     params : mapping, optional
         The other parameters (defaults otherwise).
-    vary : str
-        The continuation parameter.
-    bounds : (lo, hi)
+    vary : str, optional
+        The continuation parameter; default the model's ``default_vary`` (``v_b`` for
+        the friction oscillator), required otherwise.
+    bounds : (lo, hi), optional
         The branch ends when the parameter leaves this interval (the last
-        point is then corrected exactly onto the bound).
+        point is then corrected exactly onto the bound); default the declared
+        ``Param.bounds`` of ``vary``, required otherwise.
     start : "hopf", float, HopfPoint or Orbit
         ``"hopf"``: the first Hopf point of the equilibrium in ``bounds``; a
         float: the Hopf point at that parameter value (located by
@@ -176,6 +178,9 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str = "
         Hopf point, no Hopf point in ``bounds``, or no orbit found at the start.
     """
     m = _as_model(model)
+    from ..charfun import default_bounds, default_vary  # no friction defaults: the model's own
+    vary = default_vary(m, vary)
+    bounds = default_bounds(m, vary, bounds)
     if vary not in m.param_names:
         raise ValueError(f"vary: model {m.name} has no parameter {vary!r}; known: {', '.join(m.param_names)}")
     try:
