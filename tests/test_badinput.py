@@ -34,6 +34,14 @@ def _cases(tmp):
         (["surface", "--branches", "1000000"], "--branches"),
         (["simulate", "--model", os.path.join(d, "missing.py")], "does not exist"),
         (["build", "--jobs", "0"], "--jobs"),
+        # an extension nothing can write, refused before the work (it failed after it)
+        (["simulate", *LONG, "--out", os.path.join(d, "traj.xyz")], "--out"),
+        (["simulate", *LONG, "--plot", os.path.join(d, "fig.xyz")], "--plot"),
+        (["danger", "--x", "v_b", "0.3", "1.2", "--y", "Kc", "0", "0.5", "--out", os.path.join(d, "d.csv")],
+         "figure format"),
+        (["chart", "--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--out", os.path.join(d, "c.txt")],
+         "figure format"),
+        (["surface", "--out", os.path.join(d, "s")], "figure format"),
     ]
     if os.path.exists("/dev/full"):
         cases.append((["simulate", *LONG, "--out", "/dev/full"], "not a regular file"))
@@ -59,6 +67,16 @@ def test_bad_output_path_as_a_process(tmp_path):
                        cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert r.stderr.startswith("error: --out")
+
+
+def test_model_file_that_exits_is_an_error_not_a_silent_exit(tmp_path):
+    """A ``sys.exit(3)`` in a model file ended the command silently with code 3."""
+    f = tmp_path / "rz_exits.py"
+    f.write_text("import sys\nsys.exit(3)\n")
+    r = subprocess.run([sys.executable, "-m", "codegen", "simulate", "--model", str(f)], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert r.stderr.startswith("error: --model") and "sys.exit(3)" in r.stderr
 
 
 def test_output_rule_refuses_devices_but_not_devnull(tmp_path):

@@ -8,7 +8,7 @@ import time
 from ..analysis.charts import stability_chart
 from ..outputs import atomic_path, atomic_write, dumps_json
 from ..paper.figures import draw_chart
-from .common import add_model_options, check_output_file, has_mms, model_from_args, parse_axis
+from .common import add_model_options, check_figure_file, has_mms, kept, model_from_args, parse_axis
 
 __all__ = ["main"]
 
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-certify", action="store_true",
                     help="propagated labels without the self-check (faster, only as good as the curves)")
     args = ap.parse_args(argv)
-    check_output_file(args.out, "--out")
+    check_figure_file(args.out, "--out")
     if not 2 <= args.labels <= 1000:
         raise ValueError(f"--labels must be an integer in [2, 1000], got {args.labels}")
     x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
@@ -54,12 +54,14 @@ def main(argv: list[str] | None = None) -> int:
     with atomic_path(args.out) as tmp:
         fig.savefig(tmp, dpi=130)
     plt.close(fig)
+    kept(args.out)
     js = ch.to_json()
     js.update(model=model.name, params=model.resolve(params), wall_time_s=wall,
               generalised_hopf=[{"x": g.x, "y": g.y, "omega": g.omega} for g in ghs])
     jpath = str(args.out).rsplit(".", 1)[0] + ".json"
     with atomic_write(jpath, "w") as f:
         f.write(dumps_json(js))
+    kept(jpath)
     if args.json:
         print(dumps_json(js))
         return 0

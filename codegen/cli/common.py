@@ -1,8 +1,10 @@
-"""What the commands share: ``--model``, ``--set``, ``--perturb`` and the output-path checks."""
+"""What the commands share: ``--model``, ``--set``, ``--perturb``, the output-path checks and the
+record of what a command has written (reported when it is interrupted)."""
 
 from __future__ import annotations
 
 import argparse
+import os
 
 import numpy as np
 
@@ -11,8 +13,45 @@ from ..models import get_model
 from ..outputs import check_output_dir, check_output_file
 from ..simulate.equilibrium import state_offsets
 
-__all__ = ["add_model_options", "check_output_dir", "check_output_file", "has_mms", "model_from_args",
-           "parse_assignments", "parse_axis", "perturbation"]
+__all__ = ["KEPT", "add_model_options", "check_figure_file", "check_output_dir", "check_output_file",
+           "check_table_file", "has_mms", "kept", "model_from_args", "parse_assignments", "parse_axis",
+           "perturbation"]
+
+#: Outputs the running command has finished writing (each written atomically): what an
+#: interrupt keeps.  Filled by :func:`kept`, read by ``codegen.cli.main`` on Ctrl-C.
+KEPT: list[str] = []
+TABLE_EXTENSIONS = (".csv", ".txt", ".dat")
+
+
+def kept(path: str) -> None:
+    """Record that the output ``path`` is complete (reported if the command is interrupted later)."""
+    KEPT.append(str(path))
+
+
+def _extension_ok(path: str, allowed) -> bool:
+    return os.path.abspath(path) == os.path.abspath(os.devnull) or \
+        os.path.splitext(str(path))[1].lower() in allowed
+
+
+def check_figure_file(path, argname: str) -> str:
+    """:func:`check_output_file` for a figure: the extension must be a format Matplotlib writes."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    full = check_output_file(path, argname)
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    if not _extension_ok(path, {f".{f}" for f in formats}):
+        raise ValueError(f"{argname} {str(path)!r}: the extension must be a figure format "
+                         f"({', '.join(formats)})")
+    return full
+
+
+def check_table_file(path, argname: str) -> str:
+    """:func:`check_output_file` for a table written as CSV: extension ``.csv``, ``.txt`` or ``.dat``."""
+    full = check_output_file(path, argname)
+    if not _extension_ok(path, TABLE_EXTENSIONS):
+        raise ValueError(f"{argname} {str(path)!r}: the extension must be one of "
+                         f"{', '.join(TABLE_EXTENSIONS)} (the table is written as CSV)")
+    return full
 
 
 def add_model_options(ap: argparse.ArgumentParser) -> None:
@@ -56,7 +95,11 @@ def model_from_args(args: argparse.Namespace) -> tuple[DDEModel, dict[str, float
     """
     from ..build.extension import extension_for_model
 
-    model = get_model(args.model)
+    try:
+        model = get_model(args.model)
+    except SystemExit as e:  # a model file that exits while loading must not end the command silently
+        raise ValueError(f"--model {args.model!r}: loading it called sys.exit({e.code!r}); a model file "
+                         "must define MODEL or model() without exiting") from None
     extension_for_model(model)
     return model, parse_assignments(args.set, "--set")
 

@@ -6,7 +6,7 @@ import argparse
 import time
 
 from ..outputs import atomic_path, dumps_json
-from .common import add_model_options, check_output_file, model_from_args, parse_axis
+from .common import add_model_options, check_figure_file, kept, model_from_args, parse_axis
 
 __all__ = ["main"]
 
@@ -27,6 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--out", default=None, help="figure (PNG/PDF)")
     args = ap.parse_args(argv)
+    if args.out is not None:
+        check_figure_file(args.out, "--out")
     model, params = model_from_args(args)
     x, y = parse_axis(args.x, "--x", ordered=True), parse_axis(args.y, "--y", ordered=True)
     for ax, flag in ((x, "--x"), (y, "--y")):
@@ -34,8 +36,6 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"{flag}: model {model.name} has no parameter {ax[0]!r}")
     if args.verify < 0:
         raise ValueError(f"--verify must be an integer >= 0, got {args.verify}")
-    if args.out is not None:
-        check_output_file(args.out, "--out")
     t0 = time.perf_counter()
     ch = danger_zone(model, params, x, y, labels=args.labels, verify=args.verify)
     ver = ch.verification
@@ -55,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         with atomic_path(args.out) as tmp:
             fig.savefig(tmp, dpi=130)
         plt.close(fig)
+        kept(args.out)
     if args.json:
         print(dumps_json(out, indent=1))
     else:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 import time
 
@@ -13,7 +14,14 @@ from ..outputs import atomic_path, dumps_json
 from ..simulate.equilibrium import equilibrium
 from ..simulate.integrate import METHODS, integrate
 from ..simulate.measures import late_peak_to_peak
-from .common import add_model_options, check_output_file, model_from_args, perturbation
+from .common import (
+    add_model_options,
+    check_figure_file,
+    check_table_file,
+    kept,
+    model_from_args,
+    perturbation,
+)
 
 __all__ = ["main"]
 
@@ -41,12 +49,12 @@ def main(argv: list[str] | None = None) -> int:
         raise ValueError(f"--t-end must be > 0, got {args.t_end}")
     if not (math.isfinite(args.window) and args.window > 0):
         raise ValueError(f"--window must be > 0, got {args.window}")
-    for flag in ("out", "plot"):
-        if getattr(args, flag):
-            check_output_file(getattr(args, flag), f"--{flag}")
-    if args.out and args.plot and \
-            check_output_file(args.out, "--out") == check_output_file(args.plot, "--plot"):
+    if args.out and args.plot and os.path.abspath(args.out) == os.path.abspath(args.plot):
         raise ValueError("--out and --plot name the same file")
+    if args.out:
+        check_table_file(args.out, "--out")
+    if args.plot:
+        check_figure_file(args.plot, "--plot")
     model, params = model_from_args(args)
     offsets = perturbation(model, args.perturb)
     vals = model.resolve(params)
@@ -64,8 +72,10 @@ def main(argv: list[str] | None = None) -> int:
             header = ",".join(["t", *model.states])
             with atomic_path(args.out) as tmp:  # a kill leaves the old file or the new complete one
                 np.savetxt(tmp, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
+            kept(args.out)
         if args.plot:
             _plot(args.plot, r, model, ptp)
+            kept(args.plot)
     except OSError as e:
         raise ValueError(f"cannot write the output: {e}") from None
     summary = {"model": model.name, "params": vals, "method": r.method, "status": r.status,

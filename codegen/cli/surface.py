@@ -11,7 +11,7 @@ import numpy as np
 from ..analysis.charts import stability_surface
 from ..outputs import atomic_path
 from ..paper.surface import compute_surface, subcritical_fraction, write_surface
-from .common import add_model_options, check_output_file, has_mms, model_from_args
+from .common import add_model_options, check_figure_file, has_mms, kept, model_from_args
 
 __all__ = ["main"]
 
@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     for flag, n in (("--n-vb", args.n_vb), ("--n-omega", args.n_omega)):
         if n < 2:
             raise ValueError(f"{flag} must be >= 2, got {n}")
-    check_output_file(args.out, "--out")
+    check_figure_file(args.out, "--out")
     if not 1 <= args.branches <= 100:
         raise ValueError(f"--branches must be an integer in [1, 100], got {args.branches}")
     model, params = model_from_args(args)
@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
         surf = compute_surface(model, args.n_vb, args.n_omega,
                                bounds=(tuple(args.v_b), tuple(args.kc), tuple(args.t)), params=params)
         write_surface(surf, out.parent, files, name=out.stem)
+        for f in files:
+            kept(f)
         frac = subcritical_fraction(surf)
         print(f"wrote {', '.join(files)} ({time.perf_counter() - t0:.2f} s); "
               f"{100 * frac:.1f}% of the surface is subcritical")
@@ -68,5 +70,6 @@ def main(argv: list[str] | None = None) -> int:
     with atomic_path(args.out) as tmp:
         fig.savefig(tmp, dpi=130)
     plt.close(fig)
+    kept(args.out)
     print(f"wrote {args.out} ({wall:.2f} s)")
     return 0
