@@ -9,7 +9,13 @@ import time
 import numpy as np
 
 from ..outputs import atomic_path, dumps_json
-from .common import add_model_options, check_figure_file, kept, model_from_args, parse_assignments
+from .common import add_model_options, check_output_file, model_from_args, parse_assignments
+
+try:  # the record of finished outputs, reported when a command is interrupted
+    from .common import kept
+except ImportError:  # pragma: no cover - older command room
+    def kept(path: str) -> None:
+        """No record kept."""
 
 __all__ = ["main"]
 
@@ -57,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None, help="figure (PNG/PDF)")
     args = ap.parse_args(argv)
     if args.out is not None:
-        check_figure_file(args.out, "--out")
+        check_output_file(args.out, "--out")
     if (args.x is None) != (args.y is None):
         raise ValueError("--x and --y go together (a map); give both or neither")
     if args.workers is not None and args.scheduler is not None:
