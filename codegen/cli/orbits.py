@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from ..outputs import atomic_path, dumps_json
-from .common import add_model_options, check_output_file, model_from_args
+from .common import add_model_options, check_figure_file, model_from_args
 
 __all__ = ["main", "orbits_at"]
 
@@ -87,7 +87,10 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     model, params = model_from_args(args)
     if args.out is not None:
-        check_output_file(args.out, "--out")
+        check_figure_file(args.out, "--out")
+    for v in args.at or []:  # before the branches are computed
+        if not np.isfinite(v):
+            raise ValueError(f"--at values must be finite numbers, got {v}")
     vals = model.resolve(params)
     if args.vary not in model.param_names:
         raise ValueError(f"--vary: model {model.name} has no parameter {args.vary!r}")
