@@ -39,6 +39,7 @@ from .model import Constraint, DDEModel, Param, delayed_symbol, param_symbol, st
 from .models import FrictionLaw, friction_oscillator, get_model
 from .simulate import DDEResult, DenseSolution, LyapunovResult, equilibrium, integrate, lyapunov_exponents
 from .sweep import HopfTask, SimulationTask, bifurcation_sweep, run_sweep
+from .sweep.basin import BasinResult, BasinTask, basin_map, basin_stability
 
 __all__ = [
     "Constraint", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "danger_zone", "fold_curve",
@@ -54,3 +55,4 @@ __all__ = [
 ]
 __all__ += ["DangerVerification", "verify_danger"]
 __all__ += ["EquilibriumBranch", "equilibrium_branch", "equilibrium_near"]
+__all__ += ["BasinResult", "BasinTask", "basin_map", "basin_stability"]
