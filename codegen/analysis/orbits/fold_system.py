@@ -22,7 +22,6 @@ import math
 
 import numpy as np
 import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
 from ...build.extension import extension_for_model
 from .collocation import (
@@ -34,6 +33,7 @@ from .collocation import (
     sparse_newton_step,
     unit_tangent,
 )
+from .linsolve import factorize
 
 __all__ = ["FoldSystem", "null_vector"]
 
@@ -74,41 +74,78 @@ class FoldSystem:
         J = a.periodic_matrix(self.Ld, self.m.n)
         return a, sps.hstack([J, sps.csc_matrix(a.dP.reshape(-1, 1))]).tocsc()
 
-    def system(self, z, prow, qref, yref):
-        """Residual and Jacobian of the extended system (without the closing row)."""
+    def _asm(self, y, P, p, iv=-1, jacobian=True):
+        return assemble(self.ext, self.m, p, self.mesh, self.d, y.reshape(self.Ld, -1), P, iv, jacobian)
+
+    def _gx_triplets(self, a):
+        """``G_x = [J, dP]`` of an assembly as (rows, cols, vals) (columns ``0..N``)."""
+        N, n = self.N, self.m.n
+        return ([a.rows.astype(np.int64), np.arange(N)], [(a.pos % self.Ld) * n + a.comp, np.full(N, N)],
+                [a.vals, a.dP])
+
+    def _gx_apply(self, a, q):
+        """``G_x q`` from an assembly, without forming the matrix."""
+        N, n = self.N, self.m.n
+        cols = (a.pos % self.Ld) * n + a.comp
+        return np.bincount(a.rows, weights=a.vals * q[cols], minlength=N) + a.dP * q[N]
+
+    def system(self, z, prow, qref, yref, extra=None):
+        """Residual and Jacobian of the extended system (without the closing row, or with ``extra``).
+
+        The matrix is built from triplets in one CSC (no sparse block stacking): rows ``0..N-1``
+        ``[G_x, G_p1, G_p2, 0]``, ``N`` the phase, ``N+1..2N`` ``[(G_x q)_x, (G_x q)_p, G_x]``, then the
+        phase of ``q``, its normalisation and the optional closing row ``extra``.
+        """
         N = self.N
         y, P, p1, p2, qy, qP = self.split(z)
         p, _ = self.pvec(p1, p2)
-        a1, Gx = self.gx(y, P, p, self.i1)
-        a2 = assemble(self.ext, self.m, p, self.mesh, self.d, y.reshape(self.Ld, -1), P, self.i2, False)
+        a1 = self._asm(y, P, p, self.i1)
+        a2 = self._asm(y, P, p, self.i2, False)
         q = np.concatenate([qy, [qP]])
-        Gxq = Gx @ q
+        Gxq = self._gx_apply(a1, q)
         # second-derivative blocks by central differences of the exact Jacobian
         qs = math.sqrt(float(np.sum(self.W * qy * qy)) + qP * qP)
         eps = 1e-6 / max(qs, 1e-300)
-        _, Gp = self.gx(y + eps * qy, P + eps * qP, p, -1)
-        _, Gm = self.gx(y - eps * qy, P - eps * qP, p, -1)
-        K = (Gp - Gm) / (2 * eps)
+        ap = self._asm(y + eps * qy, P + eps * qP, p)
+        am = self._asm(y - eps * qy, P - eps * qP, p)
         cols = []
         for i in (self.i1, self.i2):
             h = 1e-6 * max(1.0, abs(p[i]))
             pp, pm = p.copy(), p.copy()
             pp[i] += h
             pm[i] -= h
-            cols.append(((self.gx(y, P, pp, -1)[1] @ q) - (self.gx(y, P, pm, -1)[1] @ q)) / (2 * h))
+            cols.append((self._gx_apply(self._asm(y, P, pp), q) - self._gx_apply(self._asm(y, P, pm), q))
+                        / (2 * h))
         ph = float(prow @ (y - yref))
         res = np.concatenate([a1.res, [ph], Gxq, [float(prow @ qy)],
                               [float(qref @ np.concatenate([qy, [qP]])) - 1.0]])
-        Z = sps.csc_matrix((N, N + 1))
-        prow_x = sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])
-        top = sps.hstack([Gx, sps.csc_matrix(a1.dpar.reshape(-1, 1)), sps.csc_matrix(a2.dpar.reshape(-1, 1)),
-                          Z])
-        r_ph = sps.hstack([prow_x, sps.csc_matrix((1, 2)), sps.csc_matrix((1, N + 1))])
-        mid = sps.hstack([K, sps.csc_matrix(cols[0].reshape(-1, 1)), sps.csc_matrix(cols[1].reshape(-1, 1)),
-                          Gx])
-        r_qph = sps.hstack([sps.csc_matrix((1, N + 1)), sps.csc_matrix((1, 2)), prow_x])
-        r_norm = sps.hstack([sps.csc_matrix((1, N + 3)), sps.csc_matrix(qref[None, :])])
-        A = sps.vstack([top, r_ph, mid, r_qph, r_norm]).tocsc()
+        R, C, V = [], [], []
+
+        def put(rows, cols_, vals, r0=0, c0=0):
+            R.extend(np.asarray(r, np.int64) + r0 for r in rows)
+            C.extend(np.asarray(c, np.int64) + c0 for c in cols_)
+            V.extend(vals)
+
+        ar = np.arange(N)
+        put(*self._gx_triplets(a1))                                          # G_x
+        put([ar, ar], [np.full(N, N + 1), np.full(N, N + 2)], [a1.dpar, a2.dpar])
+        nz = np.flatnonzero(prow)
+        put([np.full(len(nz), N)], [nz], [prow[nz]])                          # phase
+        rp, cp, vp = self._gx_triplets(ap)
+        rm, cm, vm = self._gx_triplets(am)
+        put(rp + rm, cp + cm, [v / (2 * eps) for v in vp] + [-v / (2 * eps) for v in vm], r0=N + 1)  # K
+        put([ar, ar], [np.full(N, N + 1), np.full(N, N + 2)], cols, r0=N + 1)
+        put(*self._gx_triplets(a1), r0=N + 1, c0=N + 3)                      # G_x on q
+        put([np.full(len(nz), 2 * N + 1)], [nz + N + 3], [prow[nz]])          # phase of q
+        nq = np.flatnonzero(qref)
+        put([np.full(len(nq), 2 * N + 2)], [nq + N + 3], [qref[nq]])          # normalisation
+        nrows = 2 * N + 3
+        if extra is not None:
+            ne = np.flatnonzero(extra)
+            put([np.full(len(ne), nrows)], [ne], [extra[ne]])
+            nrows += 1
+        A = sps.csc_matrix((np.concatenate(V), (np.concatenate(R), np.concatenate(C))),
+                           shape=(nrows, 2 * N + 4))
         return res, A
 
     def weights(self):
@@ -126,8 +163,7 @@ class FoldSystem:
         last = math.inf
         N = self.N
         for it in range(1, maxiter + 1):
-            res, A = self.system(z, prow, qref, yref)
-            A = sps.vstack([A, sps.csc_matrix(w[None, :])]).tocsc()
+            res, A = self.system(z, prow, qref, yref, extra=w)
             rhs = -np.concatenate([res, [float(w @ (z - zp))]])
             dz = sparse_newton_step(A, rhs, "fold system", "fold Newton step")
             z += dz
@@ -144,9 +180,8 @@ class FoldSystem:
 
     def tangent(self, z, prow, qref, yref, prev):
         """Unit tangent (weighted norm) of the fold curve at ``z``, oriented along ``prev``."""
-        _, A = self.system(z, prow, qref, yref)
         w = self.weights()
-        A = sps.vstack([A, sps.csc_matrix((w * prev)[None, :])]).tocsc()
+        _, A = self.system(z, prow, qref, yref, extra=w * prev)
         return unit_tangent(A, w, prev, "fold tangent")
 
     def transfer(self, v, mesh) -> np.ndarray:
@@ -164,10 +199,7 @@ def null_vector(fs: FoldSystem, orb: Orbit, prow) -> np.ndarray:
     p, _ = fs.pvec(orb.params[fs.names[0]], orb.params[fs.names[1]])
     _, Gx = fs.gx(orb.profile.ravel(), orb.period, p, -1)
     A = sps.vstack([Gx, sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])]).tocsc()
-    try:
-        lu = spla.splu(A)
-    except RuntimeError as e:
-        raise OrbitSolveError(f"singular collocation system at the fold ({e})") from None
+    lu = factorize(A, "collocation system at the fold")
     v = np.random.default_rng(0).standard_normal(fs.N + 1)
     for _ in range(6):
         v = lu.solve(v)
