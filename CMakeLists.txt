@@ -46,6 +46,10 @@ Python_add_library(${DDE_MODULE_NAME} MODULE WITH_SOABI
 target_compile_definitions(${DDE_MODULE_NAME} PRIVATE DDE_MODULE_NAME=${DDE_MODULE_NAME})
 target_link_libraries(${DDE_MODULE_NAME} PRIVATE dde_core)
 install(TARGETS ${DDE_MODULE_NAME} DESTINATION codegen)
+# An installed package compiles user models itself: it carries this file and the C core
+# (codegen/_src, found by codegen.build.compile.source_root).
+install(FILES CMakeLists.txt DESTINATION codegen/_src)
+install(DIRECTORY csrc/ DESTINATION codegen/_src/csrc FILES_MATCHING PATTERN "*.c" PATTERN "*.h")
 
 if(DDE_BUILD_TESTS)
   add_executable(test_dde_core tests/c/test_dde_core.c)

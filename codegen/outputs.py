@@ -22,23 +22,47 @@ import math
 import os
 import re
 import socket
+import sys
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO
 
-__all__ = ["LIB_DIR", "TMP_PREFIX", "atomic_path", "atomic_write", "check_output_dir", "check_output_file",
-           "clean_stale_temporaries", "dumps_json", "exit_on_sigterm", "fsync_dir", "json_safe", "lib_dirs",
-           "pid_alive", "write_text_atomic"]
+__all__ = ["LIB_DIR", "TMP_PREFIX", "atomic_path", "atomic_write", "build_dir", "check_output_dir",
+           "check_output_file", "clean_stale_temporaries", "dumps_json", "exit_on_sigterm", "fsync_dir",
+           "json_safe", "lib_dirs", "pid_alive", "write_text_atomic"]
 
-#: Where compiled extension modules are written (``codegen/_lib``) unless ``$CODEGEN_LIB_DIR`` is set.
+#: The checkout's folder of compiled modules (``codegen/_lib``): the built-in ``_dde`` of an editable
+#: install is compiled here; modules found here by earlier builds are still loaded.
 LIB_DIR = Path(__file__).resolve().parent / "_lib"
 
 
-def lib_dirs() -> list[Path]:
-    """Where compiled modules are written and searched: ``$CODEGEN_LIB_DIR`` first, if set."""
+def build_dir() -> Path:
+    """The per-user build folder: user models (and rebuilds of an installed package) compile here.
+
+    ``$CODEGEN_BUILD_DIR`` when set; else ``$XDG_CACHE_HOME/codegen/<install>`` (``~/.cache``
+    when ``XDG_CACHE_HOME`` is unset or relative), where ``<install>`` names this Python and
+    this copy of the package, so two installs never load each other's modules.  Never inside
+    the package: site-packages is often read-only.
+    """
+    env = os.environ.get("CODEGEN_BUILD_DIR")
+    if env:
+        return Path(env).expanduser().absolute()
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    if not os.path.isabs(base):  # the XDG spec: a relative value is ignored
+        base = os.path.join(os.path.expanduser("~"), ".cache")
+    tag = hashlib.sha256(str(LIB_DIR.parent).encode()).hexdigest()[:10]
+    return Path(base) / "codegen" / f"{sys.implementation.cache_tag}-{tag}"
+
+
+def lib_dirs(build: Path | None = None) -> list[Path]:
+    """Where compiled modules are written (the first) and searched (in order).
+
+    ``$CODEGEN_LIB_DIR`` if set, then the build folder (``build``, default :func:`build_dir`),
+    then the checkout's ``codegen/_lib``.
+    """
     env = os.environ.get("CODEGEN_LIB_DIR")
-    return ([Path(env)] if env else []) + [LIB_DIR]
+    return ([Path(env)] if env else []) + [Path(build) if build is not None else build_dir(), LIB_DIR]
 
 
 def _probe(folder: str, what: str) -> None:

@@ -1,13 +1,16 @@
 """Load the compiled extension(s) and check that they hold the model asked for.
 
-The built-in models live in ``_dde``; a user's model compiled by
-``python -m codegen build --model FILE`` (or built here on first use) lives in
-``_dde_<name>``.  Every model table carries the content hash of the equations it
-was emitted from (:func:`codegen.models.identity.model_hash`);
-:func:`extension_for_model` compares it with the model it is given, so that a
-model never runs another model's kernels: a user model with a built-in's name,
-or an edited model whose extension is older, is rebuilt (a model from a file, or
-with ``rebuild=True``) or refused with a ValueError naming what differs.
+The built-in models live in ``_dde`` (compiled into an installed package, or into
+``codegen/_lib`` of a checkout); a user's model compiled by ``python -m codegen build
+--model FILE`` (or built here on first use) lives in ``_dde_<name>`` in the per-user
+build folder (:func:`codegen.outputs.build_dir`).  Modules are searched in
+:func:`codegen.outputs.lib_dirs` order, then in the package itself.  Every model
+table carries the content hash of the equations it was emitted from
+(:func:`codegen.models.identity.model_hash`); :func:`extension_for_model` compares
+it with the model it is given, so that a model never runs another model's kernels:
+a user model with a built-in's name, or an edited model whose extension is older, is
+rebuilt (a model from a file, or with ``rebuild=True``) or refused with a ValueError
+naming what differs.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from ..models import BUILTIN_MODELS, as_model, check_builtin_name, model_hash
 from ..models.identity import hash_difference
 from ..models.user import record_user_model, source_of
 from ..outputs import write_text_atomic
-from .compile import build_lock, lib_dirs
+from .compile import build_folders, build_lock, lib_dirs
 
 __all__ = ["build_model_extension", "load_extension", "extension_for_model"]
 
@@ -48,7 +51,7 @@ def _load_file(module: str, path: Path) -> ModuleType:
 
 @lru_cache(maxsize=None)
 def load_extension(module: str = "_dde") -> ModuleType:
-    """The compiled module ``module`` (``$CODEGEN_LIB_DIR``, ``codegen/_lib``, then ``codegen.<module>``)."""
+    """The compiled module ``module``: the first of :func:`lib_dirs` holding it, else ``codegen.<module>``."""
     for d in lib_dirs():
         path = d / f"{module}{_SUFFIX}"
         if path.is_file():
@@ -61,6 +64,25 @@ def load_extension(module: str = "_dde") -> ModuleType:
             + ("" if module == "_dde" else " --model FILE for a user model")) from None
 
 
+@lru_cache(maxsize=None)
+def _builtin_candidates() -> tuple[ModuleType, ...]:
+    """Every ``_dde`` on the search path after the first (an older build may shadow a current one)."""
+    first = load_extension("_dde")
+    seen = {getattr(first, "__file__", None)}
+    out = []
+    for path in [d / f"_dde{_SUFFIX}" for d in lib_dirs()]:
+        if path.is_file() and str(path) not in seen:
+            seen.add(str(path))
+            out.append(_load_file("_dde", path))
+    try:
+        pkg = importlib.import_module("codegen._dde")
+        if getattr(pkg, "__file__", None) not in seen:
+            out.append(pkg)
+    except ImportError:
+        pass
+    return tuple(out)
+
+
 def build_model_extension(model: DDEModel, build_root: Path | None = None, jobs: int = 2) -> Path:
     """Derive, emit and compile ``model`` into its own extension ``_dde_<name>``.
 
@@ -70,7 +92,7 @@ def build_model_extension(model: DDEModel, build_root: Path | None = None, jobs:
         A user model (not one with a built-in's name).
     build_root : path, optional
         Folder for the generated files and CMake's trees (default: ``build/`` in the
-        extension folder, the first of :func:`codegen.outputs.lib_dirs`).
+        per-user build folder, see :func:`codegen.build.compile.build_folders`).
     jobs : int
         Compiler processes.
 
@@ -86,8 +108,8 @@ def build_model_extension(model: DDEModel, build_root: Path | None = None, jobs:
     check_builtin_name(model)
     if model.name in BUILTIN_MODELS:
         raise ValueError(f"model {model.name!r} is built-in: run `python -m codegen build`")
-    lib = lib_dirs()[0]
-    root = Path(build_root) if build_root is not None else lib / "build"
+    lib, trees = build_folders()
+    root = Path(build_root) if build_root is not None else trees
     gen = root / "models" / model.name
     module = f"_dde_{model.name}"
     # threads of this process by _build_lock, processes by a flock on the model's build folder
@@ -97,7 +119,7 @@ def build_model_extension(model: DDEModel, build_root: Path | None = None, jobs:
         path = lib / f"{module}{_SUFFIX}"
         if not (path.is_file() and mark.is_file() and mark.read_text().strip() == done):
             derive_and_emit(gen, [model], jobs=1)
-            path, _ = compile_extension(gen, module, build_root=root, jobs=jobs)
+            path, _ = compile_extension(gen, module, build_root=root, jobs=jobs, lib=lib)
             write_text_atomic(mark, _built_mark(model, gen, module) + "\n")
         # else: another process finished this very build while we waited for the lock
         record_user_model(model, lib)
@@ -163,9 +185,12 @@ def extension_for_model(model: str | DDEModel, *, rebuild: bool | None = None) -
     if name in BUILTIN_MODELS:
         ext = load_extension("_dde")
         why = _holds(ext, name, digest)
-        if why is not None:
-            raise ValueError(f"built-in model {name!r}: {why}; run `python -m codegen build`")
-        return ext
+        if why is None:
+            return ext
+        for other in _builtin_candidates():
+            if _holds(other, name, digest) is None:
+                return other
+        raise ValueError(f"built-in model {name!r}: {why}; run `python -m codegen build`")
     ext = _user_extension(name)
     why = _holds(ext, name, digest)
     if why is None:

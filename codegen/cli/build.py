@@ -1,10 +1,18 @@
-"""``python -m codegen build``: derive -> emit -> compile, and ``--check`` for staleness."""
+"""``python -m codegen build``: derive -> emit -> compile, and ``--check`` for staleness.
+
+Where things go: a checkout compiles the built-in models into ``codegen/_lib``; a user
+model (``--model FILE``), and a rebuild of an installed package's built-in models, go to
+the per-user build folder (``--build-dir``, else ``$CODEGEN_BUILD_DIR``, else
+``~/.cache/codegen/...``); ``$CODEGEN_LIB_DIR``, when set, takes the compiled module.
+"""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
+from ..build.compile import LIB_DIR, build_folders, is_checkout, lib_dirs
 from ..build.pipeline import GENERATED, REPO_ROOT, derive_and_emit, generate_files, stale_files
 from ..models import BUILTIN_MODELS, check_builtin_name, get_model
 from ..models.user import load_user_model, record_user_model
@@ -24,14 +32,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", action="store_true",
                     help="exit 1 and name each stale file when generated/ differs from a fresh derivation")
     ap.add_argument("--out", type=Path, default=None,
-                    help="generated/ folder (default: the repo's; build/models/NAME for --model)")
+                    help="generated/ folder (default: the repo's; BUILD_DIR/build/models/NAME for --model)")
     ap.add_argument("--model", type=Path, default=None,
                     help="a Python file defining MODEL or model(): compile it as extension _dde_NAME")
     ap.add_argument("--jobs", type=int, default=None, help="processes for the derivations")
     ap.add_argument("--no-compile", action="store_true", help="derive and emit only")
     ap.add_argument("--force", action="store_true", help="derive and compile even if nothing changed")
     ap.add_argument("--build-dir", type=Path, default=None,
-                    help="folder for CMake's build trees (default: build/ in the repository)")
+                    help="build folder: compiled user models and CMake's trees (default: $CODEGEN_BUILD_DIR, "
+                         "else ~/.cache/codegen/...; a module built elsewhere is found when "
+                         "CODEGEN_BUILD_DIR names the folder)")
     args = ap.parse_args(argv)
     if args.jobs is not None and args.jobs < 1:
         ap.error(f"--jobs must be >= 1, got {args.jobs}")
@@ -43,14 +53,27 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--model {args.model} defines built-in model {user.name!r}; "
                              "`python -m codegen build` builds the built-in models")
         models: list = [user]
-        out = args.out or REPO_ROOT / "build" / "models" / user.name
+        lib, trees = build_folders(args.build_dir)
+        out = args.out or trees / "models" / user.name
         module = f"_dde_{user.name}"
         stamp = None
     else:
         models = list(BUILTIN_MODELS)
-        out = args.out or GENERATED
         module = "_dde"
-        stamp = None if args.force else REPO_ROOT / "build" / "derive.stamp"
+        if is_checkout():
+            lib = lib_dirs()[0] if os.environ.get("CODEGEN_LIB_DIR") else LIB_DIR
+            trees = args.build_dir / "build" if args.build_dir is not None else REPO_ROOT / "build"
+            out = args.out or GENERATED
+            stamp = REPO_ROOT / "build" / "derive.stamp"
+        else:  # an installed package: its own extension holds the built-in models
+            if not (args.force or args.check or args.out) and _installed_is_current():
+                print(f"up to date: the installed package's extension holds the {len(models)} built-in "
+                      "models (--force rebuilds them into the build folder)")
+                return 0
+            lib, trees = build_folders(args.build_dir)
+            out = args.out or trees.parent / "generated"
+            stamp = trees / "derive.stamp"
+        stamp = None if args.force else stamp
     if args.check:
         files = generate_files(models, jobs=args.jobs)
         stale = stale_files(files, out, [get_model(m).name for m in models])
@@ -72,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.no_compile:
             return 0
         try:
-            path, compiled = compile_extension(out, module, build_root=args.build_dir, force=args.force)
+            path, compiled = compile_extension(out, module, build_root=trees, force=args.force, lib=lib)
         except BuildError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
@@ -81,3 +104,15 @@ def main(argv: list[str] | None = None) -> int:
     shown = path.relative_to(REPO_ROOT) if path.is_relative_to(REPO_ROOT) else path
     print(f"{'compiled' if compiled else 'up to date:'} {shown} in {time.perf_counter() - t1:.1f} s")
     return 0
+
+
+def _installed_is_current() -> bool:
+    """Whether the extension found for the built-in models holds their current equations."""
+    from ..build.extension import extension_for_model
+
+    try:
+        for name in BUILTIN_MODELS:
+            extension_for_model(name)
+    except (ImportError, ValueError):
+        return False
+    return True
