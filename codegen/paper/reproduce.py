@@ -15,6 +15,7 @@ from ..model import Param
 from ..models import get_model
 from ..outputs import check_output_dir, dumps_json, write_text_atomic
 from ..sweep.progress import progress_bar
+from .basin import basin_step
 from .charts import compute_charts, draw_charts, report_charts
 from .diagrams import compute_diagram, draw_diagram, hysteresis, report_diagram
 from .findings import report_findings
@@ -201,6 +202,10 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
         ch = compute_danger(m, quick)
         draw_danger(ch, out, files, model=m)
     report_danger(rep, ch)
+
+    with _Timer(rep, "basin stability"):
+        basin_step(m, quick, branches["bifurcation_uncontrolled"], bistable.get("uncontrolled"), ch, out,
+                   files, rep)
 
     with _Timer(rep, "Lyapunov exponents (stick-slip branch)", bar):
         iv = bistable.get("uncontrolled")
