@@ -230,3 +230,41 @@ def test_continuation_on_structurally_valid_random_input(scale, w, h, maxpts):
     assert isinstance(r["status"], int) and isinstance(r["message"], str)
     n = len(np.frombuffer(r["x"]))
     assert 0 <= n <= maxpts
+
+
+def test_build_folder_per_user_and_overridable(tmp_path, monkeypatch):
+    """$CODEGEN_BUILD_DIR, else $XDG_CACHE_HOME/codegen/<python>-<install> (a relative XDG value is
+    ignored, as the XDG spec says), else ~/.cache/codegen/...; never inside the package."""
+    from codegen.outputs import LIB_DIR, build_dir, lib_dirs
+
+    monkeypatch.delenv("CODEGEN_LIB_DIR", raising=False)
+    monkeypatch.setenv("CODEGEN_BUILD_DIR", str(tmp_path / "mine"))
+    assert build_dir() == tmp_path / "mine"
+    assert lib_dirs() == [tmp_path / "mine", LIB_DIR]          # earlier builds in codegen/_lib still found
+    monkeypatch.delenv("CODEGEN_BUILD_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert build_dir().parent == tmp_path / "xdg" / "codegen"
+    assert build_dir().name.startswith(sys.implementation.cache_tag)
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/cache")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert build_dir().parent == tmp_path / "home" / ".cache" / "codegen"
+    assert not build_dir().is_relative_to(LIB_DIR.parent)
+    monkeypatch.setenv("CODEGEN_LIB_DIR", str(tmp_path / "lib"))
+    assert lib_dirs()[0] == tmp_path / "lib"
+
+
+def test_compile_names_what_changed(tmp_path):
+    """The line a compile prints says why: a new module, or the inputs that changed since its stamp."""
+    from codegen.build.compile import _file_digests, _why
+
+    gen = tmp_path / "gen"
+    (gen / "m").mkdir(parents=True)
+    (gen / "registry.c").write_text("int r;\n")
+    (gen / "m" / "m_model.c").write_text("int a;\n")
+    target, stamp = tmp_path / "_dde_m.so", tmp_path / "_dde_m.hash"
+    assert _why(target, stamp, gen, force=False) == "new module"
+    target.write_bytes(b"")
+    stamp.write_text("digest\n" + "".join(f"{h} {k}\n" for k, h in _file_digests(gen).items()))
+    (gen / "m" / "m_model.c").write_text("int b;\n")
+    assert _why(target, stamp, gen, force=False) == "changed m/m_model.c"
+    assert _why(target, stamp, gen, force=True) == "forced"

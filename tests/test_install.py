@@ -100,3 +100,18 @@ def test_wheel_installs_outside_the_checkout_and_builds_a_user_model(tmp_path):
     again = _run([str(py), "-m", "codegen", "build"], cwd=work, env=env)
     assert again.stdout.startswith("up to date: the installed package's extension"), again.stdout
     assert _files(site / "codegen") == installed, "a build wrote into site-packages"
+
+
+def test_sdist_carries_the_sources_of_a_build(tmp_path):
+    """The sdist holds what a wheel build from it compiles: CMakeLists.txt, csrc/, generated/, templates."""
+    pytest.importorskip("scikit_build_core")
+    code = f"from scikit_build_core.build import build_sdist; print(build_sdist({str(tmp_path)!r}))"
+    name = _run([sys.executable, "-c", code], cwd=REPO, env=dict(os.environ)).stdout.strip().splitlines()[-1]
+    import tarfile
+
+    with tarfile.open(tmp_path / name) as tar:
+        names = {n.split("/", 1)[1] for n in tar.getnames() if "/" in n}
+    for need in ("CMakeLists.txt", "pyproject.toml", "csrc/dde_solver.c", "generated/registry.c",
+                 "codegen/emit/templates/model.c.j2", "codegen/build/compile.py"):
+        assert need in names, f"{need} is not in the sdist"
+    assert not [n for n in names if n.startswith(("codegen/_lib/", "build/"))]
