@@ -200,3 +200,13 @@ def test_reproduce_step_draws_and_reports_what_it_computed(tmp_path, monkeypatch
     nums = rep.numbers["basin_stability"]
     assert np.array(nums["map"]["fraction"]).shape == (2, 2)
     assert nums["uncontrolled"]["counts"] == {k: r.count(k) for k in r.fractions}
+
+
+def test_early_stops_do_not_change_the_labels():
+    kw = dict(samples=30, amplitude=2.0, seed=11, t_settle=10.0, window=20.0, t_max=400.0, margin_rays=0,
+              workers=2)
+    on = basin_stability("wright", {"a": 1.0}, **kw)
+    off = basin_stability("wright", {"a": 1.0}, early_stop=False, **kw)
+    assert on.labels.tolist() == off.labels.tolist()
+    assert np.all(off.t_used[off.labels == "equilibrium"] > 350.0)     # run to t_max ...
+    assert np.all(on.t_used[on.labels == "equilibrium"] < 200.0)       # ... or stopped early

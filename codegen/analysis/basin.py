@@ -95,17 +95,20 @@ def _history(u_eq: np.ndarray, d, s: float = 1.0):
     return u_eq + s * np.asarray(d)
 
 
-def classify(meas: Mapping[str, Any], final, u_eq: np.ndarray, eq_tol: float) -> str:
+def classify(meas: Mapping[str, Any], final, u_eq: np.ndarray, eq_tol: float,
+             last_window: bool = False) -> str:
     """The label of one settled sample: ``equilibrium``, ``cycle``, ``steady``, ``unsettled`` or ``failed``.
 
     A decayed sample (peak-to-peak of the measured state at most ``eq_tol`` over two
     windows) is at the equilibrium when its final state is within ``10 eq_tol`` of
     ``u*`` in every state (relative to ``max(1, |u*_i|)``); a converged amplitude
     without two upward crossings of the mean in the window has no period: ``unsettled``.
+    ``last_window`` (no early stops: every sample capped at ``t_max``): the same
+    tests on the last window alone.
     """
     if meas["status"] != 0:
         return "failed"
-    if meas["capped"]:
+    if meas["capped"] and not last_window:
         return "unsettled"
     if meas["ptp_x"] <= eq_tol:
         far = np.abs(np.asarray(final) - u_eq) > 10 * eq_tol * np.maximum(1.0, np.abs(u_eq))
@@ -120,7 +123,7 @@ def _final_state(hist) -> np.ndarray | None:
 
 
 def run_samples(model, vals: Mapping[str, float], u_eq: np.ndarray, perts: Sequence, opts: Mapping[str, Any],
-                eq_tol: float) -> list[tuple]:
+                eq_tol: float, last_window: bool = False) -> list[tuple]:
     """Settle and classify each perturbation: ``(kind, ptp, period, t_used, status)`` per sample.
 
     Module level and given plain data, so that a chunk of samples is one unit of
@@ -130,7 +133,7 @@ def run_samples(model, vals: Mapping[str, float], u_eq: np.ndarray, perts: Seque
     out = []
     for d in perts:
         meas, hist = settle(m, vals, _history(u_eq, d), **opts)
-        kind = classify(meas, _final_state(hist), u_eq, eq_tol)
+        kind = classify(meas, _final_state(hist), u_eq, eq_tol, last_window)
         out.append((kind, float(meas["ptp_x"]), float(meas["period"]), float(meas["t_used"]),
                     int(meas["status"])))
     return out

@@ -74,13 +74,11 @@ def _mapper(workers: int | None, scheduler, connect_timeout: float) -> tuple[Cal
 
 
 def _settle_options(m, vals, u_eq, *, t_settle, window, t_max, tol, eq_tol, rtol, atol, method, dt_eval,
-                    dt_hist, early_stop):
+                    dt_hist):
     p = np.ascontiguousarray(m.param_vector(vals), dtype=float)
     _, _, atol_arr, meth, _ = solver_setup(m, vals, p, u_eq, 0.0, rtol, parse_atol(atol, m.n), method)
-    # without early stops every sample runs to t_max and is classified by its last window
-    return dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol if early_stop else 1e-300,
-                amp_tol=eq_tol if early_stop else 1e-300, rtol=rtol, atol=atol_arr, method=meth,
-                dt_eval=dt_eval, dt_hist=dt_hist)
+    return dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol, amp_tol=eq_tol, rtol=rtol,
+                atol=atol_arr, method=meth, dt_eval=dt_eval, dt_hist=dt_hist)
 
 
 def _attractor(m, vals, u_eq, d, opts, label, count, cands) -> BasinAttractor:
@@ -225,7 +223,10 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
     u_eq = equilibrium(m, vals)
     opts = _settle_options(m, vals, u_eq, t_settle=t_settle, window=window, t_max=t_max, tol=tol,
                            eq_tol=eq_tol, rtol=rtol, atol=atol, method=method, dt_eval=dt_eval,
-                           dt_hist=dt_hist, early_stop=bool(early_stop))
+                           dt_hist=dt_hist)
+    # without early stops every sample runs to t_max and is classified by its last window (the
+    # margin rays and the attractors' measures keep them)
+    sample_opts = opts if early_stop else {**opts, "tol": 1e-300, "amp_tol": 1e-300}
     settings = {k: (v if not isinstance(v, np.ndarray) else v.tolist()) for k, v in opts.items()}
     settings.update(eq_tol=eq_tol, tol=tol, early_stop=bool(early_stop), history=history,
                     cycle_tol=cycle_tol, margin_tol=margin_tol)
@@ -236,7 +237,8 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
         nw = workers or os.cpu_count() or 1
         size = chunk or max(1, min(64, math.ceil(len(perts) / (4 * nw))))
         chunks = [perts[k:k + size] for k in range(0, len(perts), size)]
-        recs = [r for part in run(run_samples, [(ref, vals, u_eq, c, opts, eq_tol) for c in chunks])
+        recs = [r for part in run(run_samples, [(ref, vals, u_eq, c, sample_opts, eq_tol, not early_stop)
+                                                     for c in chunks])
                 for r in part]
         labels, norms, t_used = _label(recs, perts, cycle_tol)
         cands = orbit_candidates(orbits, vals, m.states[0])
