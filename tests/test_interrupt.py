@@ -3,12 +3,15 @@
 Before: Ctrl-C during a long ``integrate`` had no effect (still running 16 s after
 SIGINT); a KeyboardInterrupt raised in a history callable was swallowed into
 status -6; ``hopf_curves(..., h=inf)`` and ``hopf_continue(h0=inf)`` never
-returned; ``hopf_points(grid=10**9)`` ran for minutes.
+returned; ``hopf_points(grid=10**9)`` ran for minutes.  The Lyapunov tangent loop
+did not poll for signals (Ctrl-C had no effect until the end of the span), and a
+command stopped by Ctrl-C printed a traceback.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -54,6 +57,19 @@ print("finished", flush=True)
 """
 
 
+LONG_LYAPUNOV = """
+import sys, time, codegen
+m = codegen.get_model("friction_lugre")
+u0 = codegen.equilibrium(m, {"v_b": 0.76}) + [1.0, 0.0, 0.0]
+print("start", flush=True)
+try:
+    codegen.lyapunov_exponents(m, {"v_b": 0.76}, u0, (0, 1e7), n=2)
+except KeyboardInterrupt:
+    sys.exit(3)
+print("finished", flush=True)
+"""
+
+
 def _interrupt(script: str, tmp_path, wait: float = 1.0):
     proc = subprocess.Popen([sys.executable, "-c", script], cwd=tmp_path, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -76,6 +92,59 @@ def test_sigint_stops_a_long_integration(tmp_path):
     assert rc == 3, (out, err)
     assert "interrupted" in out
     assert delay < 5.0   # polled every 64 step attempts: milliseconds, plus process teardown
+
+
+def test_sigint_stops_a_long_lyapunov_run(tmp_path):
+    rc, delay, out, err = _interrupt(LONG_LYAPUNOV, tmp_path, wait=0.3)
+    assert rc == 3, (out, err)
+    assert delay < 2.0   # the tangent loop polls as the integrator does
+
+
+# each command with work that runs for minutes; SIGINT once its compiled module is loaded
+LONG_COMMANDS = {
+    "simulate": ["--t-end", "1e9", "--perturb", "x=1"],
+    "lyapunov": ["--t-end", "1e7", "--perturb", "x=1"],
+    "chart": ["--x", "Kc", "0", "3", "--y", "T", "0.05", "10", "--labels", "1000", "--out", "c.png"],
+    "surface": ["--n-vb", "20000", "--out", "s.png"],
+    "danger": ["--x", "v_b", "0.3", "1.2", "--y", "Kc", "0", "0.5", "--set", "T=1", "--labels", "40"],
+    "orbits": ["--vary", "v_b", "--range", "0.05", "3", "--set", "Kc=0.5", "--set", "T=1", "--at", "0.5",
+               "--lyapunov", "1e6"],
+}
+
+
+def _module_loaded(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/maps") as f:
+            return "/_dde." in f.read()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc to see the module loaded")
+@pytest.mark.parametrize("cmd", sorted(LONG_COMMANDS))
+def test_sigint_to_a_command_prints_one_line(cmd, tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "codegen", cmd, *LONG_COMMANDS[cmd]], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t0 = time.monotonic()
+        while not _module_loaded(proc.pid) and proc.poll() is None and time.monotonic() - t0 < 60:
+            time.sleep(0.02)
+        time.sleep(0.3)   # into the long part
+        assert proc.poll() is None, f"{cmd} ended before it could be interrupted: {proc.stderr.read()}"
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        err = proc.communicate(timeout=30)[1]
+        delay = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"interrupted: {cmd} stopped by Ctrl-C"), err
+    assert "kept" in lines[0] or "written" in lines[0]
+    assert delay < 2.0, f"{cmd} took {delay:.2f} s to stop"
+    assert sorted(os.listdir(tmp_path)) == []     # nothing half-written
 
 
 def test_sigint_stops_a_long_continuation(tmp_path):
