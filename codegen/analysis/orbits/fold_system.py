@@ -30,10 +30,9 @@ from .collocation import (
     assemble,
     interpolate_orbit,
     profile_weights,
-    sparse_newton_step,
     unit_tangent,
 )
-from .linsolve import factorize
+from .linsolve import factorize, finite, settings
 
 __all__ = ["FoldSystem", "null_vector"]
 
@@ -151,38 +150,103 @@ class FoldSystem:
     def weights(self):
         return np.concatenate([self.W, [1.0, 1.0, 1.0], np.zeros(self.N + 1)])
 
+    def residual(self, z, prow, qref, yref):
+        """The residual of :meth:`system` alone (one assembly: a chord step needs no Jacobian)."""
+        y, P, p1, p2, qy, qP = self.split(z)
+        p, _ = self.pvec(p1, p2)
+        a1 = self._asm(y, P, p)
+        Gxq = self._gx_apply(a1, np.concatenate([qy, [qP]]))
+        return np.concatenate([a1.res, [float(prow @ (y - yref))], Gxq, [float(prow @ qy)],
+                               [float(qref @ np.concatenate([qy, [qP]])) - 1.0]])
+
     def correct(self, z0, plane, prow, qref, yref, tol=1e-10, maxiter=10):
         """Newton from ``z0`` closed by the plane ``<W (z - zp), t> = 0`` (``plane = (zp, t)``).
 
         With ``t`` a unit vector on one parameter this holds that parameter
-        fixed.  Raises :class:`OrbitSolveError` when Newton fails.
+        fixed.  Chord steps as in :func:`.collocation.correct` (:mod:`.linsolve`):
+        once the step, the null vector's included, is below ``chord_start``
+        relative to the orbit's amplitude, the LU is kept while the steps
+        contract by ``chord_rate``; a chord step that does not is refused.
+        Raises :class:`OrbitSolveError` when Newton fails.
         """
         z = z0.copy()
         zp, t = plane
         w = self.weights() * t
         last = math.inf
         N = self.N
+        opt = settings()
+        y0 = z[:N].reshape(self.Ld, -1)
+        yc = y0 - np.sum(self.W.reshape(self.Ld, -1) * y0, axis=0)           # minus the mean
+        amp = float(np.sqrt(np.sum(self.W * yc.ravel() ** 2)))
+        lu, reuse = None, False
+        self._lu = None
         for it in range(1, maxiter + 1):
-            res, A = self.system(z, prow, qref, yref, extra=w)
+            if reuse:
+                res = self.residual(z, prow, qref, yref)
+            else:
+                res, A = self.system(z, prow, qref, yref, extra=w)
+                lu = factorize(A, "fold system", opt.fold_permc_spec)
+                self._lu = (lu, w.copy(), z.copy())
             rhs = -np.concatenate([res, [float(w @ (z - zp))]])
-            dz = sparse_newton_step(A, rhs, "fold system", "fold Newton step")
+            dz = finite(lu.solve(rhs), "fold Newton step")
+            step = (math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1])
+                    + abs(dz[N + 2]))
+            if reuse and not step < opt.chord_rate * last:
+                reuse = False                       # a chord step that does not contract: refactor here
+                continue
             z += dz
             if not (z[N] > 0 and math.isfinite(z[N])):
                 raise OrbitSolveError(f"fold Newton: the period left the positive numbers (P = {z[N]:g})")
-            step = (math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1])
-                    + abs(dz[N + 2]))
             if step < tol:
                 return z, it
             if it > 3 and step > 2 * last:
                 raise OrbitSolveError(f"fold Newton diverges (step {step:.3g} after {it} iterations)")
+            dq = float(np.linalg.norm(dz[N + 3:])) / max(float(np.linalg.norm(z[N + 3:])), 1e-300)
+            reuse = opt.chord and step < opt.chord_start * min(1.0, amp) and dq < opt.chord_start
             last = step
         raise OrbitSolveError(f"fold Newton did not converge in {maxiter} iterations (last step {last:.3g})")
 
     def tangent(self, z, prow, qref, yref, prev):
-        """Unit tangent (weighted norm) of the fold curve at ``z``, oriented along ``prev``."""
-        w = self.weights()
-        _, A = self.system(z, prow, qref, yref, extra=w * prev)
-        return unit_tangent(A, w, prev, "fold tangent")
+        """Unit tangent (weighted norm) of the fold curve at ``z``, oriented along ``prev``.
+
+        With the LU of the last :meth:`correct` (closing row ``c``, factored at ``z_k``): the
+        tangent's matrix differs from it by the last row (exact, Sherman-Morrison) and by
+        ``A(z) - A(z_k)`` (iterative refinement against the exact matrix, to 1e-12).
+        """
+        wts = self.weights()
+        r = wts * prev
+        _, A = self.system(z, prow, qref, yref, extra=r)
+        saved = getattr(self, "_lu", None)
+        if saved is None or not settings().chord:
+            return unit_tangent(A, wts, prev, "fold tangent")
+        lu, c, _ = saved
+        e = np.zeros(A.shape[0])
+        e[-1] = 1.0
+        u = r - c                                   # A_t = B + e u^T (+ the Jacobian's change)
+        Be = lu.solve(e)
+        den = 1.0 + float(u @ Be)
+        if not abs(den) > 1e-8:
+            return unit_tangent(A, wts, prev, "fold tangent")
+
+        def solve(v):
+            x = lu.solve(v)
+            return x - Be * (float(u @ x) / den)
+
+        t = solve(e)
+        anorm = float(abs(A).sum(axis=1).max())
+        for _ in range(6):
+            rr = e - A @ t
+            if float(np.abs(rr).max()) <= 1e-13 * anorm * float(np.abs(t).max()):
+                break
+            t = t + solve(rr)
+        else:
+            return unit_tangent(A, wts, prev, "fold tangent")
+        finite(t, "fold tangent")
+        nrm = math.sqrt(float(np.sum(wts * t * t)))
+        if not nrm > 0:
+            raise OrbitSolveError("fold tangent is zero")
+        t /= nrm
+        return -t if float(np.sum(wts * t * prev)) < 0 else t
 
     def transfer(self, v, mesh) -> np.ndarray:
         """A state or tangent ``v`` of this mesh carried to ``mesh`` (profile parts interpolated)."""
@@ -199,7 +263,7 @@ def null_vector(fs: FoldSystem, orb: Orbit, prow) -> np.ndarray:
     p, _ = fs.pvec(orb.params[fs.names[0]], orb.params[fs.names[1]])
     _, Gx = fs.gx(orb.profile.ravel(), orb.period, p, -1)
     A = sps.vstack([Gx, sps.csc_matrix(np.concatenate([prow, [0.0]])[None, :])]).tocsc()
-    lu = factorize(A, "collocation system at the fold")
+    lu = factorize(A, "collocation system at the fold")     # the collocation ordering
     v = np.random.default_rng(0).standard_normal(fs.N + 1)
     for _ in range(6):
         v = lu.solve(v)

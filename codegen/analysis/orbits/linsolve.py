@@ -10,7 +10,10 @@ nonzeros; fill of ``L + U`` and factorisation time): COLAMD 86k-126k, 3.9-6.8
 ms; MMD_AT_PLUS_A 57k-66k, 2.7-3.1 ms; MMD_ATA 160k-250k, 13-22 ms; NATURAL
 140k-190k, 4-7 ms (residuals 1e-12 for all).  The matrix is nearly
 structurally symmetric (a collocation row references its own interval and
-the delayed one), which is what ``A + A^T`` orderings exploit.
+the delayed one), which is what ``A + A^T`` orderings exploit.  The fold
+extended system (two such blocks, a second-derivative block and dense
+normalisation rows; 484 unknowns at 20 intervals) is the other way round:
+COLAMD 43k fill, 2.3 ms; MMD_AT_PLUS_A 68k, 4.4 ms; MMD_ATA and NATURAL 143k.
 
 Chord steps: Newton keeps the LU of the previous iteration once its scaled
 step is below ``chord_start`` (the Jacobian then differs from the current
@@ -35,6 +38,7 @@ class SolverSettings:
     """``permc_spec`` of SuperLU; chord steps on/off, when they start and the contraction they need."""
 
     permc_spec: str = "MMD_AT_PLUS_A"
+    fold_permc_spec: str = "COLAMD"
     chord: bool = True
     chord_start: float = 1e-4
     chord_rate: float = 0.1
@@ -43,7 +47,7 @@ class SolverSettings:
 
 _CURRENT = [SolverSettings()]
 #: The settings before the sparse Floquet path and the ordering study (for comparisons).
-OLD = SolverSettings(permc_spec="COLAMD", chord=False, floquet="dense")
+OLD = SolverSettings(permc_spec="COLAMD", fold_permc_spec="COLAMD", chord=False, floquet="dense")
 
 
 def settings() -> SolverSettings:
@@ -55,8 +59,9 @@ def settings() -> SolverSettings:
 def solver_settings(base: SolverSettings | None = None, **changes):
     """Run a block with other settings, e.g. ``with solver_settings(OLD): ...`` (not thread-local)."""
     new = replace(base or settings(), **changes)
-    if new.permc_spec not in ("COLAMD", "MMD_AT_PLUS_A", "MMD_ATA", "NATURAL"):
-        raise ValueError(f"permc_spec must be a SuperLU ordering, got {new.permc_spec!r}")
+    for spec in (new.permc_spec, new.fold_permc_spec):
+        if spec not in ("COLAMD", "MMD_AT_PLUS_A", "MMD_ATA", "NATURAL"):
+            raise ValueError(f"permc_spec must be a SuperLU ordering, got {spec!r}")
     _CURRENT.append(new)
     try:
         yield new
@@ -64,11 +69,12 @@ def solver_settings(base: SolverSettings | None = None, **changes):
         _CURRENT.remove(new)
 
 
-def factorize(A, system: str):
-    """SuperLU of ``A`` with the current ordering; RuntimeError of a singular matrix -> OrbitSolveError."""
+def factorize(A, system: str, permc_spec: str | None = None):
+    """SuperLU of ``A`` (the current collocation ordering unless ``permc_spec``); a singular matrix
+    raises OrbitSolveError naming ``system``."""
     from .collocation import OrbitSolveError
     try:
-        return spla.splu(A, permc_spec=settings().permc_spec)
+        return spla.splu(A, permc_spec=permc_spec or settings().permc_spec)
     except RuntimeError as e:
         raise OrbitSolveError(f"singular {system} ({e})") from None
 
