@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..model import DDEModel
-from .linear import KIDX, LAM, OMEGA, LinearAnalysis, derive_linear
+from .linear import KIDX, LAM, OMEGA, LinearAnalysis, derive_linear, eq_symbol
 
 __all__ = ["Formula", "linear_formulas"]
 
@@ -27,10 +27,16 @@ def linear_formulas(model: DDEModel, la: LinearAnalysis | None = None) -> list[F
         la = derive_linear(model, gain=model.control_gain)
     out = [Formula("rhs", "right-hand side f(u(t), u(t - T_k); p), one row per state "
                    f"({', '.join(model.states)})", sp.ImmutableMatrix(model.rhs))]
+    notes = "".join(f"; {t}" for t in la.equilibrium.notes)
     if la.equilibrium.values is not None:
         out.append(Formula("equilibrium", f"equilibrium u* ({la.equilibrium.method}), "
-                           f"states {', '.join(model.states)}",
+                           f"states {', '.join(model.states)}{notes}",
                            sp.ImmutableMatrix([la.equilibrium.values[s] for s in model.states])))
+    else:
+        out.append(Formula("equilibrium", "equilibrium u*: no closed form, Newton on the compiled "
+                           "right-hand side at run time; the formulas below hold its symbols, states "
+                           f"{', '.join(model.states)}{notes}",
+                           sp.ImmutableMatrix([eq_symbol(s) for s in model.states])))
     out.append(Formula("jacobian_u", "A_0 = df/du(t) at the equilibrium", la.A0))
     for d in model.delays:
         out.append(Formula(f"jacobian_ud_{d}", f"A_{d} = df/du(t - {d}) at the equilibrium", la.A[d]))
