@@ -74,6 +74,9 @@ class Param:
         The declared range of the parameter: the default bounds of analyses that
         vary it (Hopf points, charts, branches) when none are given; without it
         those analyses require bounds.
+    units : str, optional
+        The parameter's units (``"1"`` for a pure number), written on sweep datasets
+        beside ``doc``; empty when not declared.
     """
 
     name: str
@@ -81,6 +84,7 @@ class Param:
     positive: bool = False
     doc: str = ""
     bounds: tuple[float, float] | None = None
+    units: str = ""
 
     @property
     def symbol(self) -> sp.Symbol:

@@ -403,6 +403,27 @@ def test_a_growing_oscillation_on_an_unstable_equilibrium_is_not_settled():
     assert res["ptp_x"] == pytest.approx(_wright_cycle_ptp(1.65), rel=1.65 - math.pi / 2)
 
 
+def test_datasets_say_what_each_variable_is(tmp_path):
+    """long_name (and units where known) on the measures and on the swept parameters, kept in NetCDF."""
+    from codegen.model import DDEModel, Param, delayed_symbol, param_symbol
+    from codegen.sweep.dataset import MEASURES, annotate
+
+    ds = bifurcation_sweep("wright", {"a": 1.5}, "T", [1.2, 1.3], direction="up", progress=False)
+    path = tmp_path / "b.nc"
+    ds.to_netcdf(path, engine="scipy")
+    back = xr.open_dataset(path, engine="scipy")
+    for name in ("ptp_x", "period", "capped", "status", "unstable_roots", "stick_fraction"):
+        assert back[name].attrs["long_name"] == MEASURES[name][0]
+    assert back["unstable_roots"].attrs["units"] == "1" and "units" not in back["ptp_x"].attrs
+    assert back["T"].attrs["long_name"] == "delay"         # Param("T", doc="delay") of wright
+    back.close()
+    m = DDEModel("pk_units", states=["y"], params=[Param("k", 1.0, doc="gain", units="N/m"),
+                                                   Param("T", 1.0, doc="delay", units="s")],
+                 delays=["T"], rhs=[-param_symbol("k") * delayed_symbol("y", "T")])
+    tiny = annotate(xr.Dataset({"ptp_x": (("k",), [0.0])}, coords={"k": ("k", [1.0])}), m)
+    assert tiny["k"].attrs == {"long_name": "gain", "units": "N/m"}
+
+
 # -- (5) a journal that went wrong, and two runs on one out ------------------------------
 
 def _interrupted_journal(out):

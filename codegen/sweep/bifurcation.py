@@ -14,6 +14,7 @@ from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
 from ..simulate.validate import positive
+from .dataset import annotate
 from .describe import canonical, import_xarray, package_version
 from .points import cover, settle_point, unstable_count
 from .progress import Progress
@@ -333,5 +334,7 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     attrs["settings"] = canonical({**opts, "perturb": dict(zip(m.states, pert.tolist())),
                                     "direction": direction})
     attrs["codegen_version"] = package_version()
-    return xr.Dataset(data, coords={"direction": ("direction", np.array(dirs)), vary: (vary, vs)},
-                      attrs=attrs)
+    ds = xr.Dataset(data, coords={"direction": ("direction", np.array(dirs)), vary: (vary, vs)},
+                    attrs=attrs)
+    ds["direction"].attrs["long_name"] = "continuation direction (up: from the lowest value)"
+    return annotate(ds, m)

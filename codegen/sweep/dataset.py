@@ -14,7 +14,26 @@ from ..outputs import atomic_path, pid_alive
 from .describe import import_xarray, scalar
 from .plan import Plan
 
-__all__ = ["build_dataset", "check_result", "column", "write_dataset"]
+__all__ = ["MEASURES", "annotate", "build_dataset", "check_result", "column", "write_dataset"]
+
+#: What each measure of the ready tasks and of :func:`codegen.sweep.bifurcation_sweep` is:
+#: ``(long_name, units)`` written on the variable (NetCDF/CF attributes; units ``"1"``:
+#: a pure number; None: in the model's own units, which the model does not declare).
+MEASURES: dict[str, tuple[str, str | None]] = {
+    "ptp_x": ("peak-to-peak of the first state over the measured window", None),
+    "max_abs_v": ("largest |velocity| over the measured window", None),
+    "stick_fraction": ("fraction of the window's samples that stick (v_b - velocity <= 0)", "1"),
+    "period": ("mean spacing of the upward crossings of the mean (model time)", None),
+    "capped": ("1: the time budget t_max ended before the amplitude converged", None),
+    "t_used": ("time integrated at the point (model time)", None),
+    "status": ("integrator status, 0 on success", None),
+    "unstable_roots": ("characteristic roots of the equilibrium with Re > 0 (-1: not computable)", "1"),
+    "n_hopf": ("Hopf points in the searched interval", "1"),
+    "first_value": ("the searched parameter at the lowest Hopf point", None),
+    "first_omega": ("frequency of the lowest Hopf point (rad per model time)", None),
+    "first_crossing": ("+1: the pair enters the right half-plane as the parameter grows, -1: leaves, 0: none",
+                       None),
+}
 
 
 def write_dataset(ds, path: str) -> None:
@@ -33,6 +52,28 @@ def write_dataset(ds, path: str) -> None:
                 os.remove(os.path.join(folder, entry))
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="scipy")
+
+
+def annotate(ds, model=None):
+    """Write ``long_name`` (and ``units`` where known) on the measures and coordinates of ``ds``.
+
+    Measures named in :data:`MEASURES` get theirs; a coordinate that is a parameter of
+    ``model`` (a DDEModel, or None) gets the parameter's ``doc`` and, when declared,
+    ``units``.  Attributes already present are kept.  Returns ``ds`` (changed in place).
+    """
+    params = {p.name: p for p in getattr(model, "params", ())}
+    for name, var in ds.variables.items():
+        if name in MEASURES:
+            long_name, units = MEASURES[name]
+        elif name in params:
+            par = params[name]
+            long_name, units = par.doc or f"parameter {name}", getattr(par, "units", "") or None
+        else:
+            continue
+        var.attrs.setdefault("long_name", long_name)
+        if units:
+            var.attrs.setdefault("units", units)
+    return ds
 
 
 def column(values: list):
@@ -61,7 +102,13 @@ def build_dataset(plan: Plan, results: dict[int, dict], names: list[str], attrs:
     clash = set(coords) & set(data)
     if clash:
         raise ValueError(f"task result names clash with swept parameters: {', '.join(sorted(clash))}")
-    return xr.Dataset(data, coords=coords, attrs=attrs)
+    model = None
+    if "model" in attrs:
+        from ..models import as_model
+
+        with contextlib.suppress(ValueError, KeyError, ImportError):
+            model = as_model(attrs["model"])
+    return annotate(xr.Dataset(data, coords=coords, attrs=attrs), model)
 
 
 def check_result(res, names: list[str] | None, point: dict) -> dict:
