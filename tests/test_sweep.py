@@ -403,6 +403,29 @@ def test_a_growing_oscillation_on_an_unstable_equilibrium_is_not_settled():
     assert res["ptp_x"] == pytest.approx(_wright_cycle_ptp(1.65), rel=1.65 - math.pi / 2)
 
 
+def test_past_extended_to_a_longer_delay():
+    """A cycle's past is continued by whole periods (against the exact sinusoid, to the linear
+    interpolation error max|y''| dt^2 / 8); without a period the earliest value is held; the
+    result is a history the integrator takes at the longer delay."""
+    import codegen
+    from codegen.sweep.points import Past, cover
+
+    P, dt = 3.0, 0.01
+    ts = np.round(np.arange(-1000, 1) * dt, 12)            # [-10, 0]
+    w = 2 * math.pi / P
+    ys, dys = np.sin(w * ts)[None, :], (w * np.cos(w * ts))[None, :]
+    t2, y2, dy2 = cover(Past((ts, ys, dys), P), 12.0)
+    assert t2[0] <= -12.0 and np.all(np.diff(t2) > 0) and t2[-1] == 0.0
+    np.testing.assert_array_equal(y2[:, -len(ts):], ys)   # the samples handed on are kept
+    assert np.max(np.abs(y2[0] - np.sin(w * t2))) <= w ** 2 * dt ** 2 / 8 * 1.01
+    assert np.max(np.abs(dy2[0] - w * np.cos(w * t2))) <= w ** 3 * dt ** 2 / 8 * 1.01
+    t3, y3, dy3 = cover(Past((ts, ys, dys), math.nan), 12.0)
+    assert np.all(y3[0, t3 < ts[0]] == ys[0, 0]) and np.all(dy3[0, t3 < ts[0]] == 0.0)
+    assert cover(Past((ts, ys, dys), P), 9.0)[0] is ts      # already long enough: as it is
+    r = codegen.integrate("wright", {"T": 12.0, "a": 0.1}, (0.0, 5.0), (t2, y2, dy2))
+    assert r.status == 0
+
+
 def test_datasets_say_what_each_variable_is(tmp_path):
     """long_name (and units where known) on the measures and on the swept parameters, kept in NetCDF."""
     from codegen.model import DDEModel, Param, delayed_symbol, param_symbol
