@@ -40,6 +40,7 @@ from ..raster import chart_raster
 from .branch import orbit_branch
 from .collocation import check_mesh_size
 from .danger_rows import REGIONS, DangerRule, region_fractions
+from .executor import check_workers, mapper
 from .fold_curves import FoldCurve, fold_curves
 
 __all__ = ["DangerChart", "danger_zone", "region_fractions", "REGIONS"]
@@ -160,6 +161,35 @@ def _seed_order(c, i: int, j: int, ghs, widths, offset: float) -> list[int]:
     return idx
 
 
+def _search_segment(job) -> tuple:
+    """Branches from the seeds of one subcritical segment until one has a fold: ``(found, tried)``
+    with ``found = (k, vary, branch, fold)`` or None (a module-level function: it may run on Dask)."""
+    m, vals, c, i, j, x, y, box, widths, ghs, offset, margin, intervals = job
+    found, tried = None, []
+    for k in _seed_order(c, i, j, ghs, widths, offset):
+        kk = min(max(k, 1), len(c.x) - 2)
+        dxk, dyk = (c.x[kk + 1] - c.x[kk - 1]) / widths[0], (c.y[kk + 1] - c.y[kk - 1]) / widths[1]
+        steep = abs(dyk) > abs(dxk)
+        ax, other = (x, y) if steep else (y, x)
+        prm = dict(vals, **{other[0]: float(c.y[k] if steep else c.x[k])})
+        v0 = float(c.x[k] if steep else c.y[k])
+        hp = HopfPoint(ax[0], v0, float(c.omega[k]), "+", 0.0, dict(prm, **{ax[0]: v0}))
+        try:
+            b = orbit_branch(m, prm, ax[0], _branch_bounds(box[0 if steep else 1][0],
+                                                           box[0 if steep else 1][1], margin),
+                             start=hp, intervals=intervals, max_points=150, stop_at_fold=True)
+        except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as e:
+            tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) failed to start ({e})")
+            continue
+        if not b.folds():
+            tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) in {ax[0]}: no fold of cycles "
+                         f"({b.status}: {b.reason})")
+            continue
+        found = (k, ax[0], b, b.folds()[0])
+        break
+    return found, tried
+
+
 def _branch_bounds(lo: float, hi: float, margin: float) -> tuple[float, float]:
     # beyond the box by a margin, but a positive parameter stays positive
     w = margin * (hi - lo)
@@ -188,7 +218,7 @@ def _check_args(labels, intervals, offset, fraction_rows, verify, margin) -> Non
 def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v_b", 0.3, 1.2),
                 y: tuple = ("Kc", 0.0, 0.5), *, labels: int = 40, intervals: int = 30,
                 offset: float = 0.04, fraction_rows: int = 400, margin: float = 0.25,
-                verify: int = 0) -> DangerChart:
+                verify: int = 0, workers: int = 1, scheduler=None) -> DangerChart:
     """Compute the danger-zone chart of ``model`` in the plane ``x`` x ``y``.
 
     Parameters
@@ -214,6 +244,12 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     verify : int
         When > 0, spot-check the chart by that many simulations
         (``codegen.analysis.orbits.verify.verify_danger``) into ``verification``.
+    workers : int
+        Threads for the cycle branches of the subcritical segments (they are
+        independent; the fold curves follow in turn, a fold already traced is
+        not traced again).  The chart does not depend on it.
+    scheduler : dask.distributed.Client or str, optional
+        Run those branches on a Dask cluster instead (a client or an address).
 
     Returns
     -------
@@ -221,6 +257,7 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     """
     m = _as_model(model)
     _check_args(labels, intervals, offset, fraction_rows, verify, margin)
+    check_workers(workers, scheduler)
     vals = m.resolve(params)
     ch = stability_chart(m, vals, x, y, labels=labels)
     notes: list[str] = []
@@ -237,32 +274,15 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     folds: list[FoldCurve] = []
     segments: list[dict] = []
     claims = []
+    # the branch search of every subcritical segment is independent: in parallel when asked
+    jobs = [(m, vals, c, i, j, x, y, box, widths, ghs, offset, margin, intervals)
+            for c, (rb, _) in zip(ch.curves, crit) for i, j in _segments(rb)]
+    searched = iter(mapper(workers, scheduler)(_search_segment, jobs))
     for ci, (c, (rb, _)) in enumerate(zip(ch.curves, crit)):
         cl = np.full(len(c.x), np.nan)
         for i, j in _segments(rb):
             seg = {"curve": ci, "from": [float(c.x[i]), float(c.y[i])], "to": [float(c.x[j]), float(c.y[j])]}
-            found, tried = None, []
-            for k in _seed_order(c, i, j, ghs, widths, offset):
-                kk = min(max(k, 1), len(c.x) - 2)
-                dxk, dyk = (c.x[kk + 1] - c.x[kk - 1]) / widths[0], (c.y[kk + 1] - c.y[kk - 1]) / widths[1]
-                steep = abs(dyk) > abs(dxk)
-                ax, other = (x, y) if steep else (y, x)
-                prm = dict(vals, **{other[0]: float(c.y[k] if steep else c.x[k])})
-                v0 = float(c.x[k] if steep else c.y[k])
-                hp = HopfPoint(ax[0], v0, float(c.omega[k]), "+", 0.0, dict(prm, **{ax[0]: v0}))
-                try:
-                    b = orbit_branch(m, prm, ax[0], _branch_bounds(box[0 if steep else 1][0],
-                                                                   box[0 if steep else 1][1], margin),
-                                     start=hp, intervals=intervals, max_points=150, stop_at_fold=True)
-                except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as e:
-                    tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) failed to start ({e})")
-                    continue
-                if not b.folds():
-                    tried.append(f"branch from ({c.x[k]:.6g}, {c.y[k]:.6g}) in {ax[0]}: no fold of cycles "
-                                 f"({b.status}: {b.reason})")
-                    continue
-                found = (k, ax[0], b, b.folds()[0])
-                break
+            found, tried = next(searched)
             if found is None:
                 seg["fold"] = None
                 notes.append(f"subcritical segment of Hopf curve {ci} from ({c.x[i]:.6g}, {c.y[i]:.6g}) to "
