@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
             out = args.out or GENERATED
             stamp = REPO_ROOT / "build" / "derive.stamp"
         else:  # an installed package: its own extension holds the built-in models
-            if not (args.force or args.check or args.out) and _installed_is_current():
+            if not (args.force or args.check or args.out or args.no_compile) and _installed_is_current():
                 print(f"up to date: the installed package's extension holds the {len(models)} built-in "
                       "models (--force rebuilds them into the build folder)")
                 return 0
