@@ -114,8 +114,30 @@ static double norm_inf(int n, const double *x)
     return r;
 }
 
+static int newton_from(const dde_model *m, const double *p, const double *guess, double *u);
+
+/* The last equilibrium each thread converged to: the second start when Newton
+ * from the guess fails, i.e. continuation along the parameter path an analysis
+ * walks (lines, curves).  Results from the guess never depend on it. */
+#define DDE_EQ_LAST_MAX 64
+static __thread const dde_model *eq_last_model = NULL;
+static __thread double eq_last[DDE_EQ_LAST_MAX];
+
 int dde_equilibrium_newton(const dde_model *m, const double *p, const double *guess,
                            double *u)
+{
+    int rc = newton_from(m, p, guess, u);
+    if (rc == DDE_EQ_ERR_NOCONV && eq_last_model == m && m->n <= DDE_EQ_LAST_MAX)
+        rc = newton_from(m, p, eq_last, u);
+    if (rc == 0 && m->n <= DDE_EQ_LAST_MAX) {
+        eq_last_model = m;
+        for (int i = 0; i < m->n; ++i)
+            eq_last[i] = u[i];
+    }
+    return rc;
+}
+
+static int newton_from(const dde_model *m, const double *p, const double *guess, double *u)
 {
     if (m == NULL || m->rhs == NULL || m->jac_u == NULL || m->n <= 0)
         return DDE_EQ_ERR_KERNEL;

@@ -4,8 +4,10 @@
  *
  *   D(lam; p) = sum_m c_m(lam; p) exp(-lam sum_k m_k tau_k)
  *
- * with dD/dlam and dD/dp_l (including the delays' own dependence).
- * Caller-owned work memory, no allocation, no global state.
+ * with dD/dlam and dD/dp_l (including the delays' own dependence); and the
+ * equilibrium by Newton for models without a closed form.  Caller-owned work
+ * memory, no allocation; the only state is the equilibrium Newton's
+ * thread-local fallback start.
  */
 #ifndef DDE_CHAR_H
 #define DDE_CHAR_H
@@ -32,7 +34,9 @@ int dde_char_eval(const dde_model *m, const double *p, double complex lam,
 
 /* The equilibrium f(u, u, ..., u; p) = 0 by Newton on the rhs kernel with the
  * Jacobian jac_u + sum_k jac_ud_k, started from guess[n] (zeros if NULL),
- * with step halving when the residual does not decrease.  u[n] receives the
+ * with step halving when the residual does not decrease; when that fails, from
+ * the last equilibrium this thread converged to for the same model (a
+ * continuation along the parameter path of an analysis).  u[n] receives the
  * solution.  Returns 0, or DDE_EQ_ERR_NOCONV / DDE_EQ_ERR_KERNEL. */
 #define DDE_EQ_ERR_NOCONV (-22)
 #define DDE_EQ_ERR_KERNEL (-23)
