@@ -82,13 +82,54 @@ def _nontrivial(model, orbit):
     return P, np.delete(mu, int(np.argmin(np.abs(mu - 1))))
 
 
+def doubling_sequence(m, L: int, max_order: int = 3) -> list[str]:
+    """The period-doubling sequence from the P0 Kc = 0 branch on ``L`` intervals: report lines."""
+    from codegen.analysis.orbits import orbit_branch
+    t0 = time.perf_counter()
+    b = orbit_branch(m, {"Kc": 0.0}, "v_b", (0.7, 0.95), intervals=L)
+    pds = [s for s in b.specials("period_doubling") if s.located]
+    lines = [f"intervals {L}: period 1, {len(b.points)} points, window "
+             + ", ".join(f"{s.value:.10f}" for s in pds)]
+    seq = [(pds[0].value, pds[0].status, pds[0].info.get("trivial_multiplier_error", float("nan")))]
+    sp, order = pds[0], 1
+    while order < 2 ** max_order:
+        order *= 2
+        nL = 2 * L if order == 2 else max(480, 4 * L)
+        try:
+            br = orbit_branch(m, {"Kc": 0.0}, "v_b", (0.789, 0.797), start=sp, intervals=min(nL, 2000),
+                              max_points=150 if order == 2 else 60)
+        except ValueError as e:
+            lines.append(f"  period {order}: no switch ({e})")
+            break
+        nxt = [s for s in br.specials("period_doubling") if s.located and "end_of" not in s.info]
+        unc = sum(p.stable is None for p in br.points)
+        lines.append(f"  period {order} ({min(nL, 2000)} intervals): {len(br.points)} points "
+                     f"({unc} uncertain), {br.status}: {br.reason}")
+        if not nxt:
+            break
+        sp = nxt[0]
+        seq.append((sp.value, sp.status, sp.info.get("trivial_multiplier_error", float("nan"))))
+    for k, (v, st, err) in enumerate(seq, 1):
+        lines.append(f"  d_{k} = {v:.10f} ({st}, |mu_trivial - 1| = {err:.0e})")
+    for k in range(1, len(seq) - 1):
+        r = (seq[k][0] - seq[k - 1][0]) / (seq[k + 1][0] - seq[k][0])
+        lines.append(f"  (d_{k + 1} - d_{k}) / (d_{k + 2} - d_{k + 1}) = {r:.4f}")
+    lines.append(f"  {time.perf_counter() - t0:.0f} s")
+    return lines
+
+
 def main(argv=None) -> int:
     from codegen.analysis.orbits import orbit_branch
     from codegen.cli.orbits import orbits_at
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--meshes", nargs="+", type=int, default=[60, 120, 240])
+    ap.add_argument("--doublings", action="store_true", help="the period-doubling sequence")
     args = ap.parse_args(argv)
     m = codegen.get_model("friction_lugre")
+    if args.doublings:
+        for L in args.meshes:
+            print("\n".join(doubling_sequence(m, L)), flush=True)
+        return 0
     for L in args.meshes:
         t0 = time.perf_counter()
         b = orbit_branch(m, {"Kc": 0.0}, "v_b", (0.7, 0.95), intervals=L)

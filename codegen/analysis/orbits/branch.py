@@ -50,7 +50,16 @@ from .branch_steps import (
 )
 from .collocation import Orbit, OrbitSolveError, check_mesh_size, correct
 from .special import classify_crossing
-from .switch import carry_direction, collapse_end, collapsed, max_antiperiodic, switch_start
+from .switch import (
+    FallBack,
+    carry_direction,
+    collapse_end,
+    collapsed,
+    evaluate_switched,
+    max_antiperiodic,
+    switch_start,
+    switch_tangent,
+)
 
 __all__ = ["BranchPoint", "OrbitBranch", "SpecialPoint", "from_simulation", "orbit_branch", "orbit_at"]
 
@@ -224,18 +233,23 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
         # next to the special point the tangent system is nearly singular: the first tangent is the
         # switching direction, and the first steps are a few times the distance from the point
         prev, side = side
-        t = prev
+        t = switch_tangent(ctx, orb, prev)
         min_step = min(min_step, 1e-2 * start_info["eps"])
     else:
         prev[-1] = side
         t = tangent(ctx, orb, prev)
-    bp, nun, rest = evaluate(ctx, orb, adapt, t if switched else None)
+    ev = evaluate_switched if switched else (lambda c, o, a, _: evaluate(c, o, a))
+    try:
+        bp, nun, rest = ev(ctx, orb, adapt, t)
+    except OrbitSolveError:
+        bp, nun, rest = evaluate(ctx, orb, False)
     if bp.orbit is not orb:
         t = carry_direction(ctx, t, orb, bp.orbit) if switched else carry_tangent(ctx, orb, t, bp.orbit)
     orb = bp.orbit
     points = [bp]
     graze = graze_sign(switch_values(ctx, orb))
     h = min(step, 2 * start_info["eps"]) if switched else step
+    guard = FallBack(start_info) if switched else None
     dv_nat = 0.5 * dvmax
     dv_cap = dvmax          # the structure bound on the next change of the parameter
     dirv = float(side)      # the direction of travel in the parameter
@@ -283,8 +297,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
                 pass
             reason = f"reached the bound {vary} = {vb:g}"
             break
-        if switched and start_info["kind"] == "period_doubling" and h > 2 * min_step and \
-                max_antiperiodic(new) < 0.1 * max_antiperiodic(orb):
+        if switched and h > 2 * min_step and guard.falls_back(new, orb):
             # the two halves of the orbit became equal in one step: the corrector fell onto the doubled
             # cycle of half the period (it crosses this branch at both ends of a window); halve
             h *= 0.5
@@ -313,7 +326,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
                 reason = f"reached the Hopf point {vary} = {hp.value:.10g}"
                 break
         try:
-            bpn, nun_new, rest_new = evaluate(ctx, new, adapt, t_new if switched else None)
+            bpn, nun_new, rest_new = ev(ctx, new, adapt, t_new)
         except OrbitSolveError:
             bpn, nun_new, rest_new = evaluate(ctx, new, False)
         # ---- the structure bound: a step that moves the multipliers too far is halved

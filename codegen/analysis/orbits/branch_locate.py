@@ -55,7 +55,7 @@ def _test(kind: str, rest: np.ndarray) -> float:
     real = np.abs(rest.imag) < 1e-9 * np.maximum(1.0, np.abs(rest))
     if kind == "period_doubling":
         cand = rest[real & (rest.real < 0)]
-        return float(-cand.real.max() - 1.0) if len(cand) else -1.0
+        return float(-cand.real.min() - 1.0) if len(cand) else -1.0     # the most negative crosses
     if kind == "branch_point":
         cand = rest[real & (rest.real > 0)]
         return float(cand.real[np.argmin(np.abs(cand.real - 1))] - 1.0) if len(cand) else -1.0

@@ -38,7 +38,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .branch_data import SpecialPoint
-from .branch_steps import Ctx, from_z, tangent, weights, zvec
+from .branch_steps import Ctx, evaluate, from_z, own_mesh, tangent, weights, zvec
 from .collocation import (
     Orbit,
     OrbitSolveError,
@@ -49,8 +49,8 @@ from .collocation import (
     phase_row,
 )
 
-__all__ = ["antiperiodic_part", "carry_direction", "collapse_end", "collapsed", "doubled",
-           "floquet_eigenfunction", "max_antiperiodic", "switch_start"]
+__all__ = ["FallBack", "antiperiodic_part", "carry_direction", "collapse_end", "collapsed", "doubled",
+           "evaluate_switched", "floquet_eigenfunction", "switch_tangent", "max_antiperiodic", "switch_start"]
 
 #: a switched branch ends at the window's other end when its antiperiodic part is below this
 #: fraction of the largest along the branch (at a turning point of the branch: FOLD_COLLAPSE_TOL)
@@ -199,7 +199,7 @@ def switch_start(ctx: Ctx, sp: SpecialPoint, amplitude: float = 0.02) -> tuple[O
     t_old = tangent(ctx, base, e)
     t2 = _unit(ctx, base, v, t_old)
     z0 = zvec(ctx, base)
-    eps = amplitude * max(float(np.max(np.ptp(base.profile, axis=0))), 1e-12)
+    eps = eps0 = amplitude * max(float(np.max(np.ptp(base.profile, axis=0))), 1e-12)
     _, a0 = (antiperiodic_part(base) if pd else (None, None))
     W = weights(base, m.n)
     v0 = float(sp.value)
@@ -231,15 +231,88 @@ def switch_start(ctx: Ctx, sp: SpecialPoint, amplitude: float = 0.02) -> tuple[O
             if prev is not None:
                 d1, d2 = abs(float(prev.params[ctx.vary]) - v0), abs(float(got.params[ctx.vary]) - v0)
                 if d2 <= 1e-14 * max(1.0, abs(v0)) or 1.5 <= d1 / d2 <= 6.0:
+                    out, d, e = _walk_out(ctx, base, t2, prev, 2 * eps, eps0, pd)
                     info = {"kind": sp.kind, "value": v0, "multiplier": [float(mu.real), float(mu.imag)],
-                            "eps": float(2 * eps), "from_period": float(o.period)}
-                    return prev, t2, info
+                            "eps": float(e), "from_period": float(o.period)}
+                    return out, d, info
                 last = (f"the parameter does not scale with eps ({d1:.2g} at {2 * eps:.2g}, {d2:.2g} at "
                         f"{eps:.2g})")
             prev = got
         eps *= 0.5
     raise ValueError(f"start: no orbit of the new branch found at the {sp.kind} {ctx.vary} = {v0:.10g} "
                      f"({last})")
+
+
+def _walk_out(ctx: Ctx, base: Orbit, t2: np.ndarray, orb: Orbit, eps: float, eps_max: float,
+              pd: bool) -> tuple[Orbit, np.ndarray, float]:
+    """From the first orbit, at distance ``eps`` along ``t2`` from ``base``, the orbits at ``2 eps, 4 eps,
+    ...`` each on its own mesh, until ``eps_max`` or (period doubling) an antiperiodic part of 5 %.
+
+    The distance along the switching direction is a good parameter of the new branch next to the
+    special point, where the branch's tangent is not (the two branches nearly coincide, and the
+    multipliers of the new orbit are a nearly double +1): the walk leaves that neighbourhood before
+    the pseudo-arclength steps start.  Each orbit is corrected with the parameter free in the plane
+    ``<W (z - z_base), t2> = eps``, ``z_base`` and ``t2`` interpolated onto its mesh; the predictor is
+    the secant.  Returns the last orbit reached, the secant direction there, and its ``eps``.
+    """
+    m, n = ctx.m, ctx.m.n
+    N0 = base.profile.size
+    z0 = zvec(ctx, base)
+
+    def on(o: Orbit, vec: np.ndarray) -> np.ndarray:
+        tp = Orbit(base.params, base.mesh, base.degree, vec[:N0].reshape(-1, n), 1.0)
+        return np.concatenate([interpolate_orbit(tp, o.mesh).ravel(), vec[N0:]])
+
+    def unit(o: Orbit, v: np.ndarray) -> np.ndarray:
+        return v / math.sqrt(float(np.sum(weights(o, n) * v * v)))
+
+    def done(o: Orbit, e: float) -> bool:
+        return e >= eps_max or (pd and max_antiperiodic(o) >= 0.05)
+
+    cur, e, last = orb, eps, None
+    d = t2
+    for _ in range(16):
+        try:
+            cur = own_mesh(ctx, cur, direction=unit(cur, on(cur, t2)))[0]
+        except OrbitSolveError:
+            break
+        if last is not None:
+            zl = np.concatenate([interpolate_orbit(last[0], cur.mesh).ravel(), zvec(ctx, last[0])[-2:]])
+            d = unit(cur, zvec(ctx, cur) - zl)
+        else:
+            d = unit(cur, on(cur, t2))
+        if done(cur, e):
+            break
+        tc = unit(cur, on(cur, t2))
+        e2 = 2 * e
+        zc = zvec(ctx, cur)
+        step = float(np.sum(weights(cur, n) * d * tc))
+        zp = zc + (e2 - e) / step * d if step > 0.1 else zc + (e2 - e) * tc
+        try:
+            new, _ = correct(ctx.ext, m, from_z(ctx, zp, cur), ivary=ctx.iv,
+                             plane=(on(cur, z0) + e2 * tc, tc), ref=cur, maxiter=15)
+        except OrbitSolveError:
+            break
+        last, cur, e = (cur, e), new, e2
+    return cur, d, e
+
+
+def switch_tangent(ctx: Ctx, orb: Orbit, t2: np.ndarray) -> np.ndarray:
+    """The first tangent of a switched branch at its first orbit ``orb``, oriented along ``t2``.
+
+    The branch's own tangent where it is well conditioned (within 25 degrees of the switching
+    direction ``t2``); else, next to the special point where the tangent system is nearly singular (two
+    branches cross there) and its solution mixes in the old branch, ``t2`` with no parameter
+    component (the branch leaves a pitchfork at a right angle to the parameter axis)."""
+    try:
+        t = tangent(ctx, orb, t2)
+        if float(np.sum(weights(orb, ctx.m.n) * t * t2)) >= 0.9:
+            return t
+    except OrbitSolveError:
+        pass
+    t = t2.copy()
+    t[-1] = 0.0
+    return t / math.sqrt(float(np.sum(weights(orb, ctx.m.n) * t * t)))
 
 
 def carry_direction(ctx: Ctx, t: np.ndarray, old: Orbit, new: Orbit) -> np.ndarray:
@@ -273,6 +346,38 @@ def collapse_end(ctx: Ctx, sp: SpecialPoint, start_info: dict,
                       sp.status, sp.bracket)
     return (f"reached the period doubling {ctx.vary} = {sp.value:.10g} of the cycle of half the period "
             "(the two halves of the orbit became equal)", pd)
+
+
+def evaluate_switched(ctx: Ctx, orb: Orbit, adapt: bool, direction: np.ndarray):
+    """:func:`~.branch_steps.evaluate` for a point of a period-doubled branch: on its own mesh at the fixed
+    parameter, unless the two halves of the orbit become equal there (Newton fell onto the doubled cycle
+    of half the period); then in the plane orthogonal to the branch's ``direction`` (parameter free).
+
+    A fixed parameter first: where the branch is nearly vertical in the parameter (next to the period
+    doubling) a correction in the plane moves the parameter by the discretisation error and the
+    parameter of consecutive points zigzags (turning points that are not folds)."""
+    out = evaluate(ctx, orb, adapt)
+    if adapt and ctx.vary in orb.params and max_antiperiodic(out[0].orbit) < 0.5 * max_antiperiodic(orb):
+        try:
+            return evaluate(ctx, orb, adapt, direction)
+        except OrbitSolveError:
+            pass
+    return out
+
+
+class FallBack:
+    """Whether a step of a period-doubled branch fell back onto the doubled cycle of half the period.
+
+    That cycle crosses the branch at both ends of a window.  A step is refused when the antiperiodic
+    part (:func:`max_antiperiodic`) drops below a tenth of the last point's in one step: the end of
+    the window is approached by steps that each shrink it less.
+    """
+
+    def __init__(self, start_info: dict):
+        self.on = start_info.get("kind") == "period_doubling"
+
+    def falls_back(self, new: Orbit, last: Orbit) -> bool:
+        return self.on and max_antiperiodic(new) < 0.1 * max_antiperiodic(last)
 
 
 def collapsed(ctx: Ctx, start_info: dict, points: list) -> tuple[str, SpecialPoint] | None:
