@@ -144,10 +144,14 @@ def from_simulation(model, params: Mapping[str, float] | None = None, *, history
     mesh = uniform_mesh(intervals)
     s = (mesh[:-1, None] + (np.arange(degree) / degree)[None, :] * np.diff(mesh)[:, None]).ravel()
     y = r.sol(tc[-1] - P + s * P).T.copy()
-    orb, _ = correct(ext, m, Orbit(dict(vals), mesh, degree, y, P))
-    for _ in range(2):
-        nm = adapt_mesh(orb, snap=switching_times(m, orb))
-        orb, _ = correct(ext, m, Orbit(orb.params, nm, degree, interpolate_orbit(orb, nm), orb.period))
+    try:  # as documented: no orbit found is a ValueError, Newton's failure included
+        orb, _ = correct(ext, m, Orbit(dict(vals), mesh, degree, y, P))
+        for _ in range(2):
+            nm = adapt_mesh(orb, snap=switching_times(m, orb))
+            orb, _ = correct(ext, m, Orbit(orb.params, nm, degree, interpolate_orbit(orb, nm), orb.period))
+    except OrbitSolveError as e:
+        raise ValueError(f"from_simulation: Newton on the simulated cycle failed ({e}); raise intervals or "
+                         "t_end") from None
     return orb
 
 
