@@ -20,8 +20,8 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["C_INT_MAX", "C_LONG_MAX", "check_int", "check_memory", "check_options", "check_real",
-           "check_span", "finite_array", "memory_budget", "positive"]
+__all__ = ["C_INT_MAX", "C_LONG_MAX", "check_int", "check_mapping", "check_memory", "check_options",
+           "check_pair", "check_real", "check_span", "finite_array", "memory_budget", "positive"]
 
 C_INT_MAX = 2**31 - 1    # the largest count a C ``int`` argument takes
 C_LONG_MAX = 2**63 - 1   # ... and a C ``long`` (LP64)
@@ -138,6 +138,25 @@ def check_options(options: Mapping[str, object], allowed: Iterable[str], where: 
     if bad:
         raise ValueError(f"{where}: unknown option{'s' if len(bad) > 1 else ''} {', '.join(map(repr, bad))}; "
                          f"known: {', '.join(sorted(known)) or 'none'}")
+
+
+def check_mapping(x, name: str, allow_none: bool = True) -> dict:
+    """``x`` as a dict of a mapping (``{}`` for None when ``allow_none``); ValueError naming ``name``."""
+    if x is None and allow_none:
+        return {}
+    if not isinstance(x, Mapping):
+        raise ValueError(f"{name} must be a mapping (a dict of names to values), got {type(x).__name__}")
+    return dict(x)
+
+
+def check_pair(x, name: str) -> tuple:
+    """``x`` as a 2-tuple (a range ``(lo, hi)``); its values are checked by the caller."""
+    if isinstance(x, (str, bytes, Mapping)) or not isinstance(x, Iterable):
+        raise ValueError(f"{name} must be a pair (lo, hi), got {x!r}")
+    t = tuple(x)
+    if len(t) != 2:
+        raise ValueError(f"{name} must be a pair (lo, hi), got {len(t)} value(s)")
+    return t
 
 
 def check_span(t_span) -> tuple[float, float]:
