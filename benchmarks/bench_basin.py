@@ -11,7 +11,8 @@ second on 1 and 2 local threads and on a local Dask cluster of 2 worker
 processes (1 thread each), with early stops on (the default) and off (every
 sample to ``t_max``, classified by its last window; fewer samples).  The
 machine's own two-worker ceiling is timed beside it: two 1-thread runs at once
-(on a shared or throttled box the 2-worker speed-up cannot exceed it).  Then a
+(on a shared or throttled box the 2-worker speed-up cannot exceed it), and the CPU seconds the
+process got per wall second (below 1 per thread: the box gives the process less than the cores).  Then a
 map in ``(v_b, Kc)`` over ``(0.3, 1.2) x (0, 0.5)`` at ``T = 1`` of
 ``--map-n`` x ``--map-n`` points, ``--map-samples`` samples each, on 2
 threads, extrapolated to 20 x 20 points x 200 samples by its samples per
@@ -35,11 +36,17 @@ P = {"Kc": 0.0, "v_b": 0.76}
 AMP = {"x": 1.0, "v": 1.0}
 
 
+CPU: dict = {}
+
+
 def rate(n: int, early_stop: bool = True, **kw) -> tuple[float, object]:
-    t0 = time.perf_counter()
+    """Samples per wall second; ``CPU[key]`` the process's CPU seconds per wall second meanwhile."""
+    t0, c0 = time.perf_counter(), time.process_time()
     r = codegen.basin_stability("friction_lugre", P, samples=n, amplitude=AMP, margin_rays=0,
                                 early_stop=early_stop, **kw)
-    return n / (time.perf_counter() - t0), r
+    dt = time.perf_counter() - t0
+    CPU[(early_stop, kw.get("workers"))] = (time.process_time() - c0) / dt
+    return n / dt, r
 
 
 def main(argv=None) -> int:
@@ -55,7 +62,9 @@ def main(argv=None) -> int:
     for w in (1, 2):
         res[("on", w)], r = rate(a.samples, workers=w)
         print(f"  early stops on,  {w} thread(s): {res[('on', w)]:8.1f} samples/s "
-              f"({60 * res[('on', w)]:.0f}/min); fractions {r.fractions}; mean t_used {r.t_used.mean():.0f}")
+              f"({60 * res[('on', w)]:.0f}/min; CPU {CPU[(True, w)]:.2f} s per s, "
+              f"{res[('on', w)] / CPU[(True, w)]:.0f} samples per CPU second); fractions {r.fractions}; "
+              f"mean t_used {r.t_used.mean():.0f}")
     n_off = max(20, a.samples // 10)
     for w in (1, 2):
         res[("off", w)], r = rate(n_off, early_stop=False, workers=w)
