@@ -10,7 +10,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
-from ..simulate.validate import check_int, check_memory, check_options
+from ..simulate.validate import check_int, check_memory, check_options, check_pair
 from .charfun import HopfCurve, check_range, crossing_rate, default_axis, pq_coefficients
 from .chart_check import ChartCertificate, certify_chart
 from .curves import gain_delay_curves, hopf_curves
@@ -295,6 +295,7 @@ def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[
         raise ValueError(f"stability_surface needs the friction oscillator's structure (parameters v_b, Kc, "
                          f"T and the closed-form (Kc, T) curves of control_gain Kc); model {m.name} "
                          + (f"has no {', '.join(missing)}" if missing else "declares no control_gain Kc"))
+    v_b, Kc, T = check_pair(v_b, "v_b range"), check_pair(Kc, "Kc range"), check_pair(T, "T range")
     vlo, vhi = check_range(*v_b, argname="v_b range")
     klo, khi = check_range(*Kc, argname="Kc range")
     tlo, thi = check_range(*T, argname="T range")
