@@ -13,7 +13,7 @@ import numpy as np
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
-from ..simulate.validate import positive
+from ..simulate.validate import check_mapping, positive
 from .dataset import annotate
 from .describe import canonical, import_xarray, package_version
 from .points import cover, settle_point, unstable_count
@@ -274,7 +274,7 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
     """
     xr = import_xarray()
     m = as_model(model)
-    base = dict(params or {})
+    base = check_mapping(params, "params")
     if vary not in m.param_names:
         raise ValueError(f"unknown parameter {vary!r} for vary; known: {', '.join(m.param_names)}")
     try:
