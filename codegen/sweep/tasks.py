@@ -14,7 +14,7 @@ from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
 from ..simulate.integrate import METHODS, integrate
 from ..simulate.measures import window_measures, window_times
-from ..simulate.validate import positive
+from ..simulate.validate import check_pair, check_real, positive
 
 __all__ = ["HopfTask", "SimulationTask"]
 
@@ -149,7 +149,7 @@ class HopfTask:
         m = as_model(self.model)
         if self.vary not in m.param_names:
             raise ValueError(f"unknown parameter {self.vary!r} for vary; known: {', '.join(m.param_names)}")
-        self.bounds = tuple(float(b) for b in self.bounds)
+        self.bounds = tuple(check_real(b, "bounds") for b in check_pair(self.bounds, "bounds"))
         if len(self.bounds) != 2 or not self.bounds[0] < self.bounds[1]:
             raise ValueError(f"bounds must be (lo, hi) with lo < hi, got {self.bounds}")
         self.params = dict(self.params)
