@@ -38,7 +38,7 @@ from ..models import as_model
 from ..simulate.equilibrium import equilibrium
 from ..simulate.integrate import METHODS, integrate, parse_atol, solver_setup
 from ..simulate.settle import settle
-from ..simulate.validate import check_int, finite_array, positive
+from ..simulate.validate import check_int, check_mapping, finite_array, positive
 from .backends import connect, is_cluster
 
 __all__ = ["BasinTask", "basin_map", "basin_stability"]
@@ -341,11 +341,11 @@ class BasinTask:
 
     def __post_init__(self):
         m = as_model(self.model)
-        self.params = dict(self.params)
+        self.params = check_mapping(self.params, "params")
         m.resolve(self.params)
         self.samples = check_int(self.samples, "samples", 1)
         _amplitude(m, self.amplitude)
-        self.options = dict(self.options)
+        self.options = check_mapping(self.options, "options")
 
     @property
     def model_name(self) -> str:
