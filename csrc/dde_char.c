@@ -129,6 +129,19 @@ int dde_equilibrium_newton(const dde_model *m, const double *p, const double *gu
     int rc = newton_from(m, p, guess, u);
     if (rc == DDE_EQ_ERR_NOCONV && eq_last_model == m && m->n <= DDE_EQ_LAST_MAX)
         rc = newton_from(m, p, eq_last, u);
+    if (rc == DDE_EQ_ERR_NOCONV && m->n <= DDE_EQ_LAST_MAX) {
+        /* Newton stalled at a minimum of |f| (no root on that side, e.g. beyond a
+         * fold): fixed further starts, guess + c (1 + |guess|), in this order */
+        static const double cs[6] = {1.0, -1.0, 4.0, -4.0, 16.0, -16.0};
+        double g[DDE_EQ_LAST_MAX];
+        for (int k = 0; k < 6 && rc == DDE_EQ_ERR_NOCONV; ++k) {
+            for (int i = 0; i < m->n; ++i) {
+                double gi = guess != NULL && isfinite(guess[i]) ? guess[i] : 0.0;
+                g[i] = gi + cs[k] * (1.0 + fabs(gi));
+            }
+            rc = newton_from(m, p, g, u);
+        }
+    }
     if (rc == 0 && m->n <= DDE_EQ_LAST_MAX) {
         eq_last_model = m;
         for (int i = 0; i < m->n; ++i)

@@ -36,7 +36,8 @@ int dde_char_eval(const dde_model *m, const double *p, double complex lam,
  * Jacobian jac_u + sum_k jac_ud_k, started from guess[n] (zeros if NULL),
  * with step halving when the residual does not decrease; when that fails, from
  * the last equilibrium this thread converged to for the same model (a
- * continuation along the parameter path of an analysis).  u[n] receives the
+ * continuation along the parameter path of an analysis), then from
+ * guess + c (1 + |guess|), c = 1, -1, 4, -4, 16, -16.  u[n] receives the
  * solution.  Returns 0, or DDE_EQ_ERR_NOCONV / DDE_EQ_ERR_KERNEL. */
 #define DDE_EQ_ERR_NOCONV (-22)
 #define DDE_EQ_ERR_KERNEL (-23)

@@ -35,7 +35,8 @@ class StabilityChart:
         ``gx[0]..gx[-1]`` by ``gy[0]..gy[-1]``.
     unstable : ndarray of int, shape ``(ny, nx)``
         Row ``j`` is ``y = gy[j]``, column ``i`` is ``x = gx[i]``: the number
-        of characteristic roots with positive real part there.
+        of characteristic roots with positive real part there (``-1`` when no
+        count could be made: the certificate's notes say why).
     unresolved : ndarray of bool, shape ``(ny, nx)``, optional
         Grid points whose count the curves do not explain (labelled by the
         count at the point itself); None when the chart was not certified.
@@ -253,7 +254,12 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
             # a count or a curve failed numerically: the propagated labels, every one flagged
             failed = ChartCertificate(curves_traced=len(curves), notes=[f"certification failed: {exc}"],
                                       unresolved=labels * labels, disagreements_left=1)
-            chart = stability_chart(m, params, x, y, labels=labels, engine=engine, certify=False, **kw)
+            try:
+                chart = stability_chart(m, params, x, y, labels=labels, engine=engine, certify=False, **kw)
+            except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc2:
+                # no count anywhere (e.g. no equilibrium over part of the box): -1, the curves kept
+                failed.notes.append(f"propagated labels failed too: {exc2}")
+                chart = StabilityChart(x[0], y[0], curves, gx, gy, np.full((labels, labels), -1, dtype=int))
             chart.unresolved = np.ones((labels, labels), dtype=bool)
             chart.certificate = failed
             return chart
