@@ -163,6 +163,12 @@ class DDEModel:
     default_plane: tuple[str, str] | None = None
 
     def __post_init__(self) -> None:
+        for nm in ("states", "params", "delays", "rhs", "constraints"):  # ValueError, not a TypeError below
+            v = getattr(self, nm)
+            if isinstance(v, (str, bytes)) or not isinstance(v, Iterable):
+                raise ValueError(f"DDEModel {nm} must be a sequence, got {type(v).__name__}")
+        if not isinstance(self.name, str):
+            raise ValueError(f"model name must be a string, got {type(self.name).__name__}")
         self.states = tuple(self.states)
         self.params = tuple(self.params)
         self.delays = tuple(self.delays)
