@@ -210,3 +210,21 @@ def test_early_stops_do_not_change_the_labels():
     assert on.labels.tolist() == off.labels.tolist()
     assert np.all(off.t_used[off.labels == "equilibrium"] > 350.0)     # run to t_max ...
     assert np.all(on.t_used[on.labels == "equilibrium"] < 200.0)       # ... or stopped early
+
+
+def test_cycles_are_matched_to_continued_orbits_and_an_unstable_match_is_unsettled():
+    from types import SimpleNamespace
+    pert = [[0.1, 0.0, 0.0], [0.8, 0.0, 0.0], [0.0, -0.8, 0.0]]
+    kw = dict(perturbations=pert, margin_rays=0, workers=1)
+    plain = basin_stability(LUGRE, BISTABLE, **kw)
+    assert plain.labels.tolist() == ["equilibrium", "cycle0", "cycle0"]
+    cyc = plain.attractors[1]
+    orbit = SimpleNamespace(period=cyc.period * 1.01, peak_to_peak={"x": cyc.ptp["x"] * 0.99}, stable=True)
+    far = SimpleNamespace(period=cyc.period * 1.05, peak_to_peak={"x": cyc.ptp["x"]}, stable=True)
+    r = basin_stability(LUGRE, BISTABLE, orbits=[far, orbit], **kw)
+    assert r.attractors[1].orbit["source"] == "orbit 1" and r.attractors[1].orbit["stable"] is True
+    orbit.stable = False
+    r = basin_stability(LUGRE, BISTABLE, orbits=[orbit], **kw)
+    assert r.labels.tolist() == ["equilibrium", "unsettled", "unsettled"]
+    assert [a.label for a in r.attractors] == ["equilibrium"] and r.status == "partial"
+    assert r.margin is None and "unstable continued orbit" in r.message
