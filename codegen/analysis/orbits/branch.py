@@ -393,8 +393,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
         orb, t = new_orb, t_new
         points.append(bpn)
         nun, rest = nun_new, rest_new
-        end = branch_end(m, vals, vary, start_info, points, max_period) if not switched else \
-            collapsed(ctx, start_info, points)
+        end = (collapsed(ctx, start_info, points) if switched else None) or \
+            branch_end(m, vals, vary, start_info, points, max_period)
         if end is not None:
             reason, sp_ = end
             if sp_ is not None:

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .branch_data import BranchPoint, SpecialPoint
 
-__all__ = ["branch_end", "hopf_between"]
+__all__ = ["branch_end", "hopf_between", "passes_first"]
 
 
 def hopf_between(m, vals: dict, vary: str, a: float, b: float):
@@ -38,12 +40,30 @@ def branch_end(m, vals: dict, vary: str, start_info: dict, points: list[BranchPo
     if bpn.period > max_period:
         return (f"the period grows without bound (P = {bpn.period:.4g} > {max_period:.4g}): "
                 "homoclinic or sticking limit", None)
-    if start_info["kind"] == "orbit" and len(points) > 4:
-        # closed on itself: back at the first orbit (value, period and amplitude to 1e-6)
-        p0 = points[0]
-        if abs(bpn.value - p0.value) <= 1e-6 * max(1.0, abs(p0.value)) and \
-                abs(bpn.period - p0.period) <= 1e-6 * p0.period and \
-                all(abs(bpn.peak_to_peak[s] - p0.peak_to_peak[s]) <= 1e-6 * max(1.0, p0.peak_to_peak[s])
-                    for s in p0.peak_to_peak):
-            return "the branch closed on itself", None
+    if start_info["kind"] != "hopf" and len(points) > 4 and passes_first(points):
+        return "the branch closed on itself (its last step passed the first orbit)", None
     return None
+
+
+def _features(p: BranchPoint) -> np.ndarray:
+    """Value, period, minimum and maximum of every state: an orbit up to its phase."""
+    return np.array([p.value, p.period, *p.minimum.values(), *p.maximum.values()], float)
+
+
+def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
+    """Whether the last step (``points[-2]`` to ``points[-1]``) passed the first orbit.
+
+    In the features of :func:`_features`, each scaled by ``max(1, |first|)``: the first point lies
+    within ``rel`` of the step's length of the segment between the step's ends (and within 1e-6 when
+    the step is shorter).  The branches of the second half of a loop return to the first orbit; a
+    continuation step lands on it only by chance, so the test is on the segment, not its end.
+    """
+    f0 = _features(points[0])
+    sc = np.maximum(1.0, np.abs(f0))
+    a, b = _features(points[-2]) / sc, _features(points[-1]) / sc
+    f0 = f0 / sc
+    d = b - a
+    ln = float(np.linalg.norm(d))
+    s = float(np.clip(np.dot(f0 - a, d) / ln ** 2, 0.0, 1.0)) if ln > 0 else 0.0
+    dist = float(np.linalg.norm(a + s * d - f0))
+    return dist <= max(1e-6, rel * ln)
