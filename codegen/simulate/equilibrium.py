@@ -1,9 +1,10 @@
 """Numeric equilibrium from the compiled kernels (Newton), no SymPy needed.
 
 Solves ``f(u, u, ..., u; p) = 0`` with the Jacobian ``A_0 + sum_k A_k`` from the
-emitted ``jac_u``/``jac_ud`` kernels, starting from the model's
-``equilibrium_guess``.  The symbolic closed form (``generated/<model>/formulas/
-equilibrium.srepr``) is the independent check used by the tests.
+emitted ``jac_u``/``jac_ud`` kernels, starting from the compiled equilibrium
+(closed form, or the C Newton from the model's ``equilibrium_guess``).  The
+symbolic closed form (``generated/<model>/formulas/equilibrium.srepr``) is the
+independent check used by the tests.
 """
 
 from __future__ import annotations
@@ -22,6 +23,11 @@ __all__ = ["state_scales", "equilibrium", "state_offsets"]
 def equilibrium(model: str | DDEModel, params: Mapping[str, float] | None = None, *,
                 guess: np.ndarray | None = None, tol: float = 1e-13, maxiter: int = 50) -> np.ndarray:
     """Equilibrium state ``u*`` (shape (n,)) of a compiled model at ``params``.
+
+    Without ``guess``: the equilibrium the characteristic kernels linearise at (the
+    closed form where one was derived, else Newton in C from the start held in the
+    extension, see :func:`codegen.equilibrium_near`), polished by Newton here; with
+    ``guess`` (shape (n,)): Newton from it.
 
     Raises
     ------
