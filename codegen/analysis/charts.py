@@ -311,6 +311,8 @@ def stability_surface(model: str | DDEModel = "friction_lugre", params: Mapping[
     check_int(branches, "branches", 1, 10**4)
     check_memory(16.0 * branches * n_vb * (n_omega if omega is None else np.size(omega)), "n_vb",
                  "the surface")
+    if omega is not None and np.ndim(omega) != 1:
+        raise ValueError(f"omega must be a 1-D array of positive frequencies, got {np.ndim(omega)}-D")
     vbs = np.linspace(vlo, vhi, n_vb)
     w = np.linspace(6.0 / n_omega, 6.0, n_omega) if omega is None else np.asarray(omega, dtype=float)
     Ks = np.full((branches, n_vb, len(w)), np.nan)
