@@ -14,7 +14,7 @@ from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
 from ..simulate.integrate import METHODS, integrate
 from ..simulate.measures import window_measures, window_times
-from ..simulate.validate import check_pair, check_real, positive
+from ..simulate.validate import check_mapping, check_pair, check_real, positive
 
 __all__ = ["HopfTask", "SimulationTask"]
 
@@ -71,7 +71,7 @@ class SimulationTask:
 
     def __post_init__(self):
         m = as_model(self.model)
-        self.params = dict(self.params)
+        self.params = check_mapping(self.params, "params")
         m.resolve(self.params)
         self.t_end = positive(self.t_end, "t_end")
         self.window = positive(self.window, "window")
