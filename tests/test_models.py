@@ -171,3 +171,24 @@ def test_constraints_hold_exactly_at_their_boundary(law, name, scope, rejected, 
     with pytest.raises(ValueError, match=name):
         m.resolve({name: rejected, **extra}, scope=scope)
     assert m.resolve({name: accepted, **extra}, scope=scope)[name] == accepted
+
+
+def test_declared_defaults_are_checked_and_no_friction_default_leaks():
+    import codegen
+
+    y = state_symbol("y")
+    kw = dict(states=["y"], delays=["T"], rhs=[-param_symbol("a") * delayed_symbol("y", "T") * (1 + y)])
+    with pytest.raises(ValueError, match="default_vary"):
+        DDEModel("ne_bad", params=[Param("a", 1.0), Param("T", 1.0)], default_vary="v_b", **kw)
+    with pytest.raises(ValueError, match="bounds of parameter a"):
+        DDEModel("ne_bad", params=[Param("a", 1.0, bounds=(2.0, 1.0)), Param("T", 1.0)], **kw)
+    # the built-in Wright equation declares no default parameter: vary, bounds and the plane are required
+    for call, match in ((lambda: codegen.hopf_points("wright"), "vary is required"),
+                        (lambda: codegen.hopf_points("wright", None, "a"), "bounds is required"),
+                        (lambda: codegen.stability_chart("wright"), "x is required"),
+                        (lambda: codegen.orbit_branch("wright"), "vary is required"),
+                        (lambda: codegen.stability_surface("wright"), "friction oscillator's structure")):
+        with pytest.raises(ValueError, match=match):
+            call()
+    m = get_model("friction_lugre")
+    assert (m.default_vary, m.default_plane) == ("v_b", ("Kc", "T"))
