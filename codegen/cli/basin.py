@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import time
 
 import numpy as np
@@ -31,6 +32,17 @@ def _grid_axis(vals: list[str], flag: str, model) -> tuple[str, float, float, in
     if not lo < hi or n < 2:
         raise ValueError(f"{flag}: need LO < HI and N >= 2, got {lo} {hi} {n}")
     return name, lo, hi, n
+
+
+def _check_figure(path: str) -> None:
+    """``--out`` must be writable and a format Matplotlib writes (checked before any work)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    formats = sorted(FigureCanvasBase.get_supported_filetypes())
+    ext = os.path.splitext(path)[1].lower().lstrip(".")
+    if os.path.abspath(path) != os.path.abspath(os.devnull) and ext not in formats:
+        raise ValueError(f"--out {path!r}: the extension must be a figure format ({', '.join(formats)})")
+    check_output_file(path, "--out")
 
 
 def _save(fig, path: str) -> None:
@@ -63,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None, help="figure (PNG/PDF)")
     args = ap.parse_args(argv)
     if args.out is not None:
-        check_output_file(args.out, "--out")
+        _check_figure(args.out)
     if (args.x is None) != (args.y is None):
         raise ValueError("--x and --y go together (a map); give both or neither")
     if args.workers is not None and args.scheduler is not None:
