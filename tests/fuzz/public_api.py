@@ -5,16 +5,36 @@ argument named); a crash kills this process (the parent sees the signal), a hang
 is cut by SIGALRM (the C loops poll for signals, so the alarm's exception
 surfaces), anything else is counted.  Prints one JSON line of counts.
 
-Usage: python -m tests.fuzz.public_api EXAMPLES_PER_FUNCTION [SEED]
+Two parts: targeted fuzzers (``fuzz_integrate`` ...: hand-written strategies and
+checks), and ``fuzz_whole_api``: every callable of ``codegen.__all__`` with every
+keyword argument, drawn from the signature (``tests/fuzz/whole_api.py``, which
+also defines the checks of a silent wrong result).  A call of the whole-API part
+that runs past the soft budget (``--budget``) is cut and counted as ``budget``;
+one that ignores the signal is killed by ``faulthandler`` (a hang).
+
+Usage::
+
+    python -m tests.fuzz.public_api EXAMPLES_PER_FUNCTION [SEED]     # the CI-size run
+    python -m tests.fuzz.public_api --calls 100000 [--seed S] [--budget 5] [--minutes 20]
+
+The second (by hand) runs the whole-API part in child processes of 1000 calls each
+until ``--calls`` or ``--minutes`` is reached, restarts after a child that crashed
+or hung (the call it was in is reported), and prints the counts: calls, returned,
+errors by type, budget cuts, crashes, hangs, wrong results.
 """
 
 from __future__ import annotations
 
+import argparse
+import faulthandler
 import json
 import math
+import os
 import signal
+import subprocess
 import sys
 import tempfile
+import time
 from collections import Counter
 
 import numpy as np
@@ -25,24 +45,34 @@ from hypothesis import strategies as st
 import codegen
 from codegen.simulate.result import STATUS
 
+from . import whole_api
+
 hconf.set_hypothesis_home_dir(tempfile.mkdtemp(prefix="codegen-fuzz-"))
 
 COUNTS: Counter = Counter()
 PROBLEMS: list[str] = []
 MODELS = {"wright": 1, "linear_dde": 1, "delayed_duffing": 2, "friction_lugre": 3, "friction_stribeck": 2}
 PARAMS = {m: codegen.get_model(m).param_names for m in MODELS}
+SOFT_BUDGET = [2]            # seconds per whole-API call (the CI-size run); --budget sets it
+CURRENT = os.environ.get("CODEGEN_FUZZ_CURRENT")   # file naming the call in progress (by-hand mode)
+CALLED: Counter = Counter()  # whole-API calls per public name
 
 
-class Hang(Exception):
-    """Raised by SIGALRM: the call ran past its time limit."""
+class Hang(BaseException):
+    """Raised by SIGALRM: the call ran past its time limit (a BaseException: never swallowed)."""
 
 
 def _alarm(signum, frame):
     raise Hang()
 
 
-def _call(what: str, fn, check=None, limit: int = 60):
+def _call(what: str, fn, check=None, limit: int = 60, soft: bool = False):
     COUNTS["calls"] += 1
+    if CURRENT:
+        with open(CURRENT, "w") as f:
+            f.write(what[:2000])
+    # the hard limit: a call that ignores SIGALRM (a C loop that does not poll) ends the process
+    faulthandler.dump_traceback_later(limit + 30, exit=True)
     signal.alarm(limit)
     try:
         out = fn()
@@ -50,15 +80,20 @@ def _call(what: str, fn, check=None, limit: int = 60):
         COUNTS["value_error"] += 1
         return
     except Hang:
-        COUNTS["hangs"] += 1
-        PROBLEMS.append(f"hang: {what}")
+        if soft:
+            COUNTS["budget"] += 1      # long but answered the signal: not a problem
+        else:
+            COUNTS["hangs"] += 1
+            PROBLEMS.append(f"hang: {what}")
         return
     except Exception as e:  # noqa: BLE001 - anything else is a finding
         COUNTS["other_exceptions"] += 1
+        COUNTS[f"error:{type(e).__name__}"] += 1
         PROBLEMS.append(f"{what}: {type(e).__name__}: {e}")
         return
     finally:
         signal.alarm(0)
+        faulthandler.cancel_dump_traceback_later()
     COUNTS["returned"] += 1
     if check is not None:
         bad = check(out)
@@ -204,22 +239,105 @@ def fuzz_bifurcation(args, kw):
     _call(f"bifurcation_sweep({model}, {params}, {vary}, {values}, {kw})", run, _check_bifurcation)
 
 
+WHOLE_API = sorted(whole_api.public_callables())
+
+
+def whole_api_fuzzer(name: str):
+    """A Hypothesis test calling ``codegen.<name>`` with arguments drawn from its signature."""
+    fn = getattr(codegen, name)
+
+    @given(whole_api.api_call(name))
+    def fuzz(call):
+        args, kwargs = call
+        CALLED[name] += 1
+        _call(f"{name}(*{args!r:.600}, **{kwargs!r:.900})", lambda: fn(*args, **kwargs),
+              lambda out: whole_api.check_result(name, out), limit=SOFT_BUDGET[0], soft=True)
+    return fuzz
+
+
+def fuzz_whole_api(per_name: int, rng_seed: int) -> None:
+    for name in WHOLE_API:
+        _run(whole_api_fuzzer(name), per_name, rng_seed)
+
+
 FUZZERS = [fuzz_integrate, fuzz_hopf_points, fuzz_hopf_curves, fuzz_spectrum, fuzz_criticality, fuzz_sweep,
            fuzz_bifurcation]
 
 
-def main(examples: int, rng_seed: int) -> int:
+def _run(f, n: int, rng_seed: int) -> None:
+    seed(rng_seed)(settings(max_examples=n, deadline=None, database=None, derandomize=False,
+                            suppress_health_check=list(HealthCheck))(f))()
+
+
+def _setup() -> None:
     signal.signal(signal.SIGALRM, _alarm)
     import warnings
     warnings.simplefilter("ignore")
+
+
+def main(examples: int, rng_seed: int) -> int:
+    """The CI-size run: each targeted fuzzer, then every public callable ``examples // 6`` times."""
+    _setup()
     for f in FUZZERS:
         n = max(5, examples // 4) if f in (fuzz_hopf_curves, fuzz_sweep, fuzz_bifurcation) else examples
-        seed(rng_seed)(settings(max_examples=n, deadline=None, database=None, derandomize=False,
-                                suppress_health_check=list(HealthCheck))(f))()
-    print(json.dumps({"counts": dict(COUNTS), "problems": PROBLEMS[:50]}))
+        _run(f, n, rng_seed)
+    fuzz_whole_api(max(2, examples // 6), rng_seed)
+    print(json.dumps({"counts": dict(COUNTS), "called": dict(CALLED), "api": WHOLE_API,
+                      "problems": PROBLEMS[:50]}))
     return 0 if not PROBLEMS else 1
 
 
+def child(calls: int, rng_seed: int) -> int:
+    """One chunk of the by-hand run: the whole-API part only."""
+    _setup()
+    fuzz_whole_api(max(1, calls // len(WHOLE_API)), rng_seed)
+    print(json.dumps({"counts": dict(COUNTS), "called": dict(CALLED), "problems": PROBLEMS[:200]}))
+    return 0
+
+
+def by_hand(calls: int, rng_seed: int, budget: float, minutes: float, chunk: int = 1000) -> int:
+    """Chunks in child processes until ``calls`` or ``minutes``; a crash or hang counted, then restarted."""
+    total: Counter = Counter()
+    called: Counter = Counter()
+    problems: list[str] = []
+    t_end = time.monotonic() + 60 * minutes
+    k = 0
+    cur = tempfile.NamedTemporaryFile(prefix="codegen-fuzz-current-", delete=False).name
+    env = dict(os.environ, CODEGEN_FUZZ_CURRENT=cur)
+    while total["calls"] < calls and time.monotonic() < t_end:
+        n = min(chunk, calls - total["calls"])
+        r = subprocess.run([sys.executable, "-m", "tests.fuzz.public_api", "--child", "--calls", str(n),
+                            "--seed", str(rng_seed + k), "--budget", str(budget)], env=env,
+                           capture_output=True, text=True)
+        k += 1
+        last = r.stdout.strip().splitlines()[-1] if r.stdout.strip() else ""
+        if r.returncode == 0 and last.startswith("{"):
+            rep = json.loads(last)
+            total.update(rep["counts"])
+            called.update(rep["called"])
+            problems += rep["problems"]
+            continue
+        what = open(cur).read() if os.path.exists(cur) else "?"
+        kind = "hangs" if "Timeout (" in r.stderr else "crashes"
+        total[kind] += 1
+        total["calls"] += 1          # the chunk's earlier counts are lost with the process; this call counts
+        problems.append(f"{kind[:-1]} (exit {r.returncode}): {what}\n{r.stderr[-1500:]}")
+    report = {"counts": dict(total), "called": dict(called), "chunks": k,
+              "problems_total": len(problems), "problems": problems[:100]}
+    print(json.dumps(report, indent=1))
+    return 0 if not problems else 1
+
+
 if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1].startswith("--"):
+        ap = argparse.ArgumentParser(prog="python -m tests.fuzz.public_api")
+        ap.add_argument("--calls", type=int, default=100_000)
+        ap.add_argument("--seed", type=int, default=0)
+        ap.add_argument("--budget", type=float, default=5.0, help="seconds per call before it is cut")
+        ap.add_argument("--minutes", type=float, default=20.0)
+        ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+        a = ap.parse_args()
+        SOFT_BUDGET[0] = max(1, int(math.ceil(a.budget)))
+        sys.exit(child(a.calls, a.seed) if a.child else by_hand(a.calls, a.seed, a.budget, a.minutes))
     sys.exit(main(int(sys.argv[1]) if len(sys.argv) > 1 else 100,
                   int(sys.argv[2]) if len(sys.argv) > 2 else 0))
