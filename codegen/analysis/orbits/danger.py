@@ -269,7 +269,14 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
         notes.append(f"stability chart not certified ({n_bad} unresolved label(s)): {why}")
     box = ((float(x[1]), float(x[2])), (float(y[1]), float(y[2])))
     widths = (box[0][1] - box[0][0], box[1][1] - box[1][0])
-    crit = [criticality_along(m, vals, c) for c in ch.curves]
+    crit = []
+    for ci, c in enumerate(ch.curves):   # a failure is a note, never a curve silently dropped
+        try:
+            crit.append(criticality_along(m, vals, c))
+        except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as e:
+            notes.append(f"criticality along Hopf curve {ci} failed ({e}): its subcritical segments, if any, "
+                         "were not searched for folds of cycles")
+            crit.append((np.full(len(c.x), np.nan), []))
     ghs = [g for _, gh in crit for g in gh]
     folds: list[FoldCurve] = []
     segments: list[dict] = []
@@ -324,8 +331,12 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
             if bi:
                 inside = (ch.gx >= xa) & (ch.gx <= xb) & (ch.unstable[jy] == 0)
                 reg[jy, inside] = 1
-    fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds,
-                                 curves=ch.curves, claims=claims, ghs=ghs)
+    try:
+        fractions = region_fractions(chart_raster(m, vals, ch, nx=8, ny=fraction_rows), folds,
+                                     curves=ch.curves, claims=claims, ghs=ghs)
+    except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as e:
+        notes.append(f"region fractions from the raster failed ({e}): the grid's shares are given instead")
+        fractions = None
     out = DangerChart(x[0], y[0], {k: v for k, v in vals.items() if k not in (x[0], y[0])}, ch.curves, folds,
                       ghs, ch.gx, ch.gy, reg, fractions, [rb for rb, _ in crit], claims, segments, notes,
                       chart_certified=ch.certified)
