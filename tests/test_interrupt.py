@@ -244,3 +244,30 @@ def test_chart_of_a_box_with_millions_of_branches_is_refused_quickly():
         codegen.hopf_curves("friction_lugre", {}, ("Kc", -0.96, 3.4658367394436864e16), ("T", 1e-300, 1.0),
                             maxpts=2000)
     assert time.perf_counter() - t0 < 30   # a bound, not a timing target: minutes before
+
+
+def test_cli_interrupt_names_the_outputs_kept_and_numerical_errors_are_one_line(monkeypatch, capsys):
+    """In process: a command interrupted after writing one output lists it; a RuntimeError
+    escaping a command is one ``error:`` line with exit 1 (it was a traceback)."""
+    import codegen.cli.simulate as sim
+    from codegen.cli import main
+    from codegen.cli.common import kept
+
+    def interrupted(argv):
+        kept("traj.csv")
+        raise KeyboardInterrupt
+
+    def failing(argv):
+        raise RuntimeError("Hopf curves in (Kc, T): no equilibrium at Kc = 2")
+
+    monkeypatch.setattr(sim, "main", interrupted)
+    assert main(["simulate"]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("interrupted: simulate stopped by Ctrl-C")
+    assert "kept 1 complete output(s): traj.csv" in err[0]
+    monkeypatch.setattr(sim, "main", failing)
+    assert main(["simulate"]) == 1
+    assert capsys.readouterr().err == "error: simulate: Hopf curves in (Kc, T): no equilibrium at Kc = 2\n"
+    monkeypatch.setattr(sim, "main", lambda argv: 0)
+    assert main(["simulate"]) == 0
+    assert capsys.readouterr().err == ""     # the record of a previous run does not leak into the next
