@@ -48,6 +48,8 @@ def equilibrium_near(model: str | DDEModel, guess: Sequence[float]) -> Iterator[
 
     Example: ``with equilibrium_near(m, [1.8]): codegen.hopf_points(m, ...)``.  The start
     is restored on leaving.  Without effect for models with a closed-form equilibrium.
+    The start is held per model in the extension: blocks with different starts for
+    one model must not run concurrently in threads.
 
     Raises
     ------
@@ -257,7 +259,10 @@ def equilibrium_branch(model: str | DDEModel, params: Mapping[str, float] | None
     p0 = np.asarray(m.param_vector(vals), dtype=float)
     sys = _System(m, ext, p0, iv)
     if guess is not None:
-        g = np.asarray(guess, dtype=float).reshape(-1)
+        try:
+            g = np.asarray(guess, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"guess must be {m.n} finite numbers, got {guess!r}") from None
         if g.shape != (m.n,) or not np.all(np.isfinite(g)):
             raise ValueError(f"guess must be {m.n} finite numbers, got {guess!r}")
         u0 = equilibrium(m, vals, guess=g)
