@@ -52,7 +52,10 @@ def equilibrium(model: str | DDEModel, params: Mapping[str, float] | None = None
             except ValueError:
                 pass
     else:
-        u = np.asarray(guess, dtype=float).copy()
+        try:
+            u = np.asarray(guess, dtype=float).copy()
+        except (TypeError, ValueError):
+            raise ValueError(f"guess must be {n} numbers, got {guess!r}") from None
         if u.shape != (n,):
             raise ValueError(f"guess must have shape ({n},), got {u.shape}")
     for _ in range(maxiter):
