@@ -251,7 +251,7 @@ def test_cli_interrupt_names_the_outputs_kept_and_numerical_errors_are_one_line(
     escaping a command is one ``error:`` line with exit 1 (it was a traceback)."""
     import codegen.cli.simulate as sim
     from codegen.cli import main
-    from codegen.cli.common import kept
+    from codegen.cli.common import KEPT, kept
 
     def interrupted(argv):
         kept("traj.csv")
@@ -270,4 +270,4 @@ def test_cli_interrupt_names_the_outputs_kept_and_numerical_errors_are_one_line(
     assert capsys.readouterr().err == "error: simulate: Hopf curves in (Kc, T): no equilibrium at Kc = 2\n"
     monkeypatch.setattr(sim, "main", lambda argv: 0)
     assert main(["simulate"]) == 0
-    assert capsys.readouterr().err == ""     # the record of a previous run does not leak into the next
+    assert KEPT == [] and capsys.readouterr().err == ""   # the previous run's record does not leak
