@@ -137,3 +137,72 @@ def test_branch_joining_two_hopf_points_ends_at_the_second(lugre):
     for s, hp in zip(hopf, pts):
         assert s.value == pytest.approx(hp.value, abs=1e-9)
     assert len(b.points) < 150
+
+
+# ---- the period-2 branch switched onto at the window's lower end (orbit_branch(start=<period doubling>))
+
+_P2: dict = {}
+
+
+def _period_two(model):
+    """The period-2 branch from the lower end of the window, up to just past its own period doubling."""
+    if not _P2:
+        pd = _branch(model, 60).specials("period_doubling")[0]
+        _P2["b"] = orbit_branch(model, KC0, "v_b", (0.789, 0.7942), start=pd, max_points=80)
+    return _P2["b"]
+
+
+def _maxima(x: np.ndarray) -> np.ndarray:
+    k = np.where((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]))[0] + 1
+    return x[k]
+
+
+def test_period_two_cycle_vs_simulation(lugre):
+    """Inside the window (v_b = 0.7905) the stable period-2 cycle of the switched branch is the attractor
+    a simulation from rest settles on: the same period (to 1e-6: the collocation's period agrees with
+    shooting to 1e-8, the simulation's crossing times at rtol 1e-10 to ~1e-8) and the same two
+    alternating maxima of x (to 1e-5: both sampled at 1e-3 of the period, where the parabola at a
+    maximum is off by ~1e-6)."""
+    b = _period_two(lugre)
+    assert b.start["kind"] == "period_doubling" and b.status == "ok", b.reason
+    v = 0.7905
+    stable = [q for q in orbits_at(lugre, [b], v) if q.stability == "stable"]
+    assert len(stable) == 1
+    o = stable[0]
+    assert o.trivial_error <= 1e-6 and o.orbit.intervals == 120
+    s = np.linspace(0.0, 1.0, 12001)
+    x_orb = o.orbit(s)[:, 0]
+    t_end = 3000.0
+    r = codegen.integrate(lugre, {"Kc": 0.0, "v_b": v}, (0.0, t_end), [1.0, 0.0, 0.0], rtol=1e-10, atol=1e-12,
+                          dense_output=True)
+    assert r.success, r.message
+    t = np.linspace(t_end - 4 * o.period, t_end, 48001)
+    x = r.sol(t)[0]
+    xm = 0.5 * (x.max() + x.min())
+    up = np.where((x[:-1] < xm) & (x[1:] >= xm))[0]
+    tc = t[up] + (xm - x[up]) / (x[up + 1] - x[up]) * (t[1] - t[0])
+    assert (tc[-1] - tc[-3]) == pytest.approx(o.period, rel=1e-6)
+    m_sim = np.sort(_maxima(x)[-2:])
+    m_orb = np.sort(_maxima(np.concatenate([x_orb, x_orb[1:3]])))
+    assert len(m_orb) == 2 and abs(m_orb[1] - m_orb[0]) > 1e-3       # period 2, not a doubled cycle
+    assert np.max(np.abs(m_sim - m_orb)) < 1e-5, (m_sim, m_orb)
+
+
+def test_period_four_onset_vs_shooting(lugre):
+    """The period doubling of the period-2 cycles (onset of period 4) is located (multiplier -1 to
+    1e-6, trivial multiplier within 1e-6 on its own mesh) and brackets the ODE shooting's: shooting of
+    the period-2 orbit (piecewise between the kinks, ``ode_shooting``) at ``d_2 -+ 1e-5`` gives a real
+    multiplier on either side of -1."""
+    b = _period_two(lugre)
+    pds = [s for s in b.specials("period_doubling") if "end_of" not in s.info]
+    assert len(pds) == 1 and pds[0].located, [(s.value, s.status) for s in pds]
+    d2 = pds[0]
+    assert abs(d2.info["multiplier_re"] + 1) <= 1e-6 and d2.info["trivial_multiplier_error"] <= 1e-6
+    assert b.start["value"] < d2.value
+    signs = []
+    for dv in (-END_TOL, END_TOL):
+        o = [q for q in orbits_at(lugre, [b], d2.value + dv) if q.period > 12][0]
+        _, rest = _reference(lugre, o.orbit)
+        real = rest[np.abs(rest.imag) < 1e-9]
+        signs.append(np.sign(-real.real.min() - 1) if len(real) else 0.0)
+    assert signs[0] * signs[1] < 0, (d2.value, signs)

@@ -32,7 +32,7 @@ from ...models import as_model as _as_model
 from ...simulate.validate import check_int, check_real
 from .branch_data import BranchPoint, OrbitBranch, SpecialPoint
 from .branch_ends import branch_end, hopf_between
-from .branch_locate import locate_crossing, locate_fold, locate_grazing
+from .branch_locate import locate_change, locate_fold, locate_grazing
 from .branch_starts import from_simulation, hopf_start, orbit_at
 from .branch_steps import (
     TRIVIAL_TOL,
@@ -49,7 +49,6 @@ from .branch_steps import (
     zvec,
 )
 from .collocation import Orbit, OrbitSolveError, check_mesh_size, correct
-from .special import classify_crossing
 from .switch import (
     FallBack,
     carry_direction,
@@ -292,7 +291,10 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
             guess.params[vary] = vb
             try:
                 last, _ = correct(ctx.ext, m, guess)
-                points.append(evaluate(ctx, last, adapt)[0])
+                bl, nun_l, rest_l = evaluate(ctx, last, adapt)
+                if nun_l != nun:            # a crossing within the last, partial step
+                    specials += locate_change(ctx, points[-1], rest, bl, rest_l)
+                points.append(bl)
             except OrbitSolveError:
                 pass
             reason = f"reached the bound {vary} = {vb:g}"
@@ -369,11 +371,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
                     reason = "stopped at the first fold of cycles"
                     break
         elif nun_new != nun:
-            kind, _ = classify_crossing(rest, rest_new)
-            if kind in ("period_doubling", "torus", "branch_point"):
-                sp_ = locate_crossing(ctx, orb, points[-1].multipliers, new_orb, bpn.multipliers, kind)
-                if sp_ is not None:
-                    specials.append(sp_)
+            specials += locate_change(ctx, points[-1], rest, bpn, rest_new)
         for k, (g0, g1) in enumerate(zip(graze, gz_new)):
             if g0 != g1:
                 sp_ = locate_grazing(ctx, orb, points[-1].multipliers, new_orb, bpn.multipliers, k)

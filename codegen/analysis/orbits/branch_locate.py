@@ -25,9 +25,9 @@ from .branch_data import SpecialPoint
 from .branch_steps import Ctx, from_z, measures, own_mesh, switch_values, tangent, zvec
 from .collocation import Orbit, OrbitSolveError, correct, interpolate_orbit
 from .floquet import multipliers, split_multipliers
-from .special import illinois
+from .special import classify_crossing, illinois
 
-__all__ = ["locate_crossing", "locate_fold", "locate_grazing"]
+__all__ = ["locate_change", "locate_crossing", "locate_fold", "locate_grazing"]
 
 GRAZE_TOL = 1e-8
 
@@ -112,6 +112,29 @@ def locate_crossing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.nda
     except OrbitSolveError:
         return None
     return _special(ctx, kind, o, mu, _test(kind, split_multipliers(mu)[1]), ctx.trivial_tol, br, {})
+
+
+def locate_change(ctx: Ctx, pa, rest_a: np.ndarray, pb, rest_b: np.ndarray) -> list[SpecialPoint]:
+    """The special point where the number of multipliers outside the unit circle changes between the
+    branch points ``pa`` and ``pb`` (nontrivial multipliers ``rest_a``, ``rest_b``): located by
+    :func:`locate_crossing`; when that fails (a multiplier that jumps across the circle at a corner of
+    the branch, or a test quantity with no sign change) reported ``bracketed`` between the two points,
+    with both multipliers nearest the circle in ``info``."""
+    kind, _ = classify_crossing(rest_a, rest_b)
+    if kind not in ("period_doubling", "torus", "branch_point"):
+        return []
+    sp = locate_crossing(ctx, pa.orbit, pa.multipliers, pb.orbit, pb.multipliers, kind)
+    if sp is not None:
+        return [sp]
+    near = [complex(r[np.argmin(np.abs(np.abs(r) - 1))]) if len(r) else complex(np.nan)
+            for r in (rest_a, rest_b)]
+    lo, hi = sorted((pa.value, pb.value))
+    info = {"reason": "not located: the test quantity has no root between the points (the multiplier jumps "
+                      "across the unit circle)",
+            "multiplier_before_re": near[0].real, "multiplier_before_im": near[0].imag,
+            "multiplier_after_re": near[1].real, "multiplier_after_im": near[1].imag}
+    return [SpecialPoint(kind, 0.5 * (lo + hi), 0.5 * (pa.period + pb.period), pb.peak_to_peak, info, None,
+                         "bracketed", (lo, hi))]
 
 
 def locate_grazing(ctx: Ctx, a: Orbit, mu_a: np.ndarray, b: Orbit, mu_b: np.ndarray,
