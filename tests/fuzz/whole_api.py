@@ -84,7 +84,7 @@ def strategy_for(name: str, default, model: str):
         "start": st.one_of(st.just("hopf"), junk), "friction": st.sampled_from(["lugre", "stribeck", "nope"]),
         "points": st.one_of(st.dictionaries(st.sampled_from(["v_b", "Kc", "zz"]), st.lists(nums, max_size=3),
                                             max_size=2), junk),
-        "out": st.just(None), "scheduler": st.just(None),
+        "out": st.sampled_from([None, "TMPDIR", "TMPFILE"]), "scheduler": st.just(None),
         "perturb": st.one_of(st.dictionaries(st.sampled_from(["x", "v", "nope"]), nums, max_size=2), junk),
         "guess": st.one_of(st.lists(nums, max_size=4), st.just(None), junk),
         "at": st.one_of(st.lists(st.tuples(nums, nums), max_size=2), junk),
@@ -139,8 +139,9 @@ def api_call(draw, name: str):
             args.append(value)
         else:
             kwargs[p.name] = value
-    if "out" in kwargs and kwargs["out"] is not None:
-        kwargs["out"] = tempfile.mkdtemp(prefix="codegen-fuzz-out-")
+    if kwargs.get("out") in ("TMPDIR", "TMPFILE"):   # an existing folder (refused), or a new file in one
+        d = tempfile.mkdtemp(prefix="codegen-fuzz-out-")
+        kwargs["out"] = d if kwargs["out"] == "TMPDIR" else f"{d}/result.nc"
     return args, kwargs
 
 
