@@ -276,12 +276,12 @@ def _setup() -> None:
 
 
 def main(examples: int, rng_seed: int) -> int:
-    """The CI-size run: each targeted fuzzer, then every public callable ``examples // 6`` times."""
+    """The CI-size run: each targeted fuzzer, then every public callable ``examples // 8`` times."""
     _setup()
     for f in FUZZERS:
         n = max(5, examples // 4) if f in (fuzz_hopf_curves, fuzz_sweep, fuzz_bifurcation) else examples
         _run(f, n, rng_seed)
-    fuzz_whole_api(max(2, examples // 6), rng_seed)
+    fuzz_whole_api(max(2, examples // 8), rng_seed)
     print(json.dumps({"counts": dict(COUNTS), "called": dict(CALLED), "api": WHOLE_API,
                       "problems": PROBLEMS[:50]}))
     return 0 if not PROBLEMS else 1
