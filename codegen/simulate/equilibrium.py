@@ -16,6 +16,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from .validate import check_int, positive
 
 __all__ = ["state_scales", "equilibrium", "state_offsets"]
 
@@ -36,6 +37,7 @@ def equilibrium(model: str | DDEModel, params: Mapping[str, float] | None = None
         friction oscillator) or when Newton does not converge.
     """
     model = as_model(model)
+    maxiter, tol = check_int(maxiter, "maxiter", 1, 10**4), positive(tol, "tol")
     vals = model.resolve(params, scope="equilibrium")
     p = np.ascontiguousarray(model.param_vector(vals), dtype=float)
     ext = extension_for_model(model)
