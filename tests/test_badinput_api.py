@@ -6,7 +6,10 @@ Each case is a symptom measured before the checks (``codegen/simulate/validate.p
 raised OverflowError, ``stability_surface(n_omega=0)`` ZeroDivisionError, ``n_vb="a"``
 TypeError, ``stability_chart(labels=2**63)`` IndexError, ``criticality_along(curve=None)``
 AttributeError; ``orbit_branch(max_period=-1)`` and nan were accepted; unknown options
-raised TypeError from deep inside; ``delay_switches(T_max=2**63)`` looped without bound.
+raised TypeError from deep inside; ``delay_switches(T_max=2**63)`` and
+``equilibrium(maxiter=2**63)`` looped without bound; the fuzzer found the TypeErrors of
+``bifurcation_sweep(params=[1.0])``, ``stability_surface(Kc=[1.0])``, ``HopfTask(bounds=nan)``
+and ``DDEModel(states=None)``.
 """
 
 from __future__ import annotations
@@ -50,6 +53,12 @@ CASES = [
     ("max_steps", lambda: codegen.lyapunov_exponents("wright", None, [0.1], (0, 10), max_steps=2**63)),
     ("blocks", lambda: codegen.lyapunov_exponents("wright", None, [0.1], (0, 10), blocks=2**63)),
     ("interval", lambda: codegen.lyapunov_exponents("wright", None, [0.1], (0, 10), interval=1e-300)),
+    ("maxiter", lambda: codegen.equilibrium(LUGRE, P, maxiter=2**63)),
+    ("maxiter", lambda: codegen.equilibrium(LUGRE, P, maxiter=1.5)),
+    ("params", lambda: codegen.bifurcation_sweep(LUGRE, [1.0], "v_b", [0.5], progress=False)),
+    ("Kc range", lambda: codegen.stability_surface(Kc=[1.0])),
+    ("bounds", lambda: codegen.HopfTask(LUGRE, "v_b", math.nan)),
+    ("states", lambda: codegen.DDEModel("rz_m", None, [], [], [])),
 ]
 
 
