@@ -206,3 +206,25 @@ def test_period_four_onset_vs_shooting(lugre):
         real = rest[np.abs(rest.imag) < 1e-9]
         signs.append(np.sign(-real.real.min() - 1) if len(real) else 0.0)
     assert signs[0] * signs[1] < 0, (d2.value, signs)
+
+
+def test_stiff_bristles_flag_uncertain_points(lugre):
+    """At sigma0 = 1e5 the stick phase past grazing is a boundary layer the 60-interval mesh does not
+    resolve: points whose trivial multiplier misses trivial_tol are reported "uncertain" (no stable /
+    unstable verdict), with their accuracy; the accuracy is that of the reported orbit (recomputed)."""
+    from codegen.analysis.orbits.floquet import multipliers, split_multipliers
+    from codegen.build.extension import extension_for_model
+    b = orbit_branch(lugre, {"Kc": 0.0, "sigma0": 1e5}, "v_b", BOUNDS, intervals=60, max_points=34)
+    tol = b.settings["trivial_tol"]
+    bad = [p for p in b.points if not p.trivial_error <= tol]
+    assert bad, "the stiff case no longer exercises the flag: a larger sigma0 or fewer intervals"
+    ext = extension_for_model(lugre)
+    for p in b.points:
+        err = abs(split_multipliers(multipliers(ext, lugre, p.orbit))[0] - 1)
+        assert err == pytest.approx(p.trivial_error, rel=1e-6, abs=1e-13)
+        js = p.to_json()
+        assert js["trivial_multiplier_error"] == p.trivial_error
+        if p.trivial_error > tol:
+            assert p.stable is None and js["stability"] == "uncertain"
+        else:
+            assert p.stable in (True, False) and js["stability"] in ("stable", "unstable")
