@@ -241,7 +241,12 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
     ------
     ValueError
         Naming the argument: a model without delays, ``n`` out of range, a
-        transient not shorter than the span, bad tolerances or history.
+        transient not shorter than the span, bad tolerances or history, sizes
+        beyond their bounds (``max_steps``, ``blocks``), or a renormalisation
+        record (one per ``interval`` over ``t_span``) above the memory budget
+        (:func:`codegen.simulate.validate.memory_budget`).
+    KeyboardInterrupt
+        On Ctrl-C: the tangent loop polls for signals as the integrator does.
 
     Notes
     -----
