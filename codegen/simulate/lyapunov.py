@@ -244,7 +244,7 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
         transient not shorter than the span, bad tolerances or history, sizes
         beyond their bounds (``max_steps``, ``blocks``), or a renormalisation
         record (one per ``interval`` over ``t_span``) above the memory budget
-        (:func:`codegen.simulate.validate.memory_budget`).
+        (``codegen.simulate.validate.memory_budget``: 4 GiB, ``CODEGEN_MEMORY_BUDGET``).
     KeyboardInterrupt
         On Ctrl-C: the tangent loop polls for signals as the integrator does.
 
