@@ -31,6 +31,11 @@ def sympy_to_casadi(expr: sp.Expr, symbols: dict[sp.Symbol, ca.SX], memo: dict |
         return r
 
     def _conv(e):
+        if e in (sp.zoo, sp.nan, sp.oo, -sp.oo):
+            raise ValueError(f"an emitted expression holds {e} (not finite): a derivative of the "
+                             "right-hand side is undefined at the equilibrium the derivation chose; "
+                             "give the model an `equilibrium` (closed form) or an `equilibrium_guess` "
+                             "away from that point, or rewrite the term")
         if e.is_Symbol:
             if e not in symbols:
                 raise ValueError(f"symbol {e} has no CasADi counterpart")
