@@ -141,7 +141,7 @@ def test_equilibrium_branch_folds_and_naming_the_equilibrium():
     from codegen.analysis.equilibria import equilibrium_near
 
     prm = {"a": 3.0, "c": 0.3}
-    br = codegen.equilibrium_branch(TANH, dict(prm, b=-2.0), "b", (-2.0, 2.0))
+    br = codegen.equilibrium_branch(TANH, dict(prm, b=-2.0), "b", (-2.0, 2.0), stability=True)
     assert br.status == "ok" and br.values[0] == -2.0 and br.values[-1] == 2.0
     g = [(lambda x, b=b: -x + 3 * math.tanh(x) + b + 0.3 * math.sin(x)) for b in br.values]
     assert max(abs(gk(u[0])) for gk, u in zip(g, br.states)) < 1e-10
@@ -151,6 +151,9 @@ def test_equilibrium_branch_folds_and_naming_the_equilibrium():
     ref = sorted(x - 3 * math.tanh(x) - 0.3 * math.sin(x) for x in (brentq(g1, 0.1, 3, xtol=1e-15),
                                                                     brentq(g1, -3, -0.1, xtol=1e-15)))
     assert [f.status for f in br.folds] == ["located", "located"]
+    # one real root crosses zero at each fold: the middle branch (g'(x*) > 0, |x*| < x_fold) is unstable
+    xf = brentq(g1, 0.1, 3, xtol=1e-15)
+    assert list(br.unstable) == [int(abs(u[0]) < xf) for u in br.states]
     assert [f.value for f in br.folds] == pytest.approx(ref, abs=1e-10)
     # three equilibria at b = 0: the outer two stable, the middle one with one real unstable root
     roots = [brentq(lambda x: -x + 3 * math.tanh(x) + 0.3 * math.sin(x), lo, hi, xtol=1e-14)

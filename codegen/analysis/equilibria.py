@@ -107,6 +107,9 @@ class EquilibriumBranch:
     states : ndarray, shape (m, n)
         ``u*`` at each point.
     folds : list of EquilibriumFold
+    unstable : ndarray of int, shape (m,), optional
+        With ``stability=True``: the number of characteristic roots with positive
+        real part at each point (:func:`codegen.count_unstable` at that ``u*``).
     status : str
         ``"ok"`` (both ends reached a bound or the point limit) or ``"failed"`` (the
         corrector failed at the smallest step); ``reason`` says where.
@@ -120,6 +123,7 @@ class EquilibriumBranch:
     folds: list[EquilibriumFold] = field(default_factory=list)
     status: str = "ok"
     reason: str = ""
+    unstable: np.ndarray | None = None
 
     def at(self, value: float) -> list[np.ndarray]:
         """Every equilibrium of the branch at ``value`` (linear interpolation between points)."""
@@ -197,7 +201,8 @@ def _correct(sys: _System, zp: np.ndarray, t: np.ndarray, tol: float, maxit: int
 def equilibrium_branch(model: str | DDEModel, params: Mapping[str, float] | None = None,
                        vary: str | None = None, bounds: Sequence[float] | None = None, *,
                        guess: Sequence[float] | None = None, step: float = 0.02, max_step: float = 0.2,
-                       max_points: int = 2000, tol: float = 1e-12) -> EquilibriumBranch:
+                       max_points: int = 2000, tol: float = 1e-12,
+                       stability: bool = False) -> EquilibriumBranch:
     """Continue the equilibrium through ``vary`` over ``bounds``, around its folds.
 
     Parameters
@@ -220,6 +225,9 @@ def equilibrium_branch(model: str | DDEModel, params: Mapping[str, float] | None
         Points per direction.
     tol : float
         Newton tolerance (relative step).
+    stability : bool
+        Also count the unstable characteristic roots at every point (one spectrum
+        per point; a failed count is -1).
 
     Returns
     -------
@@ -249,6 +257,8 @@ def equilibrium_branch(model: str | DDEModel, params: Mapping[str, float] | None
     for name, v in (("step", step), ("max_step", max_step), ("tol", tol)):
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
             raise ValueError(f"{name} must be a positive number, got {v!r}")
+    if not isinstance(stability, bool):
+        raise ValueError(f"stability must be True or False, got {stability!r}")
     if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) \
             or not 2 <= max_points <= 10**6:
         raise ValueError(f"max_points must be an integer in [2, 1e6], got {max_points!r}")
@@ -307,8 +317,24 @@ def equilibrium_branch(model: str | DDEModel, params: Mapping[str, float] | None
     (zf, _, _), (zb, _, _) = halves
     pts = np.array(zb[::-1] + zf[1:])
     folds = sorted(folds, key=lambda f: f.value)
-    return EquilibriumBranch(m.name, vary, {k: v for k, v in vals.items() if k != vary},
-                             pts[:, -1].copy(), pts[:, :-1].copy(), folds, status, reason)
+    out = EquilibriumBranch(m.name, vary, {k: v for k, v in vals.items() if k != vary},
+                            pts[:, -1].copy(), pts[:, :-1].copy(), folds, status, reason)
+    if stability:
+        out.unstable = _counts(m, vals, vary, out)
+    return out
+
+
+def _counts(m: DDEModel, vals: dict, vary: str, br: EquilibriumBranch) -> np.ndarray:
+    from .spectrum import count_unstable
+
+    cnt = np.full(len(br.values), -1, dtype=int)
+    for k, (q, u) in enumerate(zip(br.values, br.states)):
+        try:
+            with equilibrium_near(m, u):
+                cnt[k] = count_unstable(m, dict(vals, **{vary: float(q)}))
+        except (ValueError, RuntimeError, np.linalg.LinAlgError):
+            pass
+    return cnt
 
 
 def _locate_fold(sys: _System, z: np.ndarray, t: np.ndarray, h: float, znext: np.ndarray,
