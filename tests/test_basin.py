@@ -172,6 +172,7 @@ def test_smooth_pasts_keep_the_bound_and_have_exact_derivatives():
     ({"perturbations": [[np.nan, 0.0, 0.0]]}, "perturbations"),
     ({"workers": 0}, "workers"), ({"seed": -1}, "seed"), ({"scheduler": 3}, "scheduler"),
     ({"perturbations": [[0.1, 0, 0]], "history": "smooth"}, "history"), ({"margin_rays": -1}, "margin_rays"),
+    ({"orbits": 3.0}, "orbits"), ({"orbits": [1.0]}, "orbits"),
 ])
 def test_bad_input_names_the_parameter(kw, name):
     with pytest.raises(ValueError, match=name):
@@ -228,3 +229,9 @@ def test_cycles_are_matched_to_continued_orbits_and_an_unstable_match_is_unsettl
     assert r.labels.tolist() == ["equilibrium", "unsettled", "unsettled"]
     assert [a.label for a in r.attractors] == ["equilibrium"] and r.status == "partial"
     assert r.margin is None and "unstable continued orbit" in r.message
+
+
+def test_basin_task_refuses_unknown_options():
+    from codegen.sweep.basin import BasinTask
+    with pytest.raises(ValueError, match="not_an_option"):
+        BasinTask("friction_lugre", {}, options={"not_an_option": 1.0})

@@ -330,7 +330,17 @@ def orbit_candidates(orbits, vals: Mapping[str, float], state0: str) -> list[dic
     :class:`~codegen.analysis.orbits.Orbit` objects (stability unknown).
     """
     out: list[dict] = []
-    for k, o in enumerate(orbits or ()):
+    if orbits is None:
+        return out
+    if hasattr(orbits, "points") and hasattr(orbits, "vary"):
+        orbits = [orbits]                                   # one branch
+    if isinstance(orbits, (str, bytes, Mapping)) or not hasattr(orbits, "__iter__"):
+        raise ValueError(f"orbits must be a sequence of OrbitBranch, branch points or Orbit objects, "
+                         f"got {type(orbits).__name__}")
+    for k, o in enumerate(orbits):
+        if not (hasattr(o, "points") and hasattr(o, "vary")) and not hasattr(o, "period"):
+            raise ValueError(f"orbits[{k}] must be an OrbitBranch, a branch point or an Orbit, "
+                             f"got {type(o).__name__}")
         if hasattr(o, "points") and hasattr(o, "vary"):
             v = float(vals[o.vary])
             pts = o.points

@@ -11,6 +11,7 @@ over a grid (journaled, resumable, on Dask alike).
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import os
 from collections.abc import Callable, Mapping, Sequence
@@ -220,6 +221,7 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
         samples = check_int(samples, "samples", 1)
         seed = check_int(seed, "seed", 0)
         perts = draw_perturbations(m, _amplitude(m, amplitude), samples, history, seed, tau, dt_hist)
+    cands = orbit_candidates(orbits, vals, m.states[0])      # checked before any work
     u_eq = equilibrium(m, vals)
     opts = _settle_options(m, vals, u_eq, t_settle=t_settle, window=window, t_max=t_max, tol=tol,
                            eq_tol=eq_tol, rtol=rtol, atol=atol, method=method, dt_eval=dt_eval,
@@ -241,7 +243,6 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
                                                      for c in chunks])
                 for r in part]
         labels, norms, t_used = _label(recs, perts, cycle_tol)
-        cands = orbit_candidates(orbits, vals, m.states[0])
         attractors, near_unstable = [], 0
         for lab in sorted({str(s) for s in labels if s.startswith("cycle")}, key=lambda s: int(s[5:])):
             idx = np.nonzero(labels == lab)[0]
@@ -346,6 +347,12 @@ class BasinTask:
         self.samples = check_int(self.samples, "samples", 1)
         _amplitude(m, self.amplitude)
         self.options = check_mapping(self.options, "options")
+        known = set(inspect.signature(basin_stability).parameters) - {
+            "model", "params", "samples", "amplitude", "history", "seed", "workers", "scheduler"}
+        for k in self.options:
+            if k not in known:
+                raise ValueError(f"unknown option {k!r} in BasinTask options; "
+                                 f"known: {', '.join(sorted(known))}")
 
     @property
     def model_name(self) -> str:
