@@ -44,6 +44,7 @@ from .pseudospectral import balance
 __all__ = ["MARGIN", "count_by_argument"]
 
 MAX_SAMPLES = 400_000
+MAX_STATES = 8          # the bound on |D'| is a product of n - 1 column norms: loose for many states
 MARGIN = 1e-7          # relative distance from the axis within which a root makes the count refuse
 _EPS = np.finfo(float).eps
 
@@ -79,6 +80,9 @@ def count_by_argument(A0: np.ndarray, A: np.ndarray, taus: np.ndarray,
         rounding) and ``reason`` (``"certified"`` or why not).
     """
     n = A0.shape[0]
+    if n > MAX_STATES:
+        return None, {"samples": 0, "omega_max": 0.0, "winding": float("nan"),
+                      "reason": f"{n} states: Hadamard's bound is too loose above {MAX_STATES}"}
     live = [k for k in range(len(taus)) if np.any(A[k] != 0.0)]
     B0, B = balance(A0, A[live]) if live else (A0, A[:0])
     tk = np.asarray(taus, float)[live]
