@@ -24,7 +24,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.sparse as sps
 
-from .linsolve import factorize, finite, settings
+from .linsolve import chord_next, factorize, finite, settings
 
 __all__ = ["Orbit", "OrbitSolveError", "adapt_mesh", "assemble", "correct", "eval_profile", "gauss",
            "interpolate_orbit", "phase_row", "uniform_mesh", "MIN_INTERVALS", "MAX_INTERVALS"]
@@ -325,10 +325,12 @@ def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1
             return Orbit(vals, mesh, d, y.reshape(Ld, n), P), it
         if it > 3 and step > 2 * last:
             raise OrbitSolveError(f"Newton diverges (step {step:.3g} after {it} iterations)")
-        # chord: keep this LU once the step is small against the scale and the orbit's amplitude (the
-        # Jacobian of a small cycle near its Hopf point changes on the amplitude's scale; linsolve)
-        reuse = opt.chord and step < opt.chord_start and dy < opt.chord_start * amp
-        last = step
+        # chord: keep this LU when the next step is predicted to be the last (linsolve.chord_next), and
+        # the step is small against the orbit's amplitude (near a Hopf point the Jacobian changes on it)
+        was = reuse
+        reuse = chord_next(step, last, was, tol) and dy < opt.chord_start * amp
+        if not was:
+            last = step                             # the rate is that of the Newton steps
     raise OrbitSolveError(f"Newton did not converge in {maxiter} iterations (last step {last:.3g})")
 
 

@@ -41,8 +41,10 @@ def _record(fs: FoldSystem, z, t, ref) -> _Rec:
                 z.copy(), t.copy(), ref)
 
 
-def _solve_fixed(r: _Rec, axis: int, value: float, guess: np.ndarray | None = None) -> _Rec:
-    """Newton on the extended system of ``r`` with parameter ``axis`` (0: x, 1: y) held at ``value``."""
+def _solve_fixed(r: _Rec, axis: int, value: float, guess: np.ndarray | None = None,
+                 tangent: bool = True) -> _Rec:
+    """Newton on the extended system of ``r`` with parameter ``axis`` (0: x, 1: y) held at ``value``
+    (without ``tangent`` the record's tangent is ``r.t``: :func:`_with_tangent` completes it)."""
     fs = r.fs
     idx = fs.N + 1 + axis
     if guess is None:
@@ -54,8 +56,14 @@ def _solve_fixed(r: _Rec, axis: int, value: float, guess: np.ndarray | None = No
     e = np.zeros_like(guess)
     e[idx] = 1.0
     z, _ = fs.correct(guess, (guess, e), *r.ref)
-    t = fs.tangent(z, *r.ref, r.t)
+    t = fs.tangent(z, *r.ref, r.t) if tangent else r.t
     return _record(fs, z, t, r.ref)
+
+
+def _with_tangent(r: _Rec, prev: np.ndarray) -> _Rec:
+    """``r`` with its own tangent (oriented along ``prev``)."""
+    r.t = r.fs.tangent(r.z, *r.ref, prev).copy()
+    return r
 
 
 def _inside(x, y, box, pad=0.0) -> bool:
@@ -248,7 +256,8 @@ def _refine(recs: list[_Rec], curve, tol: float, budget: int) -> float:
         val = mid[axis] * curve.widths[axis]
         budget -= 1
         try:
-            r = _solve_fixed(a, axis, val)
+            # the tangent only for a point that is kept (most midpoints only check the segment)
+            r = _solve_fixed(a, axis, val, tangent=False)
         except FAIL:
             k += 1
             continue
@@ -256,6 +265,11 @@ def _refine(recs: list[_Rec], curve, tol: float, budget: int) -> float:
         got = (r.x, r.y)[other] / curve.widths[other]
         err = abs(got - mid[other])
         if err > tol and min(dx, dy) + max(dx, dy) > 1e-9:
+            try:
+                r = _with_tangent(r, a.t)
+            except FAIL:
+                k += 1
+                continue
             recs.insert(k + 1, r)
             _fill(curve, recs)
             continue                       # check the first half again

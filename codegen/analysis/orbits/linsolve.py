@@ -15,22 +15,30 @@ extended system (two such blocks, a second-derivative block and dense
 normalisation rows; 484 unknowns at 20 intervals) is the other way round:
 COLAMD 43k fill, 2.3 ms; MMD_AT_PLUS_A 68k, 4.4 ms; MMD_ATA and NATURAL 143k.
 
-Chord steps: Newton keeps the LU of the previous iteration once its scaled
-step is below ``chord_start`` (the Jacobian then differs from the current
-one by ``O(step)``, so the next step contracts by ``O(step)`` too: the
-iteration count of the quadratic method is kept) and refactors as soon as a
-chord step fails to contract by ``chord_rate``.
+Chord steps (:func:`chord_next`): Newton keeps the LU of an iteration for the
+next one only when that next one is predicted to be the last: the quadratic
+rate of the last two Newton steps, ``s_{k+1} ~ c s_k^2`` with ``c = s_k /
+s_{k-1}^2``, puts it below a tenth of the tolerance (and ``s_k <
+chord_start``).  The chord step then equals the Newton step to a relative
+``O(s_k)`` and the iteration count of Newton is kept (the step control of the
+branches and fold curves reads it); a chord step that does not contract by
+``chord_rate`` is refused and the Jacobian refactored at the same point.  On
+the P0 branch at ``Kc = 0.1`` this saves one factorisation in three to four.
+A looser rule (chord as soon as the step is below ``1e-4``) saved more but
+let chord runs of 4-5 linear steps raise the reported iteration count, and
+the branch at ``Kc = 0`` then took 154 points instead of 105 (measured).
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse.linalg as spla
 
-__all__ = ["SolverSettings", "factorize", "settings", "solver_settings"]
+__all__ = ["SolverSettings", "chord_next", "factorize", "settings", "solver_settings"]
 
 
 @dataclass(frozen=True)
@@ -67,6 +75,14 @@ def solver_settings(base: SolverSettings | None = None, **changes):
         yield new
     finally:
         _CURRENT.remove(new)
+
+
+def chord_next(step: float, last: float, chord_now: bool, tol: float) -> bool:
+    """Whether the next Newton iteration may reuse this iteration's LU (see the module notes)."""
+    opt = settings()
+    if not opt.chord or chord_now or not (step < opt.chord_start and 0 < last < math.inf):
+        return False
+    return (step / last ** 2) * step * step < 0.1 * tol
 
 
 def factorize(A, system: str, permc_spec: str | None = None):
