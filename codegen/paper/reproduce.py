@@ -18,6 +18,7 @@ from ..sweep.progress import progress_bar
 from .basin import basin_step
 from .charts import compute_charts, draw_charts, report_charts
 from .diagrams import compute_diagram, draw_diagram, hysteresis, report_diagram
+from .doublings import compute_doublings, draw_doublings, report_doublings
 from .findings import report_findings
 from .friction_loops import compute_friction_loops, draw_friction_loops, loop_widths, report_friction_loops
 from .histories import compute_histories, draw_histories, late_ptp, report_histories
@@ -192,6 +193,10 @@ def _run_steps(m, out: Path, quick: bool, rep: Report, files: list[str], bar, pr
     rep.h("Periodic orbits by collocation: unstable cycles, folds, the exact bistable intervals")
     bistable = {"uncontrolled": report_bistable(rep, "uncontrolled (Kc = 0)",
                                                 branches["bifurcation_uncontrolled"])}
+    with _Timer(rep, "period doublings (uncontrolled, branch switching)", bar, steps=0):
+        dbl = compute_doublings(m, branches["bifurcation_uncontrolled"], quick)
+        draw_doublings(dbl, out, files)
+    report_doublings(rep, dbl)
     with _Timer(rep, "periodic-orbit branches (subcritical controlled)", bar):
         sub = compute_hopf_case(m, "Controlled, subcritical (Kc = 0.1, T = 1)", SUBCRITICAL_CONTROLLED)
         sub_br = compute_branches(m, sub, (0.5, 0.95), quick)
