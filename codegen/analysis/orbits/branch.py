@@ -33,7 +33,7 @@ from ...simulate.validate import check_int, check_real
 from .branch_data import BranchPoint, OrbitBranch, SpecialPoint
 from .branch_ends import branch_end, hopf_between
 from .branch_locate import locate_change, locate_fold, locate_grazing
-from .branch_starts import from_simulation, hopf_start, orbit_at
+from .branch_starts import first_orbit, from_simulation, orbit_at
 from .branch_steps import (
     TRIVIAL_TOL,
     Ctx,
@@ -48,7 +48,7 @@ from .branch_steps import (
     weights,
     zvec,
 )
-from .collocation import Orbit, OrbitSolveError, check_mesh_size, correct
+from .collocation import OrbitSolveError, check_mesh_size, correct
 from .switch import (
     FallBack,
     carry_direction,
@@ -56,61 +56,10 @@ from .switch import (
     collapsed,
     evaluate_switched,
     max_antiperiodic,
-    switch_start,
     switch_tangent,
 )
 
 __all__ = ["BranchPoint", "OrbitBranch", "SpecialPoint", "from_simulation", "orbit_branch", "orbit_at"]
-
-
-def _start(ctx: Ctx, m, vals: dict, vary: str, lo: float, hi: float, start, direction, intervals: int,
-           degree: int, specials: list):
-    """The first orbit, the side the branch leaves to, and the start's description."""
-    from ..charfun import HopfPoint
-    from ..hopf import hopf_points
-    if isinstance(start, SpecialPoint):
-        # branch switching: the direction leaving the special point orients the first tangent
-        orb, t2, info = switch_start(ctx, start)
-        dv = float(orb.params[vary]) - float(start.value)
-        if not lo <= orb.params[vary] <= hi:
-            raise ValueError(f"start: the switched branch leaves {vary} in [{lo:g}, {hi:g}] at once")
-        return orb, (t2, 1 if dv >= 0 else -1), info
-    if isinstance(start, Orbit):
-        orb = start
-        if orb.params.get(vary) is None or not lo <= orb.params[vary] <= hi:
-            raise ValueError(f"start: the orbit's {vary} is outside bounds")
-        orb, _ = correct(ctx.ext, m, orb)
-        return orb, direction or 1, {"kind": "orbit", "value": float(orb.params[vary])}
-    if isinstance(start, str):
-        if start != "hopf":
-            raise ValueError("start must be 'hopf', a parameter value, a HopfPoint or an Orbit, "
-                             f"got {start!r}")
-        pts = hopf_points(m, vals, vary, (lo, hi))
-        if not pts:
-            raise ValueError(f"start: no Hopf point of the equilibrium for {vary} in [{lo:g}, {hi:g}]")
-        hp = pts[0]
-    elif isinstance(start, HopfPoint):
-        hp = start
-        if hp.param != vary:
-            raise ValueError(f"start: the Hopf point is in {hp.param}, not in vary = {vary}")
-    elif isinstance(start, (int, float)) and not isinstance(start, bool):
-        v0 = float(start)
-        pad = max(1e-6, 1e-3 * max(1.0, abs(v0)))
-        pts = list(hopf_points(m, vals, vary, (v0 - pad, v0 + pad)))
-        if not pts:
-            raise ValueError(f"start: {vary} = {v0:g} is not a Hopf point of the equilibrium "
-                             "(locate Hopf points with hopf_points)")
-        hp = min(pts, key=lambda q: abs(q.value - v0))
-    else:
-        raise ValueError("start must be 'hopf', a parameter value, a HopfPoint, an Orbit or a SpecialPoint "
-                         f"(period_doubling, branch_point), got {start!r}")
-    orb, side, crit = hopf_start(ctx, vals, hp, intervals, degree, None)
-    info = {"kind": "hopf", "value": float(hp.value), "omega": float(hp.omega)}
-    if crit is not None:
-        info["criticality"] = crit.kind
-    specials.append(SpecialPoint("hopf", float(hp.value), 2 * math.pi / hp.omega, {s: 0.0 for s in m.states},
-                                 {"omega": float(hp.omega)}))
-    return orb, side, info
 
 
 def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | None = None,
@@ -135,13 +84,22 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
         The branch ends when the parameter leaves this interval (the last
         point is then corrected exactly onto the bound); default the declared
         ``Param.bounds`` of ``vary``, required otherwise.
-    start : "hopf", float, HopfPoint or Orbit
+    start : "hopf", float, HopfPoint, Orbit or SpecialPoint
         ``"hopf"``: the first Hopf point of the equilibrium in ``bounds``; a
         float: the Hopf point at that parameter value (located by
         ``hopf_points``; ValueError when there is none); a ``HopfPoint``
-        (checked); an :class:`Orbit` (e.g. from :func:`from_simulation`).
+        (checked); an :class:`Orbit` (e.g. from :func:`from_simulation`);
+        a ``SpecialPoint`` of kind ``period_doubling`` or ``branch_point``
+        of another branch (with its orbit): branch switching, the branch of
+        doubled period or the other branch through the branch point
+        (:mod:`.switch`).  A period-doubled branch ends where its two halves
+        become equal again (the period doubling at the other end of the
+        window), reported as a ``period_doubling`` special point with
+        ``info["end_of"]``.
     intervals, degree : int
         Collocation mesh (``L`` intervals, polynomials of ``degree``).
+        Default 60, for a period-doubling start twice the intervals of the
+        special point's orbit.
     step, max_step, min_step : float
         Pseudo-arclength steps in the weighted norm.
     max_dvalue : float, optional
@@ -224,7 +182,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
     ctx = Ctx(m, vary, intervals, float(trivial_tol))
     dvmax = max_dvalue or (hi - lo) / 25
     specials: list[SpecialPoint] = []
-    orb, side, start_info = _start(ctx, m, vals, vary, lo, hi, start, direction, intervals, degree, specials)
+    orb, side, start_info = first_orbit(ctx, m, vals, vary, lo, hi, start, direction, intervals, degree,
+                                        specials)
     max_period = max_period or 20 * orb.period
     prev = np.zeros(orb.profile.size + 2)
     switched = isinstance(side, tuple)

@@ -17,6 +17,7 @@ import numpy as np
 from ...build.extension import extension_for_model
 from ...models import as_model as _as_model
 from ...simulate.equilibrium import equilibrium
+from .branch_data import SpecialPoint
 from .branch_steps import Ctx, measures, own_mesh
 from .collocation import (
     Orbit,
@@ -28,8 +29,9 @@ from .collocation import (
     uniform_mesh,
 )
 from .special import switching_times
+from .switch import switch_start
 
-__all__ = ["from_simulation", "hopf_start", "orbit_at"]
+__all__ = ["first_orbit", "from_simulation", "hopf_start", "orbit_at"]
 
 
 def hopf_start(ctx: Ctx, params: dict, hp, intervals: int, degree: int, amplitude: float | None):
@@ -171,3 +173,55 @@ def orbit_at(model, orb: Orbit, vary: str, value: float, *, own: bool = True,
     if own:
         out, _ = own_mesh(Ctx(m, vary, trivial_tol=trivial_tol), out)
     return out
+
+
+def first_orbit(ctx: Ctx, m, vals: dict, vary: str, lo: float, hi: float, start, direction, intervals: int,
+                degree: int, specials: list):
+    """The first orbit of :func:`~.branch.orbit_branch`, the side the branch leaves to (or, for a switched
+    start, ``(direction, side)``), and the start's description; the Hopf point of a Hopf start is
+    appended to ``specials``."""
+    from ..charfun import HopfPoint
+    from ..hopf import hopf_points
+    if isinstance(start, SpecialPoint):
+        # branch switching: the direction leaving the special point orients the first tangent
+        orb, t2, info = switch_start(ctx, start)
+        dv = float(orb.params[vary]) - float(start.value)
+        if not lo <= orb.params[vary] <= hi:
+            raise ValueError(f"start: the switched branch leaves {vary} in [{lo:g}, {hi:g}] at once")
+        return orb, (t2, 1 if dv >= 0 else -1), info
+    if isinstance(start, Orbit):
+        orb = start
+        if orb.params.get(vary) is None or not lo <= orb.params[vary] <= hi:
+            raise ValueError(f"start: the orbit's {vary} is outside bounds")
+        orb, _ = correct(ctx.ext, m, orb)
+        return orb, direction or 1, {"kind": "orbit", "value": float(orb.params[vary])}
+    if isinstance(start, str):
+        if start != "hopf":
+            raise ValueError("start must be 'hopf', a parameter value, a HopfPoint or an Orbit, "
+                             f"got {start!r}")
+        pts = hopf_points(m, vals, vary, (lo, hi))
+        if not pts:
+            raise ValueError(f"start: no Hopf point of the equilibrium for {vary} in [{lo:g}, {hi:g}]")
+        hp = pts[0]
+    elif isinstance(start, HopfPoint):
+        hp = start
+        if hp.param != vary:
+            raise ValueError(f"start: the Hopf point is in {hp.param}, not in vary = {vary}")
+    elif isinstance(start, (int, float)) and not isinstance(start, bool):
+        v0 = float(start)
+        pad = max(1e-6, 1e-3 * max(1.0, abs(v0)))
+        pts = list(hopf_points(m, vals, vary, (v0 - pad, v0 + pad)))
+        if not pts:
+            raise ValueError(f"start: {vary} = {v0:g} is not a Hopf point of the equilibrium "
+                             "(locate Hopf points with hopf_points)")
+        hp = min(pts, key=lambda q: abs(q.value - v0))
+    else:
+        raise ValueError("start must be 'hopf', a parameter value, a HopfPoint, an Orbit or a SpecialPoint "
+                         f"(period_doubling, branch_point), got {start!r}")
+    orb, side, crit = hopf_start(ctx, vals, hp, intervals, degree, None)
+    info = {"kind": "hopf", "value": float(hp.value), "omega": float(hp.omega)}
+    if crit is not None:
+        info["criticality"] = crit.kind
+    specials.append(SpecialPoint("hopf", float(hp.value), 2 * math.pi / hp.omega, {s: 0.0 for s in m.states},
+                                 {"omega": float(hp.omega)}))
+    return orb, side, info
