@@ -44,11 +44,21 @@ def compute_doublings(m, branches: list, quick: bool, max_order: int = 4) -> dic
         if L > 2000:
             out["notes"].append(f"period {order}: not attempted ({L} intervals needed)")
             break
-        try:
-            br = orbit_branch(m, parent.params, parent.vary, (lo - pad, hi + pad), start=sp, intervals=L,
-                              max_points=QUICK_POINTS if quick else (200 if order == 2 else 80))
-        except ValueError as e:
-            out["notes"].append(f"period {order}: no branch switched onto ({e})")
+        br = None
+        for LL in (L, 2 * L) if not quick and 2 * L <= 2000 else (L,):
+            # a branch that fails within its first steps is tried once more on twice the mesh (the
+            # short stick phases of a period-4 stick-slip orbit need 480 intervals at least)
+            try:
+                br = orbit_branch(m, parent.params, parent.vary, (lo - pad, hi + pad), start=sp, intervals=LL,
+                                  max_points=QUICK_POINTS if quick else (200 if order == 2 else 80))
+            except ValueError as e:
+                out["notes"].append(f"period {order} at {LL} intervals: no branch switched onto ({e})")
+                continue
+            if br.status == "ok" or len(br.points) >= 10:
+                break
+            out["notes"].append(f"period {order} at {LL} intervals: {br.reason} after {len(br.points)} "
+                                "orbits")
+        if br is None:
             break
         out["branches"].append((order, br))
         nxt = [s for s in br.specials("period_doubling") if s.located and "end_of" not in s.info]
