@@ -8,10 +8,11 @@ vector ``q`` of ``G_x``, where ``G = (collocation, phase)``:
 plus one closing row: the pseudo-arclength plane in ``(x, p1, p2)`` or one
 parameter held fixed (the standard extended system for folds, as in
 DDE-BIFTOOL's ``POfold``).  ``G``, ``G_x`` and ``G_p`` are exact (C kernels).
-The second-derivative blocks ``d(G_x q)/dx`` and ``d(G_x q)/dp`` are central
-differences of the exact Jacobian along ``q`` and along each parameter (two
-and four extra assemblies); the residual is exact, so the fold is located to
-the Newton tolerance and only Newton's rate depends on the difference step.
+The second-derivative blocks ``d(G_x q)/dx`` and ``d(G_x q)/dp = d(G_p)/dx q``
+are central differences along ``q`` of the exact Jacobian and of the exact
+parameter derivatives (four extra assemblies, two without the Jacobian); the
+residual is exact, so the fold is located to the Newton tolerance and only
+Newton's rate depends on the difference step.
 The system is regular at a nondegenerate fold and singular at a generalised
 Hopf point (the fold's amplitude vanishes there), where a curve must stop.
 """
@@ -32,7 +33,7 @@ from .collocation import (
     profile_weights,
     unit_tangent,
 )
-from .linsolve import factorize, finite, settings
+from .linsolve import chord_next, factorize, finite, settings
 
 __all__ = ["FoldSystem", "null_vector"]
 
@@ -105,16 +106,13 @@ class FoldSystem:
         # second-derivative blocks by central differences of the exact Jacobian
         qs = math.sqrt(float(np.sum(self.W * qy * qy)) + qP * qP)
         eps = 1e-6 / max(qs, 1e-300)
-        ap = self._asm(y + eps * qy, P + eps * qP, p)
-        am = self._asm(y - eps * qy, P - eps * qP, p)
-        cols = []
-        for i in (self.i1, self.i2):
-            h = 1e-6 * max(1.0, abs(p[i]))
-            pp, pm = p.copy(), p.copy()
-            pp[i] += h
-            pm[i] -= h
-            cols.append((self._gx_apply(self._asm(y, P, pp), q) - self._gx_apply(self._asm(y, P, pm), q))
-                        / (2 * h))
+        ap = self._asm(y + eps * qy, P + eps * qP, p, self.i1)
+        am = self._asm(y - eps * qy, P - eps * qP, p, self.i1)
+        # d(G_x q)/dp = d(G_p)/dx q (mixed partials): the exact G_p at x +- eps q, two of the four
+        # assemblies without their Jacobian (differences in p of G_x q needed four full ones)
+        bp = self._asm(y + eps * qy, P + eps * qP, p, self.i2, False)
+        bm = self._asm(y - eps * qy, P - eps * qP, p, self.i2, False)
+        cols = [(ap.dpar - am.dpar) / (2 * eps), (bp.dpar - bm.dpar) / (2 * eps)]
         ph = float(prow @ (y - yref))
         res = np.concatenate([a1.res, [ph], Gxq, [float(prow @ qy)],
                               [float(qref @ np.concatenate([qy, [qP]])) - 1.0]])
@@ -202,8 +200,11 @@ class FoldSystem:
             if it > 3 and step > 2 * last:
                 raise OrbitSolveError(f"fold Newton diverges (step {step:.3g} after {it} iterations)")
             dq = float(np.linalg.norm(dz[N + 3:])) / max(float(np.linalg.norm(z[N + 3:])), 1e-300)
-            reuse = opt.chord and step < opt.chord_start * min(1.0, amp) and dq < opt.chord_start
-            last = step
+            was = reuse
+            reuse = chord_next(step, last, was, tol) and step < opt.chord_start * min(1.0, amp) \
+                and dq < opt.chord_start
+            if not was:
+                last = step
         raise OrbitSolveError(f"fold Newton did not converge in {maxiter} iterations (last step {last:.3g})")
 
     def tangent(self, z, prow, qref, yref, prev):
