@@ -57,6 +57,14 @@ def test_fold_curve_same_on_both_paths(lugre):
     np.testing.assert_allclose(new.y[:k], old.y[:k], rtol=0, atol=TOL)
 
 
+def test_nested_settings_restore_by_identity():
+    with linsolve.solver_settings(linsolve.OLD):
+        with linsolve.solver_settings(linsolve.SolverSettings()):      # equal to the defaults
+            assert linsolve.settings().chord
+        assert not linsolve.settings().chord
+    assert linsolve.settings() == linsolve.SolverSettings()
+
+
 def test_bad_ordering():
     with pytest.raises(ValueError, match="permc_spec"):
         with linsolve.solver_settings(permc_spec="AMD"):

@@ -74,7 +74,8 @@ def solver_settings(base: SolverSettings | None = None, **changes):
     try:
         yield new
     finally:
-        _CURRENT.remove(new)
+        # by identity, not equality: an equal outer entry (the defaults) must stay
+        del _CURRENT[max(i for i, s in enumerate(_CURRENT) if s is new)]
 
 
 def chord_next(step: float, last: float, chord_now: bool, tol: float) -> bool:
