@@ -103,3 +103,15 @@ def test_switch_at_the_branch_point(isola):
         assert w * w == pytest.approx(p.value - 0.5, abs=TOL)
         assert _radius2(p) == pytest.approx(4 + math.sqrt(1 - p.value**2), abs=1e-4)
         assert p.stability == "stable"      # the bifurcating cycles of a supercritical pitchfork
+
+
+def test_switch_bad_input(isola):
+    """A special point that is not a period doubling or branch point, or has no orbit: ValueError
+    naming the start."""
+    from codegen.analysis.orbits import SpecialPoint
+    fold = isola.folds()[0]
+    with pytest.raises(ValueError, match="start: a special point of kind period_doubling or branch_point"):
+        orbit_branch(ISOLA, {}, "a", (-2.0, 2.0), start=fold, intervals=L, degree=DEG)
+    bare = SpecialPoint("branch_point", 0.5, 2 * np.pi, {"x": 4.0, "y": 4.0, "w": 0.0})
+    with pytest.raises(ValueError, match="start: the special point has no orbit"):
+        orbit_branch(ISOLA, {}, "a", (-2.0, 2.0), start=bare, intervals=L, degree=DEG)

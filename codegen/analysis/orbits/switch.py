@@ -190,17 +190,20 @@ def switch_start(ctx: Ctx, sp: SpecialPoint, amplitude: float = 0.02) -> tuple[O
     if ctx.vary not in o.params:
         raise ValueError(f"start: the special point's orbit has no parameter {ctx.vary!r}")
     pd = sp.kind == "period_doubling"
-    mu, v = floquet_eigenfunction(ctx.ext, m, o, -1.0 if pd else 1.0)
     base = doubled(o) if pd else o
-    if pd:
-        v = np.vstack([v, -v])
-    e = np.zeros(base.profile.size + 2)
-    e[-1] = 1.0
-    t_old = tangent(ctx, base, e)
-    t2 = _unit(ctx, base, v, t_old)
+    try:
+        mu, v = floquet_eigenfunction(ctx.ext, m, o, -1.0 if pd else 1.0)
+        if pd:
+            v = np.vstack([v, -v])
+        e = np.zeros(base.profile.size + 2)
+        e[-1] = 1.0
+        t_old = tangent(ctx, base, e)
+        t2 = _unit(ctx, base, v, t_old)
+    except OrbitSolveError as err:
+        raise ValueError(f"start: no switching direction at the {sp.kind} {ctx.vary} = {sp.value:.10g} "
+                         f"({err})") from None
     z0 = zvec(ctx, base)
     eps = eps0 = amplitude * max(float(np.max(np.ptp(base.profile, axis=0))), 1e-12)
-    _, a0 = (antiperiodic_part(base) if pd else (None, None))
     W = weights(base, m.n)
     v0 = float(sp.value)
 
