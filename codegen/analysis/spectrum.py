@@ -551,6 +551,8 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         raise ValueError(f"info must be a dict to fill, got {type(debug).__name__}")
     if method not in ("auto", "pseudospectral"):
         raise ValueError(f"method must be 'auto' or 'pseudospectral', got {method!r}")
+    if debug is not None:
+        debug.update(method="pseudospectral", reason="not tried (method, N or tol, or no delayed term)")
     if method == "auto" and "N" not in kw and tol <= ARG_MARGIN:   # argument principle first, certified
         _, A0, A, taus = linearization(m, params)
         if np.any(A != 0.0):
