@@ -27,7 +27,7 @@ from .equilibrium import state_scales
 from .history import convert_history
 from .integrate import parse_atol
 from .result import STATUS
-from .validate import C_INT_MAX, check_int, check_memory, check_span, positive
+from .validate import C_INT_MAX, check_int, check_memory, check_real, check_span, positive
 
 __all__ = ["LyapunovResult", "lyapunov_exponents", "MAX_EXPONENTS_PER_STATE"]
 
@@ -288,9 +288,7 @@ def lyapunov_exponents(model: str | DDEModel, params: Mapping[str, float] | None
                          f"at most {nmax}")
     taumax = max(vals[d] for d in m.delays)
     iv = taumax if interval is None else positive(interval, "interval")
-    tr = 0.1 * (t1 - t0) if transient is None else float(transient)
-    if not math.isfinite(tr) or tr < 0:
-        raise ValueError(f"transient must be finite and >= 0, got {transient!r}")
+    tr = 0.1 * (t1 - t0) if transient is None else check_real(transient, "transient", 0.0)
     if not tr < t1 - t0:
         raise ValueError(f"transient={tr} must be shorter than the span t1 - t0 = {t1 - t0}")
     first = max(iv, taumax, tr)

@@ -21,7 +21,8 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 __all__ = ["C_INT_MAX", "C_LONG_MAX", "check_int", "check_mapping", "check_memory", "check_options",
-           "check_pair", "check_real", "check_span", "finite_array", "memory_budget", "positive"]
+           "check_pair", "check_real", "check_sequence", "check_span", "finite_array", "memory_budget",
+           "positive"]
 
 C_INT_MAX = 2**31 - 1    # the largest count a C ``int`` argument takes
 C_LONG_MAX = 2**63 - 1   # ... and a C ``long`` (LP64)
@@ -147,6 +148,13 @@ def check_mapping(x, name: str, allow_none: bool = True) -> dict:
     if not isinstance(x, Mapping):
         raise ValueError(f"{name} must be a mapping (a dict of names to values), got {type(x).__name__}")
     return dict(x)
+
+
+def check_sequence(x, name: str) -> list:
+    """``x`` as a list of its items: a sequence (not a string, mapping or scalar), or a ValueError."""
+    if isinstance(x, (str, bytes, Mapping)) or not isinstance(x, Iterable):
+        raise ValueError(f"{name} must be a sequence, got {type(x).__name__}")
+    return list(x)
 
 
 def check_pair(x, name: str) -> tuple:
