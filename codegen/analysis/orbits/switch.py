@@ -16,13 +16,24 @@ orbit at the special point plus ``eps`` times the unit switching direction
 the corrector the pseudo-arclength plane orthogonal to that direction through
 the predictor.  The old branch lies in that plane only at distance ``eps``
 (it is orthogonal to the direction), so Newton converges onto the new branch.
+``eps`` is halved until two successive solutions move the parameter as a
+branch leaving a pitchfork (by ``eps^2``) or a transcritical point (by
+``eps``) does; from there the branch is followed with ``eps`` (the distance
+along the switching direction, a good parameter next to the point) doubled
+at each step, each orbit on its own mesh (:func:`_walk_out`), until the
+orbits are clear of the old branch; pseudo-arclength steps take over.  Next
+to the point the new orbits have a second multiplier close to +1 (the pair
+is ill-conditioned): those points are honestly ``uncertain``.
 
 The period-2 branch of a window of period doubling ends at the window's
 other end, where the two halves of the orbit become equal again: the
 parameter of the branch is even in the antiperiodic part ``a(s) = (u(s) -
 u(s + 1/2)) / 2`` there, so the end is a turning point of the branch in the
 parameter, located as a fold and reported as the period doubling it is
-(:func:`collapse_end`).
+(:func:`collapse_end`), or, when a point's antiperiodic part is below
+``COLLAPSE_TOL`` of the largest, bracketed by the last two points
+(:func:`collapsed`).  Steps that fall back onto the doubled cycle in one go
+are refused (:class:`FallBack`).
 
 References: Doedel, Keller & Kernevez, Int. J. Bifurcation Chaos 1 (1991)
 745 (branch switching at period doubling and branch points); Engelborghs,
