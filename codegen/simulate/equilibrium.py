@@ -16,7 +16,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
-from .validate import check_int, positive
+from .validate import check_int, check_mapping, positive
 
 __all__ = ["state_scales", "equilibrium", "state_offsets"]
 
@@ -98,7 +98,7 @@ def state_scales(model: DDEModel, params: Mapping[str, float], u0: np.ndarray) -
 def state_offsets(model: DDEModel, perturb: Mapping[str, float] | None, name: str) -> np.ndarray:
     """Offsets from the equilibrium by state name, shape (n,); ``name`` names the argument in errors."""
     d = np.zeros(model.n)
-    for k, v in (perturb or {}).items():
+    for k, v in check_mapping(perturb, name).items():
         if k not in model.states:
             raise ValueError(f"{name}: unknown state {k!r}; states: {', '.join(model.states)}")
         try:
