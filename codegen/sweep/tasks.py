@@ -82,7 +82,7 @@ class SimulationTask:
         self.atol = positive(self.atol, "atol")
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        self.perturb = {m.states[0]: 1.0} if self.perturb is None else dict(self.perturb)
+        self.perturb = {m.states[0]: 1.0} if self.perturb is None else check_mapping(self.perturb, "perturb")
         state_offsets(m, self.perturb, "perturb")
 
     @property
@@ -152,7 +152,7 @@ class HopfTask:
         self.bounds = tuple(check_real(b, "bounds") for b in check_pair(self.bounds, "bounds"))
         if len(self.bounds) != 2 or not self.bounds[0] < self.bounds[1]:
             raise ValueError(f"bounds must be (lo, hi) with lo < hi, got {self.bounds}")
-        self.params = dict(self.params)
+        self.params = check_mapping(self.params, "params")
         m.resolve(self.params)
 
     @property
