@@ -17,6 +17,7 @@ import numpy as np
 from ...build.extension import extension_for_model
 from ...models import as_model as _as_model
 from ...simulate.equilibrium import equilibrium
+from ...simulate.validate import check_mapping
 from .branch_data import SpecialPoint
 from .branch_steps import Ctx, measures, own_mesh
 from .collocation import (
@@ -122,7 +123,7 @@ def from_simulation(model, params: Mapping[str, float] | None = None, *, history
         off[0] = 1.0
         if perturb:
             off = np.zeros(m.n)
-            for k, v in perturb.items():
+            for k, v in check_mapping(perturb, "perturb").items():
                 if k not in m.states:
                     raise ValueError(f"perturb: model {m.name} has no state {k!r}")
                 off[m.states.index(k)] = float(v)
