@@ -34,6 +34,7 @@ import numpy as np
 from ...models import as_model as _as_model
 from ...simulate.equilibrium import equilibrium
 from ...simulate.integrate import METHODS, parse_atol
+from ...simulate.validate import check_sequence
 from .select import boundary_distance, edge_mask, farthest_points
 from .verify_runs import RunCheck, run_check
 
@@ -264,8 +265,9 @@ def verify_danger(model, chart, n: int = 3, *, edge: int | None = None, seed: in
     edge = n if edge is None else _count(edge, "edge", 0)
     seed = _count(seed, "seed", 0)
     small = _positive(small, "small")
-    large = [_positive(v, "large") for v in large]
-    amplitudes = [_positive(v, "amplitudes") for v in amplitudes]
+    large = [_positive(v, "large") for v in check_sequence(large, "large")]
+    amplitudes = [_positive(v, "amplitudes") for v in check_sequence(amplitudes, "amplitudes")]
+    at = check_sequence(at, "at")
     if not amplitudes:
         raise ValueError("amplitudes must hold at least one large perturbation")
     tol, decay, rtol = _positive(tol, "tol"), _positive(decay, "decay"), _positive(rtol, "rtol")
