@@ -306,7 +306,8 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         if window < tau:
             raise ValueError(f"window must be >= the largest delay ({tau:g}), got {window:g}")
     opts = dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol, amp_tol=amp_tol,
-                rtol=float(rtol), atol=float(atol), method=method, dt_eval=dt_eval, dt_hist=dt_eval)
+                rtol=positive(rtol, "rtol"), atol=positive(atol, "atol"), method=method, dt_eval=dt_eval,
+                dt_hist=dt_eval)
 
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
