@@ -49,13 +49,13 @@ from .branch_steps import (
     zvec,
 )
 from .collocation import OrbitSolveError, check_mesh_size, correct
-from .switch import (
+from .switch import max_antiperiodic
+from .switch_loop import (
     FallBack,
     carry_direction,
     collapse_end,
     collapsed,
     evaluate_switched,
-    max_antiperiodic,
     switch_tangent,
 )
 
