@@ -70,7 +70,7 @@ def _check_hopf(m: DDEModel, ext, p: np.ndarray, omega: float) -> None:
     if not (math.isfinite(aD) and math.isfinite(aDl)):
         raise ValueError(f"not at a Hopf point: D(i omega) or its derivative is not finite at omega = "
                          f"{omega:g}")
-    if aD > 1e-7 * max(1.0, aDl * omega):
+    if aD / omega > 1e-7 * max(1.0 / omega, aDl):   # |D| > 1e-7 max(1, |D'| omega), without overflow
         raise ValueError(f"not at a Hopf point: |D(i omega)| = {aD:.3g} at omega = {omega:g} "
                          "(locate it first with hopf_points)")
     if aDl < 1e-10:
