@@ -59,6 +59,13 @@ CASES = [
     ("Kc range", lambda: codegen.stability_surface(Kc=[1.0])),
     ("bounds", lambda: codegen.HopfTask(LUGRE, "v_b", math.nan)),
     ("states", lambda: codegen.DDEModel("rz_m", None, [], [], [])),
+    # found by the by-hand fuzzer run (TypeError, AttributeError, or a NaN coefficient)
+    ("perturb", lambda: codegen.from_simulation("linear_dde", t_end=5.0, intervals=10, perturb=3)),
+    ("perturb", lambda: codegen.SimulationTask(t_end=5.0, perturb=[1.0], window=1.0)),
+    ("large", lambda: codegen.verify_danger(LUGRE, None, large=math.nan)),
+    ("atol", lambda: codegen.bifurcation_sweep("wright", None, "a", [1.2], atol=None, progress=False)),
+    ("transient", lambda: codegen.lyapunov_exponents("wright", None, [0.1], (0, 10), transient=[1.0])),
+    ("Hopf point", lambda: codegen.lyapunov_coefficient("wright", None, 1e308)),
 ]
 
 
