@@ -81,6 +81,17 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
         assert np.isfinite(d["lambda_1"]) and d["stderr"] > 0
         assert (d["v_b"] in ly["chaotic_at"]) == (d["lambda_1"] > 4 * d["stderr"] and d["lambda_1"] > 1e-3)
     assert ("**Chaos at Kc = 0**" in text) == bool(ly["chaotic_at"])
+    # the period-doubling sequence by branch switching: each value with its status and accuracy
+    dbl = nums["period_doublings"]
+    if dbl is not None:
+        assert "period-doubling sequence at Kc = 0" in text
+        img = mpimg.imread(out / "period_doubling_window.png")[..., :3]
+        assert (img < 0.9).any(axis=2).mean() > 0.03
+        assert np.all(np.diff(dbl["values"]) > 0) and len(dbl["ratios"]) == max(0, len(dbl["values"]) - 2)
+        for st, te, tr, br in zip(dbl["status"], dbl["test_errors"], dbl["trivial_errors"], dbl["brackets"]):
+            assert (st == "located") == (br is None)
+            if st == "located":
+                assert te <= 1e-6 and tr <= 1e-6
     # progress on the terminal: every step counted (6 steps, the orbit branches, 3 diagrams, the
     # subcritical controlled branch, the danger zone, the Lyapunov exponents), and the sweeps' own bars
     assert "reproduce: 100%" in r.stderr and "13/13" in r.stderr
