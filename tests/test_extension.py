@@ -268,3 +268,37 @@ def test_compile_names_what_changed(tmp_path):
     (gen / "m" / "m_model.c").write_text("int b;\n")
     assert _why(target, stamp, gen, force=False) == "changed m/m_model.c"
     assert _why(target, stamp, gen, force=True) == "forced"
+
+
+def _stamp_like_a_build(tmp_path, edit=None):
+    """A module file and its hash stamp as a compile writes them (one digest per input)."""
+    import hashlib
+
+    from codegen.build.compile import source_root
+    src = source_root()
+    files = {f"csrc/{f.name}": f for f in sorted((src / "csrc").glob("*.[ch]"))}
+    files["CMakeLists.txt"] = src / "CMakeLists.txt"
+    lines = ["0" * 64] + [f"{hashlib.sha256(f.read_bytes()).hexdigest()[:16]} {k}" for k, f in files.items()]
+    if edit is not None:
+        lines = [("0123456789abcdef " + edit) if ln.endswith(" " + edit) else ln for ln in lines]
+    (tmp_path / "_dde_fake.hash").write_text("\n".join(lines) + "\n")
+    mod = tmp_path / "_dde_fake.cpython-311-x86_64-linux-gnu.so"
+    mod.write_bytes(b"")
+    return mod
+
+
+def test_a_user_module_built_from_other_c_sources_is_stale(tmp_path):
+    """A user module in the per-user folder outlives package upgrades: the C core it was built
+    from is compared file by file with the one the package carries."""
+    import types
+
+    from codegen.build.compile import core_changes
+    from codegen.build.extension import _core_stale
+    assert core_changes(_stamp_like_a_build(tmp_path)) == []
+    mod = _stamp_like_a_build(tmp_path, edit="csrc/dde_chart.c")
+    assert core_changes(mod) == ["csrc/dde_chart.c"]
+    why = _core_stale(types.SimpleNamespace(__file__=str(mod)))
+    assert why is not None and "csrc/dde_chart.c" in why
+    # a stamp without a file list (an older build) has nothing to compare with
+    (tmp_path / "_dde_fake.hash").write_text("0" * 64 + "\n")
+    assert core_changes(mod) == []

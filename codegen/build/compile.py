@@ -36,8 +36,8 @@ try:
 except ImportError:  # pragma: no cover - not POSIX: builds are not serialised
     fcntl = None
 
-__all__ = ["BuildError", "LIB_DIR", "build_folders", "build_lock", "compile_extension", "input_hash",
-           "is_checkout", "lib_dirs", "source_root"]
+__all__ = ["BuildError", "LIB_DIR", "build_folders", "build_lock", "compile_extension", "core_changes",
+           "input_hash", "is_checkout", "lib_dirs", "source_root"]
 
 PKG = Path(__file__).resolve().parents[1]
 REPO_ROOT = PKG.parent
@@ -88,6 +88,31 @@ def _files(generated: Path) -> list[tuple[str, Path]]:
 def _file_digests(generated: Path) -> dict[str, str]:
     return {label: hashlib.sha256(f.read_bytes() if f.is_file() else b"<missing>").hexdigest()[:16]
             for label, f in _files(generated)}
+
+
+def core_changes(module_file: Path) -> list[str]:
+    """The C core inputs (``csrc/*``, ``CMakeLists.txt``) that differ from those ``module_file`` was
+    built from.
+
+    Read from the hash stamp beside the module (``<module>.hash``, one digest per input);
+    empty when they are the same, or when the stamp records no file list (a build older
+    than the list: nothing to compare with).
+    """
+    module_file = Path(module_file)
+    stamp = module_file.with_name(module_file.name.split(".")[0] + ".hash")
+    try:
+        lines = stamp.read_text().splitlines()[1:]
+    except OSError:
+        return []
+    before = dict(reversed(ln.split(maxsplit=1)) for ln in lines if " " in ln)
+    src = source_root()
+    now = {f"csrc/{f.name}": f for f in sorted((src / "csrc").glob("*.[ch]"))}
+    now["CMakeLists.txt"] = src / "CMakeLists.txt"
+    if not any(k in before for k in now):
+        return []
+    digest = {k: hashlib.sha256(f.read_bytes()).hexdigest()[:16] for k, f in now.items()}
+    return [k for k in now if before.get(k) != digest[k]] + [
+        f"{k} (gone)" for k in before if (k.startswith("csrc/") or k == "CMakeLists.txt") and k not in now]
 
 
 def input_hash(generated: Path, module: str) -> str:

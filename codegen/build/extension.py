@@ -31,7 +31,7 @@ from ..models import BUILTIN_MODELS, as_model, check_builtin_name, model_hash
 from ..models.identity import hash_difference
 from ..models.user import record_user_model, source_of
 from ..outputs import write_text_atomic
-from .compile import build_folders, build_lock, lib_dirs
+from .compile import build_folders, build_lock, core_changes, lib_dirs
 
 __all__ = ["build_model_extension", "load_extension", "extension_for_model"]
 
@@ -150,6 +150,26 @@ def _holds(ext: ModuleType | None, name: str, digest: str) -> str | None:
     return f"{', '.join(hash_difference(digest, found))} differ from the compiled kernels"
 
 
+def _core_stale(ext: ModuleType | None) -> str | None:
+    """None when ``ext`` was compiled from the C core this package carries; else which files changed.
+
+    A user model's module outlives upgrades and edits of the package (it sits in the per-user
+    build folder): its model table can be current while the core it was linked with is not.
+    Modules rebuilt in this process (``_fresh``, loaded from a copy) are current by construction.
+    """
+    if ext is None or any(ext is f for f in _fresh.values()):
+        return None
+    key = (id(ext), "<core>", "")
+    if key in _verified:
+        return None
+    changed = core_changes(Path(ext.__file__))
+    if not changed:
+        _verified.add(key)
+        return None
+    more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+    return f"compiled against other C sources (changed {', '.join(changed[:3])}{more})"
+
+
 def _user_extension(name: str) -> ModuleType | None:
     if name in _fresh:
         return _fresh[name]
@@ -168,9 +188,11 @@ def extension_for_model(model: str | DDEModel, *, rebuild: bool | None = None) -
         A model, a model name (built-in, registered, or built with ``build --model``) or a
         file defining one (see :func:`codegen.models.as_model`).
     rebuild : bool, optional
-        What to do when a user model's extension is missing or was compiled from other
-        equations: ``True`` builds it, ``False`` raises.  Default: build when it is missing
-        or the model comes from a file, raise otherwise.
+        What to do when a user model's extension is missing, was compiled from other
+        equations, or against other C sources than the package carries (an upgrade or an
+        edit of ``csrc/``): ``True`` builds it, ``False`` raises.  Default: build when it is
+        missing, when only the C sources differ, or when the model comes from a file; raise
+        otherwise.
 
     Raises
     ------
@@ -192,16 +214,18 @@ def extension_for_model(model: str | DDEModel, *, rebuild: bool | None = None) -
                 return other
         raise ValueError(f"built-in model {name!r}: {why}; run `python -m codegen build`")
     ext = _user_extension(name)
-    why = _holds(ext, name, digest)
+    held = _holds(ext, name, digest)
+    why = held or _core_stale(ext)
     if why is None:
         return ext
-    auto = rebuild if rebuild is not None else (ext is None or source_of(m) is not None)
+    # the same equations on another C core: rebuilding cannot run other kernels than asked for
+    auto = rebuild if rebuild is not None else (ext is None or source_of(m) is not None or held is None)
     if not auto:
         raise ValueError(f"model {name!r}: {why}; rebuild it (`python -m codegen build --model FILE`, "
                          "or rebuild=True)")
     with _build_lock:
         ext = _user_extension(name)
-        if _holds(ext, name, digest) is None:
+        if _holds(ext, name, digest) is None and _core_stale(ext) is None:
             return ext
         path = build_model_extension(m)
         module = f"_dde_{name}"
