@@ -194,10 +194,12 @@ def test_hopf_cli_reports_criticality(tmp_path):
     r = subprocess.run([sys.executable, "-m", "codegen", "hopf", "--vary", "v_b", "--range", "0.05", "3",
                         "--set", "Kc=0", "--json"], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    pts = json.loads(r.stdout)["hopf_points"]
+    out = json.loads(r.stdout)
+    pts = out["hopf_points"]
     assert [p["kind"] for p in pts] == ["supercritical", "subcritical"]
     for p in pts:
-        assert p["re_beta"] / p["lyapunov"] == pytest.approx(1.0, rel=1e-8)
+        assert p["re_beta"] / p["first_lyapunov_coefficient"] == pytest.approx(1.0, rel=1e-8)
+        assert p["lyapunov"] == p["first_lyapunov_coefficient"] and "lyapunov" in out["deprecated"]
         assert p["amplitude_coefficient"] > 0
 
 

@@ -62,3 +62,7 @@ def test_chart_json_file_and_output_are_strict(tmp_path, capsys):
     assert rc == 0
     _strict(capsys.readouterr().out)
     _strict((tmp_path / "c.json").read_text())
+    d = json.loads((tmp_path / "c.json").read_text())
+    # fixed parameters apart from the axes, whose values are the grid
+    assert "Kc" not in d["params"] and "T" not in d["params"] and d["params"]["v_b"] == 0.4
+    assert d["axes"] == {"Kc": [0.0, 1.0], "T": [0.5, 2.0]} and len(d["grid_x"]) == 4

@@ -56,7 +56,10 @@ def main(argv: list[str] | None = None) -> int:
     plt.close(fig)
     kept(args.out)
     js = ch.to_json()
-    js.update(model=model.name, params=model.resolve(params), wall_time_s=wall,
+    # the fixed parameters only: the axes' own values are grid_x and grid_y
+    fixed_params = {k: v for k, v in model.resolve(params).items() if k not in (ch.x_name, ch.y_name)}
+    js.update(model=model.name, params=fixed_params, axes={ch.x_name: list(x[1:]), ch.y_name: list(y[1:])},
+              wall_time_s=wall,
               generalised_hopf=[{"x": g.x, "y": g.y, "omega": g.omega} for g in ghs])
     jpath = str(args.out).rsplit(".", 1)[0] + ".json"
     with atomic_write(jpath, "w") as f:

@@ -12,6 +12,10 @@ from .common import add_model_options, model_from_args
 
 __all__ = ["main"]
 
+#: Fields kept under an old name for one release, with what replaces them.
+DEPRECATED = {"lyapunov": "renamed first_lyapunov_coefficient (Re c1 of the numerical normal form, "
+                          "not a Lyapunov exponent); the old name goes in the next release"}
+
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m codegen hopf",
@@ -26,16 +30,18 @@ def main(argv: list[str] | None = None) -> int:
     pts = hopf_points(model, params, args.vary, tuple(args.range))
     out = {"model": model.name, "params": model.resolve(params), "vary": args.vary,
            "range": list(args.range), "wall_time_s": time.perf_counter() - t0,
-           "hopf_points": []}
+           "deprecated": DEPRECATED, "hopf_points": []}
     for h in pts:
         entry = {"param": h.param, "value": h.value, "omega": h.omega, "crossing": h.crossing,
                  "re_dlam_dparam": h.re_dlam}
         try:
             c = mms_coefficients(model, h.params, args.vary, h.omega)
+            l1 = lyapunov_coefficient(model, h.params, h.omega).real
             entry.update(re_alpha=c.alpha.real, im_alpha=c.alpha.imag, re_beta=c.beta.real,
-                         im_beta=c.beta.imag, lyapunov=lyapunov_coefficient(model, h.params, h.omega).real,
+                         im_beta=c.beta.imag, first_lyapunov_coefficient=l1,
                          kind=c.kind, amplitude_coefficient=c.amplitude_coefficient,
                          cycle_side="above" if c.side > 0 else "below")
+            entry["lyapunov"] = l1      # deprecated alias (see DEPRECATED)
         except ValueError as exc:  # degenerate point: report, do not invent numbers
             entry.update(kind="degenerate", note=str(exc))
         out["hopf_points"].append(entry)
