@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from codegen.cli import main
@@ -66,3 +67,15 @@ def test_chart_json_file_and_output_are_strict(tmp_path, capsys):
     # fixed parameters apart from the axes, whose values are the grid
     assert "Kc" not in d["params"] and "T" not in d["params"] and d["params"]["v_b"] == 0.4
     assert d["axes"] == {"Kc": [0.0, 1.0], "T": [0.5, 2.0]} and len(d["grid_x"]) == 4
+
+
+def test_simulate_csv_says_what_its_columns_are(tmp_path, capsys):
+    out = tmp_path / "traj.csv"
+    assert main(["simulate", "--set", "v_b=0.76", "--set", "Kc=0.2", "--perturb", "x=1", "--t-end", "2",
+                 "--out", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    meta = [ln for ln in lines if ln.startswith("#")]
+    assert lines[:4] == meta and lines[4] == "t,x,v,z"
+    assert "model friction_lugre" in meta[0] and "Kc=0.2," in meta[1] and "v_b=0.76," in meta[1]
+    data = np.loadtxt(out, delimiter=",", skiprows=5)      # as the docs say
+    assert data.shape[1] == 4 and data[0, 0] == 0.0

@@ -69,7 +69,13 @@ def main(argv: list[str] | None = None) -> int:
         and len(r.sol.t) else {}
     try:  # checked up front; a disk that fills meanwhile is still reported, not a traceback
         if args.out:
-            header = ",".join(["t", *model.states])
+            # what a reader needs to know what the columns are: four '#' lines, then the column
+            # names (pandas.read_csv(path, comment="#"); numpy.loadtxt(path, delimiter=",", skiprows=5))
+            meta = [f"# codegen simulate: model {model.name}, states {', '.join(model.states)}",
+                    "# params: " + ", ".join(f"{k}={float(v)!r}" for k, v in vals.items()),
+                    "# constant past: " + ", ".join(f"{k}={float(v)!r}" for k, v in zip(model.states, u0)),
+                    f"# method {r.method}, rtol {args.rtol:g}, status {r.status} ({r.status_name})"]
+            header = "\n".join(meta + [",".join(["t", *model.states])])
             with atomic_path(args.out) as tmp:  # a kill leaves the old file or the new complete one
                 np.savetxt(tmp, np.column_stack([r.t, r.y.T]), delimiter=",", header=header, comments="")
             kept(args.out)
