@@ -299,3 +299,19 @@ def test_a_failing_tutorial_block_fails_the_site(tmp_path):
     r = _sphinx(src, tmp_path / "html2")
     assert r.returncode == 0, r.stderr
     assert "shared 2" in (tmp_path / "html2" / "index.html").read_text()   # one namespace per page
+
+
+def test_every_analysis_command_named_in_the_readme_takes_model(capsys):
+    """The README's list of commands taking --model is what their parsers accept."""
+    import re
+
+    from codegen.cli import main
+    text = (REPO / "README.md").read_text()
+    m = re.search(r"Every analysis command \(([^)]*)\) takes `--model`", text)
+    assert m is not None
+    names = re.findall(r"`(\w+)`", m.group(1))
+    assert len(names) >= 8
+    for name in names:
+        with pytest.raises(SystemExit) as e:
+            main([name, "--help"])
+        assert e.value.code == 0 and "--model" in capsys.readouterr().out, name
