@@ -55,8 +55,8 @@ def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
 
     In the features of :func:`_features`, each scaled by ``max(1, |first|)``: the first point lies
     within ``rel`` of the step's length of the segment between the step's ends (and within 1e-6 when
-    the step is shorter).  The branches of the second half of a loop return to the first orbit; a
-    continuation step lands on it only by chance, so the test is on the segment, not its end.
+    the step is shorter), after the branch has been farther from it than five such steps.  A
+    continuation step lands on the first orbit only by chance, so the test is on the segment.
     """
     f0 = _features(points[0])
     sc = np.maximum(1.0, np.abs(f0))
@@ -64,6 +64,11 @@ def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
     f0 = f0 / sc
     d = b - a
     ln = float(np.linalg.norm(d))
+    # only a branch that has been away: next to a branch switch the first points differ mostly in the
+    # profile, and a step that wanders there passes the first point's features without a loop
+    away = max(float(np.linalg.norm(_features(q) / sc - f0)) for q in points[1:-1])
+    if not away > 5 * ln:
+        return False
     s = float(np.clip(np.dot(f0 - a, d) / ln ** 2, 0.0, 1.0)) if ln > 0 else 0.0
     dist = float(np.linalg.norm(a + s * d - f0))
     return dist <= max(1e-6, rel * ln)
