@@ -7,6 +7,7 @@ import math
 import numpy as np
 
 from .branch_data import BranchPoint, SpecialPoint
+from .switch import max_antiperiodic
 
 __all__ = ["branch_end", "hopf_between", "passes_first"]
 
@@ -46,8 +47,10 @@ def branch_end(m, vals: dict, vary: str, start_info: dict, points: list[BranchPo
 
 
 def _features(p: BranchPoint) -> np.ndarray:
-    """Value, period, minimum and maximum of every state: an orbit up to its phase."""
-    return np.array([p.value, p.period, *p.minimum.values(), *p.maximum.values()], float)
+    """Value, period, minimum and maximum of every state, and the largest antiperiodic part (what
+    tells a period-doubled orbit from the doubled cycle it leaves): an orbit up to its phase."""
+    return np.array([p.value, p.period, *p.minimum.values(), *p.maximum.values(),
+                     max_antiperiodic(p.orbit)], float)
 
 
 def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
@@ -64,11 +67,10 @@ def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
     f0 = f0 / sc
     d = b - a
     ln = float(np.linalg.norm(d))
+    s = float(np.clip(np.dot(f0 - a, d) / ln ** 2, 0.0, 1.0)) if ln > 0 else 0.0
+    if not float(np.linalg.norm(a + s * d - f0)) <= max(1e-6, rel * ln):
+        return False
     # only a branch that has been away: next to a branch switch the first points differ mostly in the
     # profile, and a step that wanders there passes the first point's features without a loop
     away = max(float(np.linalg.norm(_features(q) / sc - f0)) for q in points[1:-1])
-    if not away > 5 * ln:
-        return False
-    s = float(np.clip(np.dot(f0 - a, d) / ln ** 2, 0.0, 1.0)) if ln > 0 else 0.0
-    dist = float(np.linalg.norm(a + s * d - f0))
-    return dist <= max(1e-6, rel * ln)
+    return away > 5 * ln
