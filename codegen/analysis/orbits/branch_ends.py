@@ -58,8 +58,9 @@ def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
 
     In the features of :func:`_features`, each scaled by ``max(1, |first|)``: the first point lies
     within ``rel`` of the step's length of the segment between the step's ends (and within 1e-6 when
-    the step is shorter), after the branch has been farther from it than five such steps.  A
-    continuation step lands on the first orbit only by chance, so the test is on the segment.
+    the step is shorter), after the branch has been farther from it than five such steps, and in
+    the direction of the branch's first step (not a branch retracing itself).  A continuation step
+    lands on the first orbit only by chance, so the test is on the segment.
     """
     f0 = _features(points[0])
     sc = np.maximum(1.0, np.abs(f0))
@@ -73,4 +74,6 @@ def passes_first(points: list[BranchPoint], rel: float = 0.05) -> bool:
     # only a branch that has been away: next to a branch switch the first points differ mostly in the
     # profile, and a step that wanders there passes the first point's features without a loop
     away = max(float(np.linalg.norm(_features(q) / sc - f0)) for q in points[1:-1])
-    return away > 5 * ln
+    # and passing the first orbit the way the branch left it: a branch that turned back and retraced
+    # itself passes it the other way, and goes on to the branch's other side
+    return away > 5 * ln and float(np.dot(d, _features(points[1]) / sc - f0)) > 0
