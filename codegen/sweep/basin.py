@@ -218,7 +218,7 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
             raise ValueError(f"perturbations must be an array of shape (k, {m.n}) with k >= 1")
         perts = list(finite_array(arr, "perturbations"))
     else:
-        samples = check_int(samples, "samples", 1)
+        samples = check_int(samples, "samples", 1, 10**7, "one simulation each")
         seed = check_int(seed, "seed", 0)
         perts = draw_perturbations(m, _amplitude(m, amplitude), samples, history, seed, tau, dt_hist)
     cands = orbit_candidates(orbits, vals, m.states[0])      # checked before any work
@@ -344,7 +344,7 @@ class BasinTask:
         m = as_model(self.model)
         self.params = check_mapping(self.params, "params")
         m.resolve(self.params)
-        self.samples = check_int(self.samples, "samples", 1)
+        self.samples = check_int(self.samples, "samples", 1, 10**7, "one simulation each")
         _amplitude(m, self.amplitude)
         self.options = check_mapping(self.options, "options")
         known = set(inspect.signature(basin_stability).parameters) - {
