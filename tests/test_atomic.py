@@ -184,8 +184,8 @@ def test_simulate_cli_replaces_its_csv_and_removes_stale_temporaries(tmp_path):
                        cwd=tmp_path, capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"))
     assert r.returncode == 0, r.stderr
     assert not stale.exists() and _temporaries(tmp_path) == []
-    data = np.loadtxt(out, delimiter=",", skiprows=1)
-    assert out.read_text().startswith("t,x,v,z\n") and data[-1, 0] == pytest.approx(5.0)
+    data = np.loadtxt(out, delimiter=",", skiprows=5)      # four '#' lines, the column names
+    assert out.read_text().splitlines()[4] == "t,x,v,z" and data[-1, 0] == pytest.approx(5.0)
 
 
 # -- sweeps: the NetCDF write and the journal -------------------------------------------

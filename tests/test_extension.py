@@ -176,7 +176,7 @@ def test_simulate_cli_json(tmp_path):
     assert set(s["final_state"]) == {"x", "v", "z"}
     # stick-slip: the velocity reaches the belt velocity, so its peak-to-peak exceeds v_b
     assert s["late_peak_to_peak"]["x"] > 1.0 and s["late_peak_to_peak"]["v"] > 0.76
-    assert out.read_text().startswith("t,x,v,z")
+    assert out.read_text().splitlines()[4] == "t,x,v,z"     # after the four '#' lines
     assert fig.stat().st_size > 1000
 
 
