@@ -32,7 +32,8 @@ def _chatter() -> DDEModel:
 
 BOXES = [
     ("friction_lugre", {"T": 1.0}, {"v_b": (0.05, 1.5), "Kc": (0.0, 0.5)}, 8),
-    ("friction_lugre", {"sigma0": 1e5, "sigma1": 316.0, "Kc": 0.3}, {"v_b": (0.05, 1.5), "T": (0.1, 20.0)}, 6),
+    ("friction_lugre", {"sigma0": 1e5, "sigma1": 316.0, "Kc": 0.3},
+     {"v_b": (0.05, 1.5), "T": (0.1, 20.0)}, 6),
     ("two_delay_oscillator", {}, {"tau1": (0.1, 10.0), "tau2": (0.1, 10.0)}, 6),
     ("delayed_duffing", {}, {"k": (-1.0, 1.0), "T": (0.1, 60.0)}, 6),
     ("chatter", {}, {"tau": (1.0, 100.0), "w": (0.0, 0.5)}, 8),
