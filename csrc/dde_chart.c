@@ -466,7 +466,9 @@ int dde_hopf_line(const dde_model *m, const double *p, int ivary, double lo, dou
         double w = L.fw[f];
         int rc = dde_hopf_newton(m, pw, ivary, &w, tol, 60, NULL, work, nmsg, sizeof nmsg);
         double q = pw[ivary];
-        if (rc != 0 || !(slo <= q && q <= shi))
+        /* omega -> 0 is a real root through 0 (a birth at zero frequency), not a Hopf pair:
+           the same floor as the sampled branches */
+        if (rc != 0 || !(slo <= q && q <= shi) || !(w > 1e-10))
             continue;
         int dup = 0;
         for (long k = 0; k < n && !dup; ++k)

@@ -222,3 +222,11 @@ def test_a_curve_cut_short_says_so(p0_chart):
     assert "max_points" in c.end_kinds and not c.complete
     assert any("max_points = 3" in e for e in c.ends)
     assert c.to_json()["complete"] is False
+
+
+def test_danger_zone_plane_defaults_only_for_the_friction_oscillator():
+    """No friction box for other models: the declared plane, else x and y are required."""
+    with pytest.raises(ValueError, match="x is required"):
+        codegen.danger_zone("linear_dde", {})
+    with pytest.raises(ValueError, match="no parameter 'v_b'|unknown parameter 'v_b'|'v_b'"):
+        codegen.danger_zone("linear_dde", {}, ("v_b", 0.3, 1.2), ("a", 0.0, 1.0))

@@ -186,3 +186,20 @@ def test_simulation_task_measures_what_the_model_has():
     # tau = 2.5 is past the first Hopf point (0.47): the equilibrium is unstable, the solution oscillates
     assert codegen.count_unstable(MG, {"tau": 2.5}) > 0
     assert out["ptp_y"] > 0.1 and math.isfinite(out["period"])
+
+
+def test_no_equilibrium_is_no_answer_not_an_empty_list(monkeypatch):
+    """An empty list says 'no Hopf point of the equilibrium': it needs an equilibrium to say it of.
+    beta < gamma: the equilibrium y = 0 (Newton from the zero start) has D = lam + gamma - beta
+    e^{-lam tau}, |P(i w)| > |Q(i w)| at every w, so no crossing: [] stands.  Where Newton finds
+    no equilibrium anywhere on the line (here made to fail), the answer is an error instead."""
+    prm = {"beta": 0.5, "gamma": 1.0}
+    assert codegen.hopf_points(MG, prm, "tau", (0.1, 3.0)) == []
+    import codegen.analysis.hopf as hopf_mod
+
+    def no_equilibrium(model, params):
+        raise ValueError("no equilibrium of model ne_mackey_glass found by Newton")
+
+    monkeypatch.setattr(hopf_mod, "equilibrium", no_equilibrium)
+    with pytest.raises(ValueError, match="no equilibrium of model ne_mackey_glass found for tau"):
+        codegen.hopf_points(MG, prm, "tau", (0.1, 3.0))

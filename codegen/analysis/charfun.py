@@ -192,7 +192,8 @@ def polish_candidates(ext, m: DDEModel, vals: Mapping[str, float], p0: np.ndarra
                       bounds: tuple[float, float], cands, tol: float) -> list[HopfPoint]:
     """Hopf points from candidates ``(value, omega)``: Newton in C on ``D(i omega) = 0``.
 
-    Candidates whose Newton fails or leaves ``bounds`` are dropped, duplicates
+    Candidates whose Newton fails, leaves ``bounds`` or ends at ``omega <= 1e-10`` (a real root
+    through 0) are dropped, duplicates
     (value and omega within 1e-9 relative) merged; sorted by value, then omega.
     """
     lo, hi = bounds
@@ -202,6 +203,8 @@ def polish_candidates(ext, m: DDEModel, vals: Mapping[str, float], p0: np.ndarra
         p[iv] = q
         r = ext.hopf_newton(m.name, p, iv, w, tol, 60)
         if r["status"] != 0 or not (lo - 1e-9 * max(1, abs(lo)) <= r["value"] <= hi + 1e-9 * max(1, abs(hi))):
+            continue
+        if not r["omega"] > 1e-10:   # a real root through 0, not a Hopf pair (the branches' floor)
             continue
         q, w = r["value"], r["omega"]
         if any(abs(h.value - q) <= 1e-9 * max(1, abs(q)) and abs(h.omega - w) <= 1e-9 * max(1, w)

@@ -15,6 +15,7 @@ import numpy as np
 from ..build.extension import extension_for_model
 from ..model import DDEModel
 from ..models import as_model
+from ..simulate.equilibrium import equilibrium
 from .charfun import (
     HopfPoint,
     check_name,
@@ -112,6 +113,28 @@ def hopf_points(model: str | DDEModel, params: Mapping[str, float] | None = None
         raise ValueError(f"tol must be a positive number, got {tol!r}")
     vals = resolve_ranges(m, params, {vary: (lo, hi)})
     ext = extension_for_model(m)
+    pts = _hopf_points(m, ext, vals, iv, vary, lo, hi, grid, tol, engine)
+    if not pts:
+        _require_an_equilibrium(m, vals, vary, lo, hi)
+    return pts
+
+
+def _require_an_equilibrium(m: DDEModel, vals: dict, vary: str, lo: float, hi: float) -> None:
+    """No Hopf point is an answer only where there is an equilibrium to have none (a model
+    without a closed form whose Newton finds no equilibrium on the line has nothing to count)."""
+    for q in (lo, 0.5 * (lo + hi), hi):
+        try:
+            equilibrium(m, dict(vals, **{vary: q}))
+            return
+        except ValueError:
+            continue
+    raise ValueError(f"no equilibrium of model {m.name} found for {vary} in [{lo:g}, {hi:g}] (Newton "
+                     "failed at both ends and the middle), so no Hopf point can be stated: declare "
+                     "equilibrium_guess on the model or use codegen.equilibrium_near(model, guess)")
+
+
+def _hopf_points(m: DDEModel, ext, vals: dict, iv: int, vary: str, lo: float, hi: float, grid: int,
+                 tol: float, engine: str) -> list[HopfPoint]:
     if len(m.delays) > 1:
         return hopf_points_multi(m, ext, vals, vary, lo, hi, grid=grid, tol=tol)
     if engine == "compiled":

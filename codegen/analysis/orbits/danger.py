@@ -33,7 +33,7 @@ import numpy as np
 
 from ...models import as_model as _as_model
 from ...simulate.validate import check_int
-from ..charfun import HopfPoint
+from ..charfun import HopfPoint, default_axis
 from ..charts import stability_chart
 from ..criticality import criticality_along
 from ..raster import chart_raster
@@ -215,8 +215,8 @@ def _check_args(labels, intervals, offset, fraction_rows, verify, margin) -> Non
             raise ValueError(f"{nm} must be a number in ({lo:g}, {hi:g}), got {v!r}")
 
 
-def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v_b", 0.3, 1.2),
-                y: tuple = ("Kc", 0.0, 0.5), *, labels: int = 40, intervals: int = 30,
+def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple | str | None = None,
+                y: tuple | str | None = None, *, labels: int = 40, intervals: int = 30,
                 offset: float = 0.04, fraction_rows: int = 400, margin: float = 0.25,
                 verify: int = 0, workers: int = 1, scheduler=None) -> DangerChart:
     """Compute the danger-zone chart of ``model`` in the plane ``x`` x ``y``.
@@ -226,7 +226,10 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     model : str or DDEModel
     params : mapping, optional
         The other parameters (e.g. ``{"T": 1}``).
-    x, y : (name, lo, hi)
+    x, y : (name, lo, hi), a parameter name (its declared bounds), or None
+        The plane.  Default: ``("v_b", 0.3, 1.2)`` x ``("Kc", 0, 0.5)`` for the friction
+        oscillator (belt velocity against control gain, the paper's box), else the model's
+        declared ``default_plane`` with its bounds (required when it declares none).
     labels : int
         Grid points per axis for the region labels.
     intervals : int
@@ -259,6 +262,9 @@ def danger_zone(model, params: Mapping[str, float] | None = None, x: tuple = ("v
     _check_args(labels, intervals, offset, fraction_rows, verify, margin)
     check_workers(workers, scheduler)
     vals = m.resolve(params)
+    friction = {"v_b", "Kc"} <= set(m.param_names)
+    x = ("v_b", 0.3, 1.2) if friction and x is None else default_axis(m, x, 0, "x")
+    y = ("Kc", 0.0, 0.5) if friction and y is None else default_axis(m, y, 1, "y")
     ch = stability_chart(m, vals, x, y, labels=labels)
     notes: list[str] = []
     if not ch.certified:
