@@ -67,16 +67,15 @@ def test_stale_files_names_changed_missing_and_extra(fresh_files, tmp_path):
     assert any(s.startswith("wright/formulas/bogus.tex") for s in stale)
 
 
-def test_check_cli_passes_on_committed_and_fails_on_edited(tmp_path):
-    """The real CLI, in a subprocess with another hash seed (determinism)."""
+def test_check_cli_reports_exactly_the_edited_file(tmp_path):
+    """The real CLI, in a subprocess with another hash seed (determinism), on a copy of the
+    committed files with one edited: exactly that one is reported, so every other file came out
+    equal to the committed one under the other seed (one derivation instead of two)."""
     env = dict(os.environ, PYTHONHASHSEED="4242")
-    ok = subprocess.run([sys.executable, "-m", "codegen", "build", "--check"], cwd=REPO,
-                        env=env, capture_output=True, text=True)
-    assert ok.returncode == 0, ok.stderr
     out = tmp_path / "gen"
     shutil.copytree(GENERATED, out)
     (out / "wright/formulas/rhs.srepr").write_text("Integer(0)\n")
     bad = subprocess.run([sys.executable, "-m", "codegen", "build", "--check", "--out", str(out)],
                          cwd=REPO, env=env, capture_output=True, text=True)
     assert bad.returncode == 1
-    assert "wright/formulas/rhs.srepr" in bad.stderr
+    assert "is stale (1 files)" in bad.stderr and "wright/formulas/rhs.srepr" in bad.stderr, bad.stderr
