@@ -38,7 +38,7 @@ MAP_BOX = (("v_b", 0.3, 1.2), ("Kc", 0.0, 0.5))
 def unstable_cycle_radii(m, branches, params: dict) -> dict | None:
     """The unstable cycle at ``params`` from the continued branches: its radius in ``(x - x*, v)``.
 
-    The unstable branch point nearest in ``v_b`` is corrected onto ``v_b`` itself
+    The unstable orbit of the branch nearest in ``v_b`` is corrected onto ``v_b`` itself
     (:func:`~codegen.analysis.orbits.orbit_at`); returns ``rmin``, ``rmax`` (the
     distance of the orbit from the equilibrium, smallest and largest over a
     period), ``period``, ``ptp_x`` and the branch point it came from.
@@ -218,7 +218,8 @@ def report_basin(rep: Report, bs: dict, agreement: dict | None = None) -> None:
                 f"returning sample {r.returned_max:.5f})")
         if uc and "rmin" in uc:
             inside = uc["rmin"] * 0.98 <= r.margin <= uc["rmax"] * 1.02
-            line += (f"; the unstable cycle continued to this v_b (from the branch point at v_b = "
+            line += (f"; the unstable cycle continued to this v_b (corrected from the branch's orbit at "
+                     f"v_b = "
                      f"{uc['from_v_b']:.5f}) lies at distance {uc['rmin']:.5f} to {uc['rmax']:.5f} from the "
                      f"equilibrium in (x, v): the margin is {'within' if inside else 'outside'} that range "
                      "(within 2 %)")
