@@ -75,19 +75,34 @@ class BuildError(RuntimeError):
     """CMake configure/build failed; the message holds the tool output."""
 
 
+def _core_files() -> list[tuple[str, Path]]:
+    """The C core's compile inputs (``csrc/*``, ``CMakeLists.txt``) with their labels."""
+    src = source_root()
+    return [(f"csrc/{f.name}", f) for f in sorted((src / "csrc").glob("*.[ch]"))] + [
+        ("CMakeLists.txt", src / "CMakeLists.txt")]
+
+
 def _files(generated: Path) -> list[tuple[str, Path]]:
     """Every compile input with the label it is reported under."""
-    src = source_root()
-    out = [(f"csrc/{f.name}", f) for f in sorted((src / "csrc").glob("*.[ch]"))]
-    out += [("CMakeLists.txt", src / "CMakeLists.txt"), ("registry.c", generated / "registry.c")]
+    out = _core_files() + [("registry.c", generated / "registry.c")]
     out += [(f.relative_to(generated).as_posix(), f)
             for f in sorted(generated.glob("*/*_casadi.c")) + sorted(generated.glob("*/*_model.c"))]
     return out
 
 
-def _file_digests(generated: Path) -> dict[str, str]:
+def _digests(files: list[tuple[str, Path]]) -> dict[str, str]:
     return {label: hashlib.sha256(f.read_bytes() if f.is_file() else b"<missing>").hexdigest()[:16]
-            for label, f in _files(generated)}
+            for label, f in files}
+
+
+def _file_digests(generated: Path) -> dict[str, str]:
+    return _digests(_files(generated))
+
+
+def _stamp_digests(stamp: Path) -> dict[str, str]:
+    """label -> digest recorded in a hash stamp (after its first line, the overall hash)."""
+    lines = stamp.read_text().splitlines()[1:]
+    return dict(reversed(ln.split(maxsplit=1)) for ln in lines if " " in ln)
 
 
 def core_changes(module_file: Path) -> list[str]:
@@ -99,19 +114,15 @@ def core_changes(module_file: Path) -> list[str]:
     than the list: nothing to compare with).
     """
     module_file = Path(module_file)
-    stamp = module_file.with_name(module_file.name.split(".")[0] + ".hash")
     try:
-        lines = stamp.read_text().splitlines()[1:]
+        before = _stamp_digests(module_file.with_name(module_file.name.split(".")[0] + ".hash"))
     except OSError:
         return []
-    before = dict(reversed(ln.split(maxsplit=1)) for ln in lines if " " in ln)
-    src = source_root()
-    now = {f"csrc/{f.name}": f for f in sorted((src / "csrc").glob("*.[ch]"))}
-    now["CMakeLists.txt"] = src / "CMakeLists.txt"
-    if not any(k in before for k in now):
+    core = _core_files()
+    if not any(label in before for label, _ in core):
         return []
-    digest = {k: hashlib.sha256(f.read_bytes()).hexdigest()[:16] for k, f in now.items()}
-    return [k for k in now if before.get(k) != digest[k]] + [
+    now = _digests(core)
+    return [k for k in now if before.get(k) != now[k]] + [
         f"{k} (gone)" for k in before if (k.startswith("csrc/") or k == "CMakeLists.txt") and k not in now]
 
 
@@ -134,8 +145,7 @@ def _why(target: Path, stamp: Path, generated: Path, force: bool) -> str:
     if not target.is_file():
         return "new module"
     try:
-        lines = stamp.read_text().splitlines()[1:]
-        before = dict(reversed(ln.split(maxsplit=1)) for ln in lines if " " in ln)
+        before = _stamp_digests(stamp)
     except OSError:
         return "no record of the previous build"
     if not before:
