@@ -44,7 +44,7 @@ from ...simulate.validate import check_int
 from .collocation import Orbit, phase_row
 from .fold_system import FoldSystem, null_vector
 from .fold_trace import FAIL as _FAIL
-from .fold_trace import _fill, _Rec, _record, _refine, _refs, _solve_fixed, _trace
+from .fold_trace import _fill, _inside, _Rec, _record, _refine, _refs, _solve_fixed, _trace
 
 __all__ = ["FoldCurve", "FoldPoint", "fold_curve", "fold_curves"]
 
@@ -300,6 +300,16 @@ def fold_curves(model, fold_orbit: Orbit, x: tuple, y: tuple, *, step: float = 0
         One curve when the start is inside the box; with a start outside it,
         one per way that enters the box (possibly none).
     """
+    return _curves(model, fold_orbit, x, y, 0, step=step, max_step=max_step, max_points=max_points,
+                   adapt_every=adapt_every, params=params, generalised_hopf=generalised_hopf,
+                   cycles=cycles, margin=margin, dense_tol=dense_tol, gh_tol=gh_tol, max_dp=max_dp)
+
+
+def _curves(model, fold_orbit: Orbit, x: tuple, y: tuple, direction: int, *, step, max_step, max_points,
+            adapt_every, params, generalised_hopf, cycles, margin, dense_tol, gh_tol=2e-3,
+            max_dp=0.04) -> list[FoldCurve]:
+    """:func:`fold_curves`; with ``direction`` (+1 or -1) and the start inside the box, only the way
+    from the start towards larger (+1) or smaller (-1) ``y`` is traced (one curve from the start)."""
     m = _as_model(model)
     base = _check(m, fold_orbit, x, y, step, max_step, max_points, adapt_every, params, margin, dense_tol)
     if cycles is not None and not (isinstance(cycles, Mapping) and len(cycles) == 1
@@ -334,8 +344,14 @@ def fold_curves(model, fold_orbit: Orbit, x: tuple, y: tuple, *, step: float = 0
                       [orb], ["failed", "failed"], np.zeros((1, 2)), widths)
         return [c]
     start = _record(fs, z, t0, ref)
-    halves = [_trace(m, start, d, names, box, opts) for d in (-1, 1)]
     pieces: list[tuple[list[_Rec], list[str], list[str]]] = []
+    if direction and _inside(start.x, start.y, box):
+        # one way: the other half would be traced only to be dropped
+        rr, kk, mm, _ = _trace(m, start, direction, names, box, opts)
+        if not rr:                           # no tangent at the start: the start alone, with the reason
+            rr, kk = [start], "failed"
+        return [_finish(rr, ["the start fold", mm], ["start", kk], names, widths, cycles, start, dense_tol)]
+    halves = [_trace(m, start, d, names, box, opts) for d in (-1, 1)]
     (ra, ka, ma, sa), (rb, kb, mb, sb) = halves
     if sa and sb:
         pieces.append((ra[::-1] + rb[1:], [ma, mb], [ka, kb]))
@@ -343,22 +359,25 @@ def fold_curves(model, fold_orbit: Orbit, x: tuple, y: tuple, *, step: float = 0
         for rr, kk, mm in ((ra, ka, ma), (rb, kb, mb)):
             if len(rr) >= 2:
                 pieces.append((rr, ["entered the box (Newton point on the edge)", mm], ["box_edge", kk]))
-    out = []
-    for recs, ends, kinds in pieces:
-        c = FoldCurve(names[0], names[1], np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), ends, [], kinds,
-                      None, widths)
-        _fill(c, recs)
-        if cycles:
-            # the side of the start fold where its cycles are, relative to the curve's normal
-            (nm, sgn), = cycles.items()
-            k0 = min(range(len(recs)), key=lambda k: math.hypot((recs[k].x - start.x) / widths[0],
-                                                                  (recs[k].y - start.y) / widths[1]))
-            tx, ty = c.tangent[k0]
-            nrm = -ty if nm == names[0] else tx
-            c.cycle_side = int(np.sign(nrm * sgn))
-        c.dense_error = _refine(recs, c, dense_tol, budget=4 * len(recs) + 20)
-        out.append(c)
-    return out
+    return [_finish(recs, ends, kinds, names, widths, cycles, start, dense_tol)
+            for recs, ends, kinds in pieces]
+
+
+def _finish(recs: list[_Rec], ends, kinds, names, widths, cycles, start: _Rec, dense_tol) -> FoldCurve:
+    """The curve of the records ``recs``: tangents, the side of the cycles, the dense output checked."""
+    c = FoldCurve(names[0], names[1], np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0), ends, [], kinds,
+                  None, widths)
+    _fill(c, recs)
+    if cycles:
+        # the side of the start fold where its cycles are, relative to the curve's normal
+        (nm, sgn), = cycles.items()
+        k0 = min(range(len(recs)), key=lambda k: math.hypot((recs[k].x - start.x) / widths[0],
+                                                              (recs[k].y - start.y) / widths[1]))
+        tx, ty = c.tangent[k0]
+        nrm = -ty if nm == names[0] else tx
+        c.cycle_side = int(np.sign(nrm * sgn))
+    c.dense_error = _refine(recs, c, dense_tol, budget=4 * len(recs) + 20)
+    return c
 
 
 def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int = 0, step: float = 0.02,
@@ -386,9 +405,9 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
     """
     if direction not in (-1, 0, 1) or isinstance(direction, bool):
         raise ValueError(f"direction must be -1, 0 or +1, got {direction!r}")
-    cs = fold_curves(model, fold_orbit, x, y, step=step, max_step=max_step, max_points=max_points,
-                     adapt_every=adapt_every, params=params, generalised_hopf=generalised_hopf,
-                     cycles=cycles, margin=margin, dense_tol=dense_tol)
+    cs = _curves(model, fold_orbit, x, y, direction, step=step, max_step=max_step, max_points=max_points,
+                 adapt_every=adapt_every, params=params, generalised_hopf=generalised_hopf,
+                 cycles=cycles, margin=margin, dense_tol=dense_tol)
     if not cs:
         orb = fold_orbit
         return FoldCurve(x[0], y[0], np.array([float(orb.params[x[0]])]), np.array([float(orb.params[y[0]])]),
@@ -396,7 +415,7 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
                          ["the curve from this fold never enters the box"] * 2, [orb], ["failed", "failed"],
                          np.zeros((1, 2)))
     c = max(cs, key=lambda c: len(c.x))
-    if direction and len(c.x) > 1:
+    if direction and len(c.x) > 1 and c.end_kinds[0] != "start":   # traced both ways (start outside)
         x0, y0 = float(fold_orbit.params[x[0]]), float(fold_orbit.params[y[0]])
         k0 = int(np.argmin(np.hypot((c.x - x0) / c.widths[0], (c.y - y0) / c.widths[1])))
         up = (c.y[-1] - c.y[k0]) * direction >= 0 if k0 < len(c.x) - 1 else (c.y[0] - c.y[k0]) * direction < 0

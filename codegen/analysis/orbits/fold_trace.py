@@ -124,6 +124,7 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
     dmin = {id(g): _sdist(cur, g, widths) for g in ghs}
     total = 0
     prev_xy = (cur.x, cur.y)
+    back = None                         # the point before ``cur`` (the predictor's second point)
     while True:
         if total >= opts["max_points"]:
             return recs, "max_points", f"reached max_points = {opts['max_points']}", kept_start
@@ -132,7 +133,7 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
         if dp * h > opts["max_dp"]:
             h = opts["max_dp"] / dp
         try:
-            zp = cur.z + h * cur.t
+            zp = _predict(cur, back, h)
             zn, its = fs.correct(zp, (zp, cur.t), *ref, maxiter=8)
             tn = fs.tangent(zn, *ref, cur.t)
             new = _record(fs, zn, tn, ref)
@@ -202,6 +203,7 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
                 kept_start
         amax = max(amax, new.ptp)
         prev_xy = (cur.x, cur.y)
+        back = cur
         cur, inside = new, new_in
         steps += 1
         if opts["adapt_every"] and steps % opts["adapt_every"] == 0:
@@ -212,7 +214,32 @@ def _trace(m, start: _Rec, direction: int, names, box, opts) -> tuple[list[_Rec]
             cur.ref = ref
         if inside:
             recs.append(cur)
+        h_done = h
         h = min(opts["max_step"], h * (1.4 if its <= 3 else (1.0 if its <= 5 else 0.7)))
+        if back.ptp > cur.ptp:
+            # the amplitude at most halves per step: a fold whose amplitude vanishes (a generalised Hopf
+            # point) is approached, not stepped over onto the mirror branch beyond it
+            h = min(h, 0.5 * cur.ptp * h_done / (back.ptp - cur.ptp))
+
+
+def _predict(cur: _Rec, back: _Rec | None, h: float) -> np.ndarray:
+    """The predictor at arclength ``h`` from ``cur``: the parabola through ``back`` tangent at ``cur``.
+
+    ``z(s) = z + s t + s^2 c`` with ``c`` from the previous point (``c`` is orthogonal to ``t`` in the
+    weighted norm, so the arclength plane is unchanged); its error is ``O(h^3)`` against ``O(h^2)`` for
+    the tangent alone.  Without a previous point, or with one too far back, the tangent alone.
+    """
+    fs = cur.fs
+    if back is None or back.fs is None:
+        return cur.z + h * cur.t
+    bz = back.z if back.fs is fs else back.fs.transfer(back.z, fs.mesh)
+    w = fs.weights()
+    d = bz - cur.z
+    sb = float(np.sum(w * d * cur.t))
+    if not (sb < 0 and h <= 2.0 * -sb):                   # extrapolate at most twice the last spacing
+        return cur.z + h * cur.t
+    c = (d - sb * cur.t) / (sb * sb)
+    return cur.z + h * cur.t + (h * h) * c
 
 
 def _refs(fs: FoldSystem, z: np.ndarray) -> tuple:
@@ -240,6 +267,49 @@ def _remesh(m, cur: _Rec, names) -> tuple[_Rec, FoldSystem, tuple]:
         return cur, fs, ref
 
 
+def _hermite_guess(a: _Rec, b: _Rec, axis: int, value: float) -> np.ndarray | None:
+    """The state where the cubic Hermite interpolant of ``a`` and ``b`` (states and unit tangents in the
+    weighted norm) has parameter ``axis`` at ``value``, on ``a``'s mesh (``b`` carried to it across a
+    remesh).
+
+    Its error is ``O(h^4)`` against ``O(h^2)`` for ``a``'s tangent alone, so Newton from it takes
+    two iterations instead of three to seven (measured on the P0 fold curve).
+    """
+    fs = a.fs
+    if b.fs is None or a.t is None or b.t is None:
+        return None
+    bz, bt = (b.z, b.t) if b.fs is fs else (b.fs.transfer(b.z, fs.mesh), b.fs.transfer(b.t, fs.mesh))
+    w = fs.weights()
+    d = bz - a.z
+    L = math.sqrt(float(np.sum(w * d * d)))
+    if not L > 0:
+        return None
+    # tangents along the segment (a curve's records may run against the traced direction)
+    ta = a.t if float(np.sum(w * d * a.t)) >= 0 else -a.t
+    tb = bt if float(np.sum(w * d * bt)) >= 0 else -bt
+
+    def at(th):
+        h00, h10 = 2 * th ** 3 - 3 * th ** 2 + 1, th ** 3 - 2 * th ** 2 + th
+        h01, h11 = -2 * th ** 3 + 3 * th ** 2, th ** 3 - th ** 2
+        return h00 * a.z + h10 * L * ta + h01 * bz + h11 * L * tb
+
+    idx = fs.N + 1 + axis
+    # theta of the parameter value: the cubic of one component, by Newton from the linear guess
+    c0, c1 = a.z[idx], bz[idx]
+    m0, m1 = L * ta[idx], L * tb[idx]
+    coef = np.array([c0, m0, 3 * (c1 - c0) - 2 * m0 - m1, 2 * (c0 - c1) + m0 + m1])
+    th = (value - c0) / (c1 - c0) if c1 != c0 else 0.5
+    for _ in range(8):
+        f = coef @ np.array([1.0, th, th * th, th ** 3]) - value
+        df = coef @ np.array([0.0, 1.0, 2 * th, 3 * th * th])
+        if not df != 0:
+            return None
+        th -= f / df
+    if not 0.0 <= th <= 1.0:
+        return None
+    return at(th)
+
+
 def _refine(recs: list[_Rec], curve, tol: float, budget: int) -> float:
     """Check every segment's Hermite midpoint against Newton; insert solutions where they differ."""
     worst = 0.0
@@ -257,7 +327,7 @@ def _refine(recs: list[_Rec], curve, tol: float, budget: int) -> float:
         budget -= 1
         try:
             # the tangent only for a point that is kept (most midpoints only check the segment)
-            r = _solve_fixed(a, axis, val, tangent=False)
+            r = _solve_fixed(a, axis, val, _hermite_guess(a, b, axis, val), tangent=False)
         except FAIL:
             k += 1
             continue
