@@ -49,6 +49,7 @@ from .branch_steps import (
     zvec,
 )
 from .collocation import OrbitSolveError, check_mesh_size, correct
+from .linsolve import one_blas_thread
 from .switch import max_antiperiodic
 from .switch_loop import (
     FallBack,
@@ -62,6 +63,7 @@ from .switch_loop import (
 __all__ = ["BranchPoint", "OrbitBranch", "SpecialPoint", "from_simulation", "orbit_branch", "orbit_at"]
 
 
+@one_blas_thread
 def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | None = None,
                  bounds: Sequence[float] | None = None, start="hopf", *, intervals: int | None = None,
                  degree: int = 4, step: float = 0.02, max_step: float = 0.25, min_step: float = 1e-5,

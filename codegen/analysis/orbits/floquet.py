@@ -36,7 +36,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .collocation import Orbit, assemble
-from .linsolve import factorize, settings
+from .linsolve import factorize, one_blas_thread, settings
 
 __all__ = ["DENSE_MAX", "MonodromySystem", "active_history", "monodromy_system", "multipliers",
            "split_multipliers"]
@@ -186,6 +186,7 @@ def _arnoldi(sy: MonodromySystem, lu, S: np.ndarray, keep: int) -> np.ndarray:
         return _dense_reduced(sy, lu, S)            # rare: exact, only slower
 
 
+@one_blas_thread
 def multipliers(ext, model, orb: Orbit, keep: int = 12, tiny: float = 1e-8,
                 method: str | None = None) -> np.ndarray:
     """Floquet multipliers of ``orb``, by decreasing modulus (at most ``keep``, ``|mu| > tiny``).

@@ -27,18 +27,30 @@ the P0 branch at ``Kc = 0.1`` this saves one factorisation in three to four.
 A looser rule (chord as soon as the step is below ``1e-4``) saved more but
 let chord runs of 4-5 linear steps raise the reported iteration count, and
 the branch at ``Kc = 0`` then took 154 points instead of 105 (measured).
+
+One BLAS thread (:func:`one_blas_thread`): the dense pieces of the orbit
+solvers are small (SuperLU's supernodal updates, the reduced monodromy
+matrices' ``eigvals``), and a multi-threaded OpenBLAS spends more time
+handing them between threads than computing them: the P0 branch at ``Kc =
+0.1`` took about 2.5 times as long on a 2-core machine with the default two
+threads as with one (measured).  The limit is taken once by the outermost
+entry (``threadpoolctl``) and the previous count restored on its exit.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
+import threading
 from dataclasses import dataclass, replace
 
 import numpy as np
+import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-__all__ = ["SolverSettings", "chord_next", "factorize", "settings", "solver_settings"]
+__all__ = ["SolverSettings", "chord_next", "coo_to_csc", "factorize", "one_blas_thread", "refined_solve",
+           "settings", "solver_settings"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +90,52 @@ def solver_settings(base: SolverSettings | None = None, **changes):
         del _CURRENT[max(i for i, s in enumerate(_CURRENT) if s is new)]
 
 
+_BLAS = {"depth": 0, "limiter": None, "controller": None}
+_BLAS_LOCK = threading.Lock()
+
+
+def _controller():
+    # built lazily, once: scanning the loaded libraries takes ~20 ms, a limit on the result ~40 us
+    if _BLAS["controller"] is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:                         # the limit is a speed-up only: run without it
+            _BLAS["controller"] = False
+        else:
+            _BLAS["controller"] = ThreadpoolController()
+    return _BLAS["controller"]
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    with _BLAS_LOCK:
+        if _BLAS["depth"] == 0:
+            ctl = _controller()
+            _BLAS["limiter"] = ctl.limit(limits=1, user_api="blas") if ctl else None
+        _BLAS["depth"] += 1
+    try:
+        yield
+    finally:
+        with _BLAS_LOCK:
+            _BLAS["depth"] -= 1
+            if _BLAS["depth"] == 0 and _BLAS["limiter"] is not None:
+                _BLAS["limiter"].restore_original_limits()
+                _BLAS["limiter"] = None
+
+
+def one_blas_thread(fn=None):
+    """Run a block (``with one_blas_thread():``) or a function (``@one_blas_thread``) with one BLAS
+    thread; nested and concurrent uses share the outermost limit (see the module notes)."""
+    if fn is None:
+        return _one_blas_thread()
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with _one_blas_thread():
+            return fn(*args, **kwargs)
+    return wrapper
+
+
 def chord_next(step: float, last: float, chord_now: bool, tol: float) -> bool:
     """Whether the next Newton iteration may reuse this iteration's LU (see the module notes)."""
     opt = settings()
@@ -91,7 +149,8 @@ def factorize(A, system: str, permc_spec: str | None = None):
     raises OrbitSolveError naming ``system``."""
     from .collocation import OrbitSolveError
     try:
-        return spla.splu(A, permc_spec=permc_spec or settings().permc_spec)
+        with _one_blas_thread():
+            return spla.splu(A, permc_spec=permc_spec or settings().permc_spec)
     except RuntimeError as e:
         raise OrbitSolveError(f"singular {system} ({e})") from None
 
@@ -102,3 +161,75 @@ def finite(dz: np.ndarray, step: str) -> np.ndarray:
     if not np.all(np.isfinite(dz)):
         raise OrbitSolveError(f"{step} is not finite")
     return dz
+
+
+_PATTERNS: dict = {}
+_PATTERNS_LOCK = threading.Lock()
+
+
+def _pattern(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
+    lin = cols * shape[0] + rows
+    uniq, slot = np.unique(lin, return_inverse=True)
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(uniq // shape[0], minlength=shape[1]))])
+    return rows, cols, slot.ravel(), indptr.astype(np.int32), (uniq % shape[0]).astype(np.int32)
+
+
+def coo_to_csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tuple[int, int]):
+    """``csc_matrix((vals, (rows, cols)), shape)`` (duplicates summed, indices sorted), with the
+    conversion cached per sparsity pattern: along a branch the pattern of the collocation matrices
+    changes only when a delayed point moves to another mesh interval, and the COO sort of scipy
+    cost more than the C assembly of the entries (measured on the P0 branch at ``Kc = 0.1``)."""
+    rows = np.asarray(rows, np.int64)
+    cols = np.asarray(cols, np.int64)
+    key = (tuple(shape), len(rows))
+    with _PATTERNS_LOCK:
+        cands = list(_PATTERNS.get(key, ()))
+    pat = next((p for p in cands if np.array_equal(p[0], rows) and np.array_equal(p[1], cols)), None)
+    if pat is None:
+        pat = _pattern(rows, cols, shape)
+        with _PATTERNS_LOCK:
+            if len(_PATTERNS) > 64:
+                _PATTERNS.clear()
+            _PATTERNS[key] = [pat] + cands[:3]
+    data = np.bincount(pat[2], weights=vals, minlength=len(pat[4]))
+    return sps.csc_matrix((data, pat[4], pat[3]), shape=shape)
+
+
+def refined_solve(lu, A, b: np.ndarray, system: str, *, row: int | None = None,
+                  delta: np.ndarray | None = None, rtol: float = 1e-13, maxiter: int = 5) -> np.ndarray:
+    """``A^-1 b`` from the LU of a nearby matrix ``B`` (no new factorisation when it suffices).
+
+    ``B`` is the last matrix a Newton iteration factorised (at a point within
+    the last step of ``A``'s, or a few steps for a chord iteration), with row
+    ``row`` differing from ``A``'s by ``-delta`` when given (the phase row of
+    another reference orbit), which the Sherman-Morrison formula corrects
+    exactly.  Iterative refinement on ``A`` itself then runs until the
+    backward error ``|b - A x|_inf <= rtol (|A|_inf |x|_inf + |b|_inf)`` --
+    that of a direct solve, near the rounding level -- and a fresh LU of ``A``
+    is used when it does not get there in ``maxiter`` steps (``B`` too far
+    from ``A``, e.g. next to a fold for the fixed-parameter matrix).
+    """
+    solve = lu.solve
+    if row is not None:
+        e = np.zeros(A.shape[0])
+        e[row] = 1.0
+        w = lu.solve(e)
+        den = 1.0 + float(delta @ w)
+        if abs(den) > 1e-8 * (1.0 + float(np.abs(delta) @ np.abs(w))):
+            def solve(v, w=w, den=den):
+                x = lu.solve(v)
+                return x - w * (float(delta @ x) / den)
+        else:
+            solve = None
+    if solve is not None:
+        anorm = float(abs(A).sum(axis=1).max())
+        bnorm = float(np.max(np.abs(b)))
+        x = solve(b)
+        for _ in range(maxiter + 1):
+            r = b - A @ x
+            if not np.all(np.isfinite(r)):
+                break
+            if np.max(np.abs(r)) <= rtol * (anorm * float(np.max(np.abs(x))) + bnorm):
+                return x
+            x = x + solve(r)
+    return finite(factorize(A, system).solve(b), system)
