@@ -21,7 +21,9 @@ The count is refused (``None``, with the reason) rather than guessed when a
 root may lie within ``rho = 1e-7 max(omega, 1/tau_max)`` of the axis (the
 certified margin ``L rho`` is not met: there the count depends on the
 tolerance of :func:`codegen.analysis.spectrum.count_unstable`, which decides),
-when ``D(0)`` is near zero, when the sample budget is exhausted, or when the
+when ``D(0)`` is near zero, when the sample budget is exhausted, when
+``tau_max Omega eps > 1/4`` (the oscillation of ``exp(-i omega tau)`` is finer
+than the doubles near ``Omega``), or when the
 winding is not within 1e-3 of an integer (rounding).  The cost grows with
 ``tau_max * Omega`` (the oscillation of ``exp(-i omega tau)``), not with the
 size of a discretisation: milliseconds at ``tau = 60``.
@@ -77,7 +79,8 @@ def count_by_argument(A0: np.ndarray, A: np.ndarray, taus: np.ndarray,
         ``None`` when the count cannot be certified (see the module notes).
     info : dict
         ``samples``, ``omega_max``, ``winding`` (the computed ``N`` before
-        rounding) and ``reason`` (``"certified"`` or why not).
+        rounding) and ``reason`` (``"certified"`` or why not); ``unresolvable``
+        (True) when ``tau_max Omega eps > 1/4``.
     """
     n = A0.shape[0]
     if n > MAX_STATES:
@@ -92,6 +95,13 @@ def count_by_argument(A0: np.ndarray, A: np.ndarray, taus: np.ndarray,
     bnorm = np.linalg.norm(B0, 2) + sum(np.linalg.norm(Bk, 2) for Bk in B)
     omega = max(bnorm / math.sin(math.pi / (4 * n)), 1.0 / tmax)
     info["omega_max"] = omega
+    # exp(-i omega tau) turns once per 2 pi / tau: when that is below the spacing of the doubles
+    # near Omega no sampling resolves it (and a huge delay makes the first step subnormal)
+    if tmax * omega * _EPS > 0.25:
+        info["reason"] = (f"the delay {tmax:.3g} times the frequency bound {omega:.3g}: its oscillation "
+                          "on the axis is not resolved in double precision")
+        info["unresolvable"] = True
+        return None, info
     sd = sum((t * np.linalg.norm(Bk, axis=0) for Bk, t in zip(B, tk)), np.zeros(n))
 
     def rho_at(w):          # the margin from the axis

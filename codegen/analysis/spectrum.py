@@ -533,7 +533,16 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
     Raises
     ------
     ValueError
-        As :func:`rightmost_roots`, and for ``tol`` not finite or negative.
+        As :func:`rightmost_roots`, and for ``tol`` not finite or negative;
+        for delays so long that ``tau_max Omega eps > 1/4`` (``Omega`` bounds
+        the unstable roots' modulus: ``exp(-lam tau)`` is not resolved in
+        double precision; e.g. ``T = 1e308``), naming the delays.
+    RuntimeError
+        When the count is not certified: the argument principle refused (or
+        was not tried) and the rightmost roots did not settle up to ``N_MAX``
+        or outnumber the largest discretisation (e.g. ``T = 1e30`` for
+        ``y' = -y(t - T)``, about ``T / pi`` unstable roots).  The message
+        names the delays; no number is returned as if it were the count.
     """
     try:
         tol = float(tol)
@@ -553,6 +562,7 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         raise ValueError(f"method must be 'auto' or 'pseudospectral', got {method!r}")
     if debug is not None:
         debug.update(method="pseudospectral", reason="not tried (method, N or tol, or no delayed term)")
+    refused = ""
     if method == "auto" and "N" not in kw and tol <= ARG_MARGIN:   # argument principle first, certified
         _, A0, A, taus = linearization(m, params)
         if np.any(A != 0.0):
@@ -561,8 +571,23 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
                 debug.update(why, method="argument" if cnt is not None else "pseudospectral")
             if cnt is not None:
                 return cnt
+            if why.get("unresolvable"):     # and the discretisation cannot resolve it either
+                vals = m.resolve(params, scope="equilibrium")
+                delays = ", ".join(f"{d}={vals[d]:.6g}" for d in m.delays)
+                raise ValueError(f"count_unstable: {delays} out of range for a count of {m.name}: "
+                                 f"{why['reason']} (the count is not certified)")
+            refused = f"the argument principle refused ({why['reason']}) and "
     while True:
-        roots, info = rightmost_roots(m, params, k, return_info=True, **kw)
+        try:
+            with warnings.catch_warnings(), np.errstate(over="ignore", invalid="ignore"):
+                warnings.simplefilter("ignore", RuntimeWarning)   # not settled: refused below
+                roots, info = rightmost_roots(m, params, k, return_info=True, **kw)
+        except ValueError as e:
+            if not str(e).startswith(f"k={k} exceeds"):
+                raise
+            _not_certified(m, params, refused + f"more than {k // 2} roots are unstable ({e})")
+        if not info.converged:
+            _not_certified(m, params, refused + f"the {k} rightmost roots did not settle up to N={info.N}")
         live = [t for Ak, t in zip(info.A, info.taus) if np.any(Ak != 0.0)]
         scale = 1.0 / max(live) if live else 1.0
         unstable = roots.real > tol * np.maximum(np.abs(roots), scale)
@@ -570,6 +595,14 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         if cnt < len(roots) or len(roots) < k or k >= 4096:
             return cnt
         k *= 2
+
+
+def _not_certified(m: DDEModel, params: Mapping[str, float] | None, why: str) -> None:
+    """Raise the refusal of a count, naming the delays (their size sets what can be resolved)."""
+    vals = m.resolve(params, scope="equilibrium")
+    delays = ", ".join(f"{d}={vals[d]:.6g}" for d in m.delays)
+    raise RuntimeError(f"count_unstable: the count of unstable roots of {m.name} at {delays} is not "
+                       f"certified: {why}")
 
 
 def _root_near(m: DDEModel, params: Mapping[str, float], lam0: complex) -> complex:
