@@ -214,8 +214,8 @@ def chart_raster(model: str | DDEModel, params: Mapping[str, float] | None, char
     ext = extension_for_model(m)
     ix, iy = m.param_names.index(chart.x_name), m.param_names.index(chart.y_name)
     xlo, xhi, ylo, yhi = float(chart.gx[0]), float(chart.gx[-1]), float(chart.gy[0]), float(chart.gy[-1])
-    xs = xlo + (np.arange(nx) + 0.5) * (xhi - xlo) / nx
-    ys = ylo + (np.arange(ny) + 0.5) * (yhi - ylo) / ny
+    xs = xlo + (np.arange(nx) + 0.5) / nx * (xhi - xlo)   # no overflow on a box of width ~1e308
+    ys = ylo + (np.arange(ny) + 0.5) / ny * (yhi - ylo)
     base = np.ascontiguousarray(m.param_vector(vals), dtype=float)
 
     gx, gy = np.asarray(chart.gx, dtype=float), np.asarray(chart.gy, dtype=float)

@@ -187,7 +187,7 @@ def check_result(name: str, out) -> str | None:
         return None
     if isinstance(out, codegen.DangerChart):
         fr = out.fractions or {}
-        if any(not (0 <= v <= 1 + 1e-9) for v in fr.values()) or sum(fr.values()) > 1 + 1e-6:
+        if any(not (0 <= v <= 1 + 1e-9) for v in fr.values()) or (fr and abs(sum(fr.values()) - 1) > 1e-6):
             return f"region fractions {fr}"
         return None
     if isinstance(out, list):

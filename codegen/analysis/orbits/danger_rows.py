@@ -202,18 +202,29 @@ def region_fractions(raster, folds: list, rows: bool = False, curves=None, claim
     crossings (the dense fold curve) are merged in and the pieces labelled by
     :func:`row_pieces` (``curves``, ``claims``, ``ghs``: see :func:`danger_codes`).
     Interval lengths are exact in ``x``; rows are weighted equally (midpoint
-    rule in ``y``).  Returns ``{region name: fraction}``, and with ``rows``
-    also the per-row lengths, shape ``(ny, 3)``, in units of ``x``.
+    rule in ``y``).  Returns ``{region name: fraction}`` (each in ``[0, 1]``,
+    summing to 1: lengths are taken relative to the box, so a box as wide as
+    the doubles allow does not overflow), and with ``rows`` also the per-row
+    lengths, shape ``(ny, 3)``, in units of ``x`` (``inf`` where such a
+    length is not representable).
     """
     e = raster.extent
     xlo, xhi = e[:2]
     rule = DangerRule(((e[0], e[1]), (e[2], e[3])), curves, claims, folds, ghs)
+    half = 0.5 * xhi - 0.5 * xlo
+    if not half > 0:
+        raise ValueError(f"region_fractions: the box's x range ({xlo!r}, {xhi!r}) is empty")
     per_row = np.zeros((len(raster.ys), 3))
     for j, (yv, c0, row) in enumerate(zip(raster.ys, raster.left, raster.crossings)):
         steps = sorted((min(max(x, xlo), xhi), st) for x, st in row)
         for xa, xb, bi in rule.pieces(float(yv), row):
             xm = 0.5 * (xa + xb)
             c = int(c0) + sum(st for x, st in steps if x < xm)
-            per_row[j, 2 if c > 0 else (1 if bi else 0)] += xb - xa
-    frac = {REGIONS[k]: float(np.mean(per_row[:, k]) / (xhi - xlo)) for k in REGIONS}
-    return (frac, per_row) if rows else frac
+            # halves, normalised by the box: no overflow on a box as wide as the doubles allow
+            per_row[j, 2 if c > 0 else (1 if bi else 0)] += (0.5 * xb - 0.5 * xa) / half
+    per_row = np.clip(per_row, 0.0, 1.0)
+    frac = {REGIONS[k]: float(np.mean(per_row[:, k])) for k in REGIONS}
+    if not rows:
+        return frac
+    with np.errstate(over="ignore"):
+        return frac, per_row * half * 2.0
