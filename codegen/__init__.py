@@ -7,6 +7,13 @@ The house has one room per concern and the arrows run one way.  Build time:
 exports the public API documented in the README.
 """
 
+import sys as _sys
+
+if _sys.argv[:1] == ["-m"]:  # `python -m codegen`: Ctrl-C during the imports below is one line, exit 130
+    from .startup import quiet_ctrl_c as _quiet_ctrl_c
+
+    _quiet_ctrl_c()
+
 from . import models
 from .analysis import (
     DangerChart,
