@@ -18,7 +18,7 @@ CSRC = PKG.parent / "csrc"
 
 #: rank of each room; a module may import its own room and rooms of lower rank only
 RANKS = {
-    "model": 0, "outputs": 0,
+    "model": 0, "outputs": 0, "startup": 0,
     "models": 1,
     "derive": 2,
     "emit": 3,
