@@ -44,7 +44,17 @@ from ...simulate.validate import check_int
 from .collocation import Orbit, phase_row
 from .fold_system import FoldSystem, null_vector
 from .fold_trace import FAIL as _FAIL
-from .fold_trace import _fill, _inside, _Rec, _record, _refine, _refs, _solve_fixed, _trace
+from .fold_trace import (
+    _fill,
+    _hermite_guess,
+    _inside,
+    _Rec,
+    _record,
+    _refine,
+    _refs,
+    _solve_fixed,
+    _trace,
+)
 
 __all__ = ["FoldCurve", "FoldPoint", "fold_curve", "fold_curves"]
 
@@ -188,8 +198,8 @@ class FoldCurve:
         """Newton-corrected folds where the curve crosses ``y = const`` (or ``x = const``).
 
         Each crossing of the dense curve seeds Newton on the extended system
-        with that parameter held fixed (from the nearer stored point and its
-        tangent).  A point whose Newton fails is returned with
+        with that parameter held fixed (from the nearer stored point, started
+        at the cubic Hermite state of the segment).  A point whose Newton fails is returned with
         ``converged=False`` and the interpolated position.
         """
         axis = 1 if y is not None else 0
@@ -203,8 +213,9 @@ class FoldCurve:
                 r = self._recs[j] if j < len(self._recs) else None
                 if r is None or r.fs is None:
                     continue
+                o = self._recs[k + 1 if j == k else k] if k + 1 < len(self._recs) else None
                 try:
-                    rec = _solve_fixed(r, axis, val)
+                    rec = _solve_fixed(r, axis, val, None if o is None else _hermite_guess(r, o, axis, val))
                     pt = FoldPoint(rec.x, rec.y, rec.period, rec.ptp, rec.orbit, True)
                     break
                 except _FAIL as e:

@@ -33,6 +33,7 @@ from .collocation import (
     profile_weights,
     unit_tangent,
 )
+from .fold_linear import BlockFailed, FoldBlocks, Pattern
 from .linsolve import chord_next, factorize, finite, settings
 
 __all__ = ["FoldSystem", "null_vector"]
@@ -53,6 +54,7 @@ class FoldSystem:
         self.Ld = (len(mesh) - 1) * degree
         self.N = self.Ld * n
         self.W = profile_weights(mesh, degree, n)
+        self._pattern = Pattern()           # the bordered matrix's sparsity, kept while it does not change
 
     def split(self, z):
         N = self.N
@@ -89,20 +91,13 @@ class FoldSystem:
         cols = (a.pos % self.Ld) * n + a.comp
         return np.bincount(a.rows, weights=a.vals * q[cols], minlength=N) + a.dP * q[N]
 
-    def system(self, z, prow, qref, yref, extra=None):
-        """Residual and Jacobian of the extended system (without the closing row, or with ``extra``).
-
-        The matrix is built from triplets in one CSC (no sparse block stacking): rows ``0..N-1``
-        ``[G_x, G_p1, G_p2, 0]``, ``N`` the phase, ``N+1..2N`` ``[(G_x q)_x, (G_x q)_p, G_x]``, then the
-        phase of ``q``, its normalisation and the optional closing row ``extra``.
-        """
-        N = self.N
+    def _parts(self, z):
+        """The assemblies of the extended Jacobian at ``z``: ``a1`` (``G``, ``G_x``, ``G_p1``), ``a2``
+        (``G_p2``), ``ap``, ``am`` (``G_x`` at ``x +- eps q``), ``d(G_x q)/dp`` and ``eps``."""
         y, P, p1, p2, qy, qP = self.split(z)
         p, _ = self.pvec(p1, p2)
         a1 = self._asm(y, P, p, self.i1)
         a2 = self._asm(y, P, p, self.i2, False)
-        q = np.concatenate([qy, [qP]])
-        Gxq = self._gx_apply(a1, q)
         # second-derivative blocks by central differences of the exact Jacobian
         qs = math.sqrt(float(np.sum(self.W * qy * qy)) + qP * qP)
         eps = 1e-6 / max(qs, 1e-300)
@@ -113,6 +108,42 @@ class FoldSystem:
         bp = self._asm(y + eps * qy, P + eps * qP, p, self.i2, False)
         bm = self._asm(y - eps * qy, P - eps * qP, p, self.i2, False)
         cols = [(ap.dpar - am.dpar) / (2 * eps), (bp.dpar - bm.dpar) / (2 * eps)]
+        return a1, a2, ap, am, cols, eps
+
+    def _res(self, a1, z, prow, qref, yref):
+        y, _, _, _, qy, qP = self.split(z)
+        q = np.concatenate([qy, [qP]])
+        return np.concatenate([a1.res, [float(prow @ (y - yref))], self._gx_apply(a1, q), [float(prow @ qy)],
+                               [float(qref @ q) - 1.0]])
+
+    def blocks(self, z, prow, qref, yref) -> tuple[np.ndarray, FoldBlocks]:
+        """Residual and the factorised blocks (:class:`.fold_linear.FoldBlocks`) of the Jacobian at ``z``.
+
+        The border is the left null vector of the last factorisation on this mesh (a fresh one by
+        inverse iteration on the first); the new one is kept for the next.
+        """
+        a1, a2, ap, am, cols, eps = self._parts(z)
+        rp, cp, vp = self._gx_triplets(ap)
+        rm, cm, vm = self._gx_triplets(am)
+        K = (np.concatenate(rp + rm), np.concatenate(cp + cm),
+             np.concatenate([v / (2 * eps) for v in vp] + [-v / (2 * eps) for v in vm]))
+        fb = FoldBlocks(self._gx_triplets(a1), prow, np.column_stack([a1.dpar, a2.dpar]),
+                        np.column_stack(cols), K, qref, getattr(self, "_psi", None), self._pattern)
+        self._psi = fb.left_null()
+        return self._res(a1, z, prow, qref, yref), fb
+
+    def system(self, z, prow, qref, yref, extra=None):
+        """Residual and Jacobian of the extended system (without the closing row, or with ``extra``).
+
+        The matrix is built from triplets in one CSC (no sparse block stacking): rows ``0..N-1``
+        ``[G_x, G_p1, G_p2, 0]``, ``N`` the phase, ``N+1..2N`` ``[(G_x q)_x, (G_x q)_p, G_x]``, then the
+        phase of ``q``, its normalisation and the optional closing row ``extra``.
+        """
+        N = self.N
+        y, P, p1, p2, qy, qP = self.split(z)
+        a1, a2, ap, am, cols, eps = self._parts(z)
+        q = np.concatenate([qy, [qP]])
+        Gxq = self._gx_apply(a1, q)
         ph = float(prow @ (y - yref))
         res = np.concatenate([a1.res, [ph], Gxq, [float(prow @ qy)],
                               [float(qref @ np.concatenate([qy, [qP]])) - 1.0]])
@@ -176,17 +207,15 @@ class FoldSystem:
         y0 = z[:N].reshape(self.Ld, -1)
         yc = y0 - np.sum(self.W.reshape(self.Ld, -1) * y0, axis=0)           # minus the mean
         amp = float(np.sqrt(np.sum(self.W * yc.ravel() ** 2)))
-        lu, reuse = None, False
+        solve, reuse = None, False
         self._lu = None
         for it in range(1, maxiter + 1):
             if reuse:
                 res = self.residual(z, prow, qref, yref)
             else:
-                res, A = self.system(z, prow, qref, yref, extra=w)
-                lu = factorize(A, "fold system", opt.fold_permc_spec)
-                self._lu = (lu, w.copy(), z.copy())
+                res, solve = self._newton_matrix(z, prow, qref, yref, w)
             rhs = -np.concatenate([res, [float(w @ (z - zp))]])
-            dz = finite(lu.solve(rhs), "fold Newton step")
+            dz = finite(solve(rhs), "fold Newton step")
             step = (math.sqrt(float(np.sum(self.W * dz[:N] ** 2))) + abs(dz[N]) + abs(dz[N + 1])
                     + abs(dz[N + 2]))
             if reuse and not step < opt.chord_rate * last:
@@ -207,6 +236,39 @@ class FoldSystem:
                 last = step
         raise OrbitSolveError(f"fold Newton did not converge in {maxiter} iterations (last step {last:.3g})")
 
+    def _newton_matrix(self, z, prow, qref, yref, w):
+        """Residual at ``z`` and a solver of the Newton system closed by ``w``: block elimination
+        (:mod:`.fold_linear`; ``linsolve.OLD``, without chord steps, keeps the LU of the whole
+        extended matrix), falling back to that LU when the blocks fail their residual check."""
+        zk = z.copy()
+        full = []
+
+        def lu_solve(rhs):
+            if not full:
+                _, A = self.system(zk, prow, qref, yref, extra=w)
+                full.append(factorize(A, "fold system", settings().fold_permc_spec))
+                self._lu = (full[0], w.copy(), zk)
+            return full[0].solve(rhs)
+
+        if not settings().chord:
+            res, A = self.system(z, prow, qref, yref, extra=w)
+            full.append(factorize(A, "fold system", settings().fold_permc_spec))
+            self._lu = (full[0], w.copy(), zk)
+            return res, full[0].solve
+        try:
+            res, fb = self.blocks(z, prow, qref, yref)
+        except (OrbitSolveError, BlockFailed):
+            return self.residual(z, prow, qref, yref), lu_solve
+
+        def solve(rhs):
+            if not full:
+                try:
+                    return fb.solve(rhs, w)
+                except BlockFailed:
+                    pass
+            return lu_solve(rhs)
+        return res, solve
+
     def tangent(self, z, prow, qref, yref, prev):
         """Unit tangent (weighted norm) of the fold curve at ``z``, oriented along ``prev``.
 
@@ -216,6 +278,15 @@ class FoldSystem:
         """
         wts = self.weights()
         r = wts * prev
+        if settings().chord:
+            # block elimination at z itself (no refinement needed); the LU of the whole matrix if it fails
+            try:
+                _, fb = self.blocks(z, prow, qref, yref)
+                e = np.zeros(2 * self.N + 4)
+                e[-1] = 1.0
+                return self._unit(finite(fb.solve(e, r), "fold tangent"), wts, prev)
+            except (OrbitSolveError, BlockFailed):
+                pass
         _, A = self.system(z, prow, qref, yref, extra=r)
         saved = getattr(self, "_lu", None)
         if saved is None or not settings().chord:
@@ -243,10 +314,14 @@ class FoldSystem:
         else:
             return unit_tangent(A, wts, prev, "fold tangent")
         finite(t, "fold tangent")
+        return self._unit(t, wts, prev)
+
+    @staticmethod
+    def _unit(t, wts, prev):
         nrm = math.sqrt(float(np.sum(wts * t * t)))
         if not nrm > 0:
             raise OrbitSolveError("fold tangent is zero")
-        t /= nrm
+        t = t / nrm
         return -t if float(np.sum(wts * t * prev)) < 0 else t
 
     def transfer(self, v, mesh) -> np.ndarray:
