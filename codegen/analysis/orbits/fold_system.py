@@ -188,7 +188,7 @@ class FoldSystem:
         return np.concatenate([a1.res, [float(prow @ (y - yref))], Gxq, [float(prow @ qy)],
                                [float(qref @ np.concatenate([qy, [qP]])) - 1.0]])
 
-    def correct(self, z0, plane, prow, qref, yref, tol=1e-10, maxiter=10):
+    def correct(self, z0, plane, prow, qref, yref, tol=1e-10, maxiter=10, close=False):
         """Newton from ``z0`` closed by the plane ``<W (z - zp), t> = 0`` (``plane = (zp, t)``).
 
         With ``t`` a unit vector on one parameter this holds that parameter
@@ -196,7 +196,10 @@ class FoldSystem:
         once the step, the null vector's included, is below ``chord_start``
         relative to the orbit's amplitude, the LU is kept while the steps
         contract by ``chord_rate``; a chord step that does not is refused.
-        Raises :class:`OrbitSolveError` when Newton fails.
+        With ``close`` (``z0`` an interpolated state of the curve) the first
+        LU is kept for the second iteration when the first step is below
+        ``chord_start / 100``.  Raises :class:`OrbitSolveError` when Newton
+        fails.
         """
         z = z0.copy()
         zp, t = plane
@@ -232,6 +235,11 @@ class FoldSystem:
             was = reuse
             reuse = chord_next(step, last, was, tol) and step < opt.chord_start * min(1.0, amp) \
                 and dq < opt.chord_start
+            if close and it == 1 and opt.chord and step < 1e-2 * opt.chord_start * min(1.0, amp) \
+                    and dq < opt.chord_start:
+                # a start within O(h^4) (a Hermite state): the second step is a chord step, its error
+                # O(step^2) like Newton's (no rate estimate from one step)
+                reuse = True
             if not was:
                 last = step
         raise OrbitSolveError(f"fold Newton did not converge in {maxiter} iterations (last step {last:.3g})")

@@ -51,11 +51,12 @@ def _solve_fixed(r: _Rec, axis: int, value: float, guess: np.ndarray | None = No
         ta = r.t[idx]
         s = (value - r.z[idx]) / ta if abs(ta) > 1e-12 else 0.0
         guess = r.z + s * r.t
+    close = guess is not None
     guess = guess.copy()
     guess[idx] = value
     e = np.zeros_like(guess)
     e[idx] = 1.0
-    z, _ = fs.correct(guess, (guess, e), *r.ref)
+    z, _ = fs.correct(guess, (guess, e), *r.ref, close=close)
     t = fs.tangent(z, *r.ref, r.t) if tangent else r.t
     return _record(fs, z, t, r.ref)
 
