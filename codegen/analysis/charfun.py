@@ -52,6 +52,11 @@ class HopfCurve:
     omega: np.ndarray
     message: str
 
+    @property
+    def truncated(self) -> bool:
+        """Whether a traced direction stopped at ``maxpts`` points: the curve goes on beyond its end."""
+        return "output buffer full" in self.message
+
 
 def check_name(model: DDEModel, name: str, argname: str) -> int:
     if not isinstance(name, str) or name not in model.param_names:

@@ -49,7 +49,15 @@ import numpy as np
 
 from ..model import DDEModel
 from .charfun import HopfCurve
-from .chart_curves import ChartPlane, dedupe_curves, hopf_continuation, polish_edges, repair_curve
+from .chart_curves import (
+    EXTEND_FACTOR,
+    ChartPlane,
+    dedupe_curves,
+    extend_curve,
+    hopf_continuation,
+    polish_edges,
+    repair_curve,
+)
 from .raster import line_crossings, polish_crossing, zero_root_crossings
 
 __all__ = ["ChartCertificate", "certify_chart"]
@@ -93,6 +101,10 @@ class ChartCertificate:
         by the curves (see ``StabilityChart.unresolved``).
     rounds : int
         Rounds of check and reseed.
+    curves_truncated : int
+        Curves still cut at ``maxpts`` after their extension
+        (:func:`~codegen.analysis.chart_curves.extend_curve`): they end inside
+        the box, so the chart is not certified.
     notes : list of str
         One line per disagreement of the last round, and per failure.
     repairs : list of str
@@ -112,19 +124,21 @@ class ChartCertificate:
     disagreements_left: int = 0
     unresolved: int = 0
     rounds: int = 0
+    curves_truncated: int = 0
     notes: list = field(default_factory=list)
     repairs: list = field(default_factory=list)
 
     @property
     def certified(self) -> bool:
         """Every label a direct count and every change of count explained by a curve."""
-        return self.unresolved == 0 and self.disagreements_left == 0
+        return self.unresolved == 0 and self.disagreements_left == 0 and self.curves_truncated == 0
 
     def to_json(self) -> dict:
         d = {k: getattr(self, k) for k in ("counts", "regions", "lines_scanned", "edges_checked",
                                           "curves_traced", "curves_added", "curves_dropped",
                                           "zero_root_crossings", "disagreements_found",
-                                          "disagreements_left", "unresolved", "rounds")}
+                                          "disagreements_left", "unresolved", "rounds",
+                                          "curves_truncated")}
         d["certified"] = self.certified
         d["notes"] = list(self.notes)
         d["repairs"] = list(self.repairs)
@@ -316,7 +330,7 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
     cert = ChartCertificate(curves_traced=len(curves))
     repaired: list[HopfCurve] = []
     for c in curves:
-        got, note = repair_curve(plane, polish_edges(plane, c))
+        got, note = repair_curve(plane, polish_edges(plane, extend_curve(plane, c)))
         repaired += got
         if note:
             cert.repairs.append(note)
@@ -481,6 +495,11 @@ def certify_chart(m: DDEModel, ext, vals: dict, ix: int, iy: int, curves: list[H
     cert.disagreements_left = sum(1 for n in cert.notes if n.startswith(kinds))
     cert.unresolved = int(unresolved.sum())
     cert.counts = plane.ncount
+    cert.curves_truncated = sum(1 for c in curves if c.truncated)
+    if cert.curves_truncated:
+        cert.notes.append(f"{cert.curves_truncated} curve(s) truncated: cut at maxpts={plane.cont[3]} points "
+                          f"per direction even when extended to {EXTEND_FACTOR} x maxpts"
+                          "; raise maxpts or hmax")
     return curves, counts, unresolved, cert
 
 

@@ -21,7 +21,8 @@ from ..model import DDEModel
 from .charfun import HopfCurve
 from .hopf_multi import char_terms, delay_split, hopf_points_multi
 
-__all__ = ["ChartPlane", "dedupe_curves", "hopf_continuation", "polish_edges", "refine_curve", "repair_curve"]
+__all__ = ["ChartPlane", "dedupe_curves", "extend_curve", "hopf_continuation", "polish_edges", "refine_curve",
+           "repair_curve"]
 
 
 class ChartPlane:
@@ -301,7 +302,88 @@ def _continue(plane: ChartPlane, xs: float, ys: float, ws: float, cont: tuple) -
     if len(x) < 2:
         return None
     names = plane.m.param_names
-    return polish_edges(plane, HopfCurve(names[plane.ix], names[plane.iy], x.copy(), y.copy(), w.copy(), msg))
+    c = HopfCurve(names[plane.ix], names[plane.iy], x.copy(), y.copy(), w.copy(), msg)
+    return polish_edges(plane, extend_curve(plane, c))
+
+
+_CUT = "output buffer full"
+#: a curve cut at maxpts is extended from its cut ends up to this many times maxpts points
+EXTEND_FACTOR = 20
+
+
+def _directions(msg: str) -> tuple[str, str, str]:
+    """``(prefix, backward message, forward message)`` of a curve's message (backward empty: one way)."""
+    if "backward: " in msg and "; forward: " in msg:
+        pre, rest = msg.split("backward: ", 1)
+        back, fwd = rest.split("; forward: ", 1)
+        return pre, back, fwd
+    return "", "", msg
+
+
+def _outward(plane: ChartPlane, x: float, y: float, w: float, px: float, py: float
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str] | None:
+    """The continuation from the end ``(x, y, w)`` away from its neighbour ``(px, py)`` (seed excluded)."""
+    h, hmax, tol, maxpts = plane.cont
+    for direction in (1, -1):
+        r = plane.ext.hopf_continue(plane.m.name, plane.p(x, y), plane.ix, plane.iy, plane.box, float(w),
+                                    direction, (h, min(1e-7, h), hmax), tol, 8, int(maxpts))
+        X, Y, W = (np.frombuffer(r[k]) for k in ("x", "y", "omega"))
+        if len(X) >= 2 and ((X[1] - x) * (x - px) / plane.L[0] ** 2
+                            + (Y[1] - y) * (y - py) / plane.L[1] ** 2) > 0:
+            return X[1:].copy(), Y[1:].copy(), W[1:].copy(), r["message"]
+    return None
+
+
+def _closing(plane: ChartPlane, X: np.ndarray, Y: np.ndarray, x0: float, y0: float) -> int | None:
+    """Index of the first point of ``(X, Y)`` back at ``(x0, y0)`` (a loop closed), or None."""
+    tol = 2.0 * plane.cont[1]
+    d = np.hypot((X - x0) / plane.L[0], (Y - y0) / plane.L[1])
+    k = np.flatnonzero(d < tol)
+    return int(k[0]) if len(k) else None
+
+
+def extend_curve(plane: ChartPlane, c: HopfCurve) -> HopfCurve:
+    """A curve whose ends were cut at ``maxpts`` continued from them, to ``EXTEND_FACTOR maxpts`` points.
+
+    Each cut end (its direction's message says ``output buffer full``) is
+    continued outward in steps of ``maxpts`` points until it leaves the box,
+    closes onto the curve's other end, or the budget is spent; then the
+    message still says ``output buffer full`` (``HopfCurve.truncated``).
+    Without this, pieces of one branch traced from different seeds
+    overlapped (each crossing counted twice) and none reached the box edge.
+    """
+    pre, mb, mf = _directions(c.message)
+    cut = [_CUT in mb, _CUT in mf]
+    if not any(cut) or len(c.x) < 2:
+        return c
+    x, y, w = c.x, c.y, c.omega
+    limit = EXTEND_FACTOR * int(plane.cont[3])
+    grown = [0, 0]
+    while any(cut) and len(x) < limit:
+        end = 1 if cut[1] else 0
+        if end == 1:
+            got = _outward(plane, x[-1], y[-1], w[-1], x[-2], y[-2])
+        else:
+            got = _outward(plane, x[0], y[0], w[0], x[1], y[1])
+        if got is None:
+            break
+        X, Y, W, msg = got
+        k = _closing(plane, X, Y, *((x[0], y[0]) if end == 1 else (x[-1], y[-1])))
+        if k is not None and len(x) > 10:      # back at the other end: a closed curve
+            X, Y, W, msg = X[:k], Y[:k], W[:k], "closed curve"
+            cut = [False, False]
+        grown[end] += 1
+        if end == 1:
+            x, y, w = np.concatenate([x, X]), np.concatenate([y, Y]), np.concatenate([w, W])
+            mf, cut[1] = msg, cut[1] and _CUT in msg
+        else:
+            x, y, w = (np.concatenate([X[::-1], x]), np.concatenate([Y[::-1], y]),
+                       np.concatenate([W[::-1], w]))
+            mb, cut[0] = msg, cut[0] and _CUT in msg
+    mb += f" (extended {grown[0]} times)" if grown[0] else ""
+    mf += f" (extended {grown[1]} times)" if grown[1] else ""
+    msg = f"{pre}backward: {mb}; forward: {mf}" if mb else f"{pre}{mf}"
+    return HopfCurve(c.x_name, c.y_name, x, y, w, msg)
 
 
 def hopf_continuation(plane: ChartPlane, xs: float, ys: float,

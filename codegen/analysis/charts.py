@@ -253,7 +253,8 @@ def stability_chart(model: str | DDEModel, params: Mapping[str, float] | None = 
         except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
             # a count or a curve failed numerically: the propagated labels, every one flagged
             failed = ChartCertificate(curves_traced=len(curves), notes=[f"certification failed: {exc}"],
-                                      unresolved=labels * labels, disagreements_left=1)
+                                      unresolved=labels * labels, disagreements_left=1,
+                                      curves_truncated=sum(1 for c in curves if c.truncated))
             try:
                 chart = stability_chart(m, params, x, y, labels=labels, engine=engine, certify=False, **kw)
             except (ValueError, RuntimeError, np.linalg.LinAlgError) as exc2:
