@@ -35,7 +35,7 @@ import scipy.sparse as sps
 
 from .linsolve import factorize, settings
 
-__all__ = ["BlockFailed", "FoldBlocks", "Pattern", "left_null"]
+__all__ = ["BlockFailed", "FoldBlocks", "Pattern", "left_null", "refined"]
 
 
 class BlockFailed(RuntimeError):
@@ -181,3 +181,25 @@ class FoldBlocks:
         if not float(np.abs(res).max()) <= lim:
             raise BlockFailed(f"residual {float(np.abs(res).max()):.3g} above {lim:.3g}")
         return dz
+
+
+def refined(fb: FoldBlocks, matvec, rhs: np.ndarray, extra: np.ndarray, rtol: float = 1e-8,
+            maxiter: int = 6) -> np.ndarray | None:
+    """``A^-1 rhs`` for a nearby matrix ``A`` (``matvec``) by iterative refinement on the blocks ``fb``
+    (closed by ``extra``): corrections until the last is below ``rtol`` relative; ``None`` when they do
+    not get there in ``maxiter`` (the blocks too far from ``A``).
+
+    ``rtol``: the second-derivative block of ``A`` is a central difference, whose rounding makes two
+    evaluations at nearby states differ by about 1e-9 relative (the corrections level off there,
+    measured on the P0 fold curve), so the solution is not defined more closely than that.
+    """
+    try:
+        x = fb.solve(rhs, extra)
+        for _ in range(maxiter):
+            dx = fb.solve(rhs - matvec(x), extra)
+            x = x + dx
+            if float(np.abs(dx).max()) <= rtol * float(np.abs(x).max()):
+                return x
+    except BlockFailed:
+        pass
+    return None

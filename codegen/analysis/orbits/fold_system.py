@@ -33,7 +33,7 @@ from .collocation import (
     profile_weights,
     unit_tangent,
 )
-from .fold_linear import BlockFailed, FoldBlocks, Pattern
+from .fold_linear import BlockFailed, FoldBlocks, Pattern, refined
 from .linsolve import chord_next, factorize, finite, settings
 
 __all__ = ["FoldSystem", "null_vector"]
@@ -211,7 +211,7 @@ class FoldSystem:
         yc = y0 - np.sum(self.W.reshape(self.Ld, -1) * y0, axis=0)           # minus the mean
         amp = float(np.sqrt(np.sum(self.W * yc.ravel() ** 2)))
         solve, reuse = None, False
-        self._lu = None
+        self._lu = self._fb = None
         for it in range(1, maxiter + 1):
             if reuse:
                 res = self.residual(z, prow, qref, yref)
@@ -267,6 +267,7 @@ class FoldSystem:
             res, fb = self.blocks(z, prow, qref, yref)
         except (OrbitSolveError, BlockFailed):
             return self.residual(z, prow, qref, yref), lu_solve
+        self._fb = fb
 
         def solve(rhs):
             if not full:
@@ -277,22 +278,43 @@ class FoldSystem:
             return lu_solve(rhs)
         return res, solve
 
+    def _matvec(self, z, prow, qref, extra):
+        """``v -> A v`` for the extended Jacobian at ``z`` closed by ``extra`` (assemblies only)."""
+        a1, a2, ap, am, cols, eps = self._parts(z)
+        N = self.N
+        n1 = N + 1
+        B, D = np.column_stack([a1.dpar, a2.dpar]), np.column_stack(cols)
+
+        def mv(v):
+            X, p, Q = v[:n1], v[n1:n1 + 2], v[n1 + 2:]
+            kx = (self._gx_apply(ap, X) - self._gx_apply(am, X)) / (2 * eps)
+            return np.concatenate([self._gx_apply(a1, X) + B @ p, [prow @ X[:N]],
+                                   kx + D @ p + self._gx_apply(a1, Q), [prow @ Q[:N]],
+                                   [qref @ Q, extra @ v]])
+        return mv
+
     def tangent(self, z, prow, qref, yref, prev):
         """Unit tangent (weighted norm) of the fold curve at ``z``, oriented along ``prev``.
 
-        With the LU of the last :meth:`correct` (closing row ``c``, factored at ``z_k``): the
-        tangent's matrix differs from it by the last row (exact, Sherman-Morrison) and by
-        ``A(z) - A(z_k)`` (iterative refinement against the exact matrix, to 1e-12).
+        With the blocks of the last :meth:`correct` (factored at its last iterate ``z_k``): another
+        closing row costs nothing in block elimination, and ``A(z) - A(z_k)`` is removed by
+        iterative refinement against the exact matrix at ``z`` (products only, to 1e-12).  On the
+        extended LU (``linsolve.OLD`` and fallback): Sherman-Morrison for the last row, the same
+        refinement.
         """
         wts = self.weights()
         r = wts * prev
         if settings().chord:
-            # block elimination at z itself (no refinement needed); the LU of the whole matrix if it fails
+            # the blocks of the last Newton LU refined against the exact matrix at z, else blocks at z;
+            # the LU of the whole matrix if both fail
+            e = np.zeros(2 * self.N + 4)
+            e[-1] = 1.0
             try:
-                _, fb = self.blocks(z, prow, qref, yref)
-                e = np.zeros(2 * self.N + 4)
-                e[-1] = 1.0
-                return self._unit(finite(fb.solve(e, r), "fold tangent"), wts, prev)
+                fb = getattr(self, "_fb", None)
+                t = None if fb is None else refined(fb, self._matvec(z, prow, qref, r), e, r)
+                if t is None:
+                    t = self.blocks(z, prow, qref, yref)[1].solve(e, r)
+                return self._unit(finite(t, "fold tangent"), wts, prev)
             except (OrbitSolveError, BlockFailed):
                 pass
         _, A = self.system(z, prow, qref, yref, extra=r)
