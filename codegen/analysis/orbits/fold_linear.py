@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sps
+import scipy.sparse.linalg as spla
 
-from .linsolve import factorize, settings
+from .linsolve import factorize, one_blas_thread
 
 __all__ = ["BlockFailed", "FoldBlocks", "Pattern", "left_null", "refined"]
 
@@ -62,13 +63,18 @@ class Pattern:
         return sps.csc_matrix((data, indices, indptr), shape=shape)
 
 
-def _apply(trip, X, nrows):
-    """``A @ X`` for ``A`` given by triplets (duplicates summed), ``X`` of shape (m,) or (m, k)."""
-    rows, cols, vals = trip
-    if X.ndim == 1:
-        return np.bincount(rows, weights=vals * X[cols], minlength=nrows)
-    return np.column_stack([np.bincount(rows, weights=vals * X[cols, j], minlength=nrows)
-                            for j in range(X.shape[1])])
+def _splu(M):
+    """SuperLU of the bordered matrix in SuperLU's symmetric mode: the ``A + A^T`` ordering and a
+    diagonal pivot kept unless 100 times smaller than the column's largest (``diag_pivot_thresh =
+    0.01``).  The collocation rows reference their own and the delayed interval, so the structure is
+    nearly symmetric; 11k fill and 0.8 ms against 17k and 1.2 ms with partial pivoting (measured,
+    N = 240).  A pivot that loses accuracy shows in the residual check of :meth:`FoldBlocks.solve`."""
+    from .collocation import OrbitSolveError
+    try:
+        with one_blas_thread():
+            return spla.splu(M, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.01)
+    except RuntimeError as e:
+        raise OrbitSolveError(f"singular bordered fold system ({e})") from None
 
 
 def left_null(Gh: sps.csc_matrix) -> np.ndarray:
@@ -98,16 +104,17 @@ class FoldBlocks:
         The normalisation row of ``q``.
     b : ndarray, shape (N+1,) or None
         The border column (an approximate left null vector of ``Gh``; ``None``: by inverse iteration).
-    pattern : Pattern, optional
-        The sparsity pattern of the previous bordered matrix on this mesh (reused when unchanged).
+    patterns : (Pattern, Pattern), optional
+        The sparsity patterns of the previous bordered matrix and ``K`` on this mesh (reused when
+        unchanged).
     """
 
-    def __init__(self, gx, prow, B, D, K, qref, b, pattern: Pattern | None = None):
+    def __init__(self, gx, prow, B, D, K, qref, b, patterns: tuple[Pattern, Pattern] | None = None):
         N = len(prow)
         self.N = n1 = N + 1
         nz = np.flatnonzero(prow)
         rows, cols, vals = [list(u) for u in gx]
-        pattern = pattern or Pattern()
+        pattern, kpattern = patterns or (Pattern(), Pattern())
         if b is None or len(b) != n1:
             b = left_null(sps.csc_matrix((np.concatenate(vals + [prow[nz]]),
                                           (np.concatenate(rows + [np.full(len(nz), N)]),
@@ -120,12 +127,12 @@ class FoldBlocks:
         self.M = pattern.csc(rows + [np.full(len(nz), N), np.arange(n1), np.full(len(nq), n1)],
                              cols + [nz, np.full(n1, n1), nq], vals + [prow[nz], bb, self.alpha * qref[nq]],
                              (n1 + 1, n1 + 1))
-        self.lu = factorize(self.M, "bordered fold system", settings().permc_spec)
-        self.K = (np.asarray(K[0], np.int64), np.asarray(K[1], np.int64), np.asarray(K[2], float))
+        self.lu = _splu(self.M)
+        self.K = kpattern.csc([K[0]], [K[1]], [K[2]], (N, n1))
         self.B = np.vstack([B, np.zeros((1, 2))])
         self.D = np.vstack([D, np.zeros((1, 2))])
         self.qref = qref
-        self.anorm = (scale + float(np.abs(self.K[2]).max()) + float(np.abs(self.B).max())
+        self.anorm = (scale + float(np.abs(self.K.data).max()) + float(np.abs(self.B).max())
                       + float(np.abs(self.D).max()))
         # the columns of p1, p2 and beta = c^T X (independent of the right-hand side)
         F = np.zeros((n1 + 1, 3))
@@ -140,7 +147,8 @@ class FoldBlocks:
         self.Q, self.s2 = S2[:n1], S2[n1]
 
     def _kx(self, X):
-        return _apply(self.K, X, self.N)            # the phase row of K is zero: N + 1 rows
+        kx = self.K @ X
+        return np.concatenate([kx, np.zeros((1,) + kx.shape[1:])])     # the phase row of K is zero
 
     def _gh(self, X):
         return (self.M @ np.concatenate([X, [0.0]]))[:self.N]

@@ -54,7 +54,7 @@ class FoldSystem:
         self.Ld = (len(mesh) - 1) * degree
         self.N = self.Ld * n
         self.W = profile_weights(mesh, degree, n)
-        self._pattern = Pattern()           # the bordered matrix's sparsity, kept while it does not change
+        self._patterns = (Pattern(), Pattern())  # sparsity of the bordered matrix and K, kept per mesh
 
     def split(self, z):
         N = self.N
@@ -128,7 +128,7 @@ class FoldSystem:
         K = (np.concatenate(rp + rm), np.concatenate(cp + cm),
              np.concatenate([v / (2 * eps) for v in vp] + [-v / (2 * eps) for v in vm]))
         fb = FoldBlocks(self._gx_triplets(a1), prow, np.column_stack([a1.dpar, a2.dpar]),
-                        np.column_stack(cols), K, qref, getattr(self, "_psi", None), self._pattern)
+                        np.column_stack(cols), K, qref, getattr(self, "_psi", None), self._patterns)
         self._psi = fb.left_null()
         return self._res(a1, z, prow, qref, yref), fb
 
