@@ -108,8 +108,9 @@ def _write_in_child(target: Path, rows: int) -> subprocess.Popen:
     return subprocess.Popen([sys.executable, "-c", WRITER, str(OUTPUTS_PY), str(target), str(rows)])
 
 
-@pytest.mark.parametrize("trial", range(3))
-def test_killed_writer_leaves_the_old_file_and_the_next_run_cleans_up(tmp_path, trial):
+def killed_writer_trial(tmp_path: Path, trial: int) -> None:
+    """SIGKILL a CSV writer mid-write (later for a larger ``trial``): the old file stays, and the
+    killed run's temporary is removed by the next run writing there (assertions)."""
     target = tmp_path / "traj.csv"
     target.write_text("t,y\n0,1\n")
     child = _write_in_child(target, ROWS)
@@ -132,7 +133,13 @@ def test_killed_writer_leaves_the_old_file_and_the_next_run_cleans_up(tmp_path, 
     assert len(lines) == 101 and lines[-1].startswith("9.9")
 
 
-def test_sigterm_during_a_write_removes_the_temporary(tmp_path):
+@pytest.mark.parametrize("trial", range(3))
+def test_killed_writer_leaves_the_old_file_and_the_next_run_cleans_up(tmp_path, trial):
+    killed_writer_trial(tmp_path, trial)
+
+
+def sigterm_write_trial(tmp_path: Path) -> None:
+    """SIGTERM during a write: exit 143, the old file kept, the temporary removed (assertions)."""
     target = tmp_path / "traj.csv"
     target.write_text("old\n")
     child = _write_in_child(target, ROWS)
@@ -143,6 +150,10 @@ def test_sigterm_during_a_write_removes_the_temporary(tmp_path):
     child.send_signal(signal.SIGTERM)
     assert child.wait(30) == 128 + signal.SIGTERM
     assert target.read_text() == "old\n" and _temporaries(tmp_path) == []
+
+
+def test_sigterm_during_a_write_removes_the_temporary(tmp_path):
+    sigterm_write_trial(tmp_path)
 
 
 def test_sigterm_stops_a_command_cleanly(tmp_path):

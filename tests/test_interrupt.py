@@ -120,9 +120,9 @@ def _module_loaded(pid: int) -> bool:
         return False
 
 
-@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc to see the module loaded")
-@pytest.mark.parametrize("cmd", sorted(LONG_COMMANDS))
-def test_sigint_to_a_command_prints_one_line(cmd, tmp_path):
+def sigint_command_trial(cmd: str, tmp_path) -> None:
+    """SIGINT to a running command once its compiled module is loaded: exit 130 within 2 s,
+    one line on stderr, nothing written (assertions)."""
     proc = subprocess.Popen([sys.executable, "-m", "codegen", cmd, *LONG_COMMANDS[cmd]], cwd=tmp_path,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -145,6 +145,12 @@ def test_sigint_to_a_command_prints_one_line(cmd, tmp_path):
     assert "kept" in lines[0] or "written" in lines[0]
     assert delay < 2.0, f"{cmd} took {delay:.2f} s to stop"
     assert sorted(os.listdir(tmp_path)) == []     # nothing half-written
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/maps"), reason="needs /proc to see the module loaded")
+@pytest.mark.parametrize("cmd", sorted(LONG_COMMANDS))
+def test_sigint_to_a_command_prints_one_line(cmd, tmp_path):
+    sigint_command_trial(cmd, tmp_path)
 
 
 def test_sigint_stops_a_long_continuation(tmp_path):

@@ -45,31 +45,41 @@ def _contender(out: str, start, results, release) -> None:
 TRIALS = 50
 
 
-def test_two_processes_taking_over_one_stale_lock_get_one_owner(tmp_path):
+def stale_lock_trial(out: str) -> int:
+    """Two processes take over one stale sweep lock at once; returns the number that got it (1 is right).
+
+    The one that got it is named in the lock file while it holds it; the other is refused
+    with a message naming the lock file; the lock file is gone once released.
+    """
     ctx = multiprocessing.get_context("fork")
-    out = str(tmp_path / "sweep.nc")
-    counts = []
-    for _ in range(TRIALS):
-        with open(out + ".lock", "w") as fh:    # left by a killed run on this host
-            fh.write(f"{socket.gethostname()} {_dead_pid()}\n")
-        start, release, results = ctx.Barrier(2), ctx.Event(), ctx.Queue()
-        procs = [ctx.Process(target=_contender, args=(out, start, results, release)) for _ in range(2)]
-        for p in procs:
-            p.start()
+    with open(out + ".lock", "w") as fh:    # left by a killed run on this host
+        fh.write(f"{socket.gethostname()} {_dead_pid()}\n")
+    start, release, results = ctx.Barrier(2), ctx.Event(), ctx.Queue()
+    procs = [ctx.Process(target=_contender, args=(out, start, results, release)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    try:
         got = [results.get(timeout=20) for _ in procs]
         owners = [g for g in got if g[0] == "owner"]
-        counts.append(len(owners))
         if len(owners) == 1:
             # the lock file names the owner while it holds it
             host, pid = open(out + ".lock").read().split()
             assert (host, int(pid)) == (socket.gethostname(), owners[0][1])
             refused = [g[1] for g in got if g[0] == "refused"][0]
             assert "is being written by" in refused and "lock file" in refused
+    finally:
         release.set()
         for p in procs:
             p.join(20)
-            assert p.exitcode == 0
-        assert not os.path.exists(out + ".lock")
+    for p in procs:
+        assert p.exitcode == 0
+    assert not os.path.exists(out + ".lock")
+    return len(owners)
+
+
+def test_two_processes_taking_over_one_stale_lock_get_one_owner(tmp_path):
+    out = str(tmp_path / "sweep.nc")
+    counts = [stale_lock_trial(out) for _ in range(TRIALS)]
     assert counts == [1] * TRIALS
 
 
@@ -124,8 +134,11 @@ def _compiles(tmp_path) -> int:
     return sum(" --build " in f" {ln} " for ln in log.read_text().splitlines()) if log.exists() else 0
 
 
-@pytest.mark.parametrize("how", ["build --model", "first use"])
-def test_two_processes_building_one_model_compile_it_once(tmp_path, how):
+def build_race(tmp_path, how: str) -> None:
+    """Two processes build one model file at once (``how``: ``build --model`` or ``first use``).
+
+    Both succeed, CMake builds once, and the results are right (assertions).
+    """
     src = tmp_path / "rl_race.py"
     src.write_text(RL_MODEL)
     env = dict(os.environ, CODEGEN_LIB_DIR=str(tmp_path / "lib"), **_counting_cmake(tmp_path))
@@ -147,6 +160,11 @@ def test_two_processes_building_one_model_compile_it_once(tmp_path, how):
         for so, _ in outs:
             status, y1 = so.split()
             assert status == "0" and abs(float(y1) - 0.5) < 1e-4
+
+
+@pytest.mark.parametrize("how", ["build --model", "first use"])
+def test_two_processes_building_one_model_compile_it_once(tmp_path, how):
+    build_race(tmp_path, how)
 
 
 HOLDER = textwrap.dedent("""
