@@ -55,6 +55,7 @@ from .fold_trace import (
     _solve_fixed,
     _trace,
 )
+from .linsolve import one_blas_thread
 
 __all__ = ["FoldCurve", "FoldPoint", "fold_curve", "fold_curves"]
 
@@ -316,6 +317,7 @@ def fold_curves(model, fold_orbit: Orbit, x: tuple, y: tuple, *, step: float = 0
                    cycles=cycles, margin=margin, dense_tol=dense_tol, gh_tol=gh_tol, max_dp=max_dp)
 
 
+@one_blas_thread           # small dense pieces (SuperLU's supernodes and solves): threads only cost
 def _curves(model, fold_orbit: Orbit, x: tuple, y: tuple, direction: int, *, step, max_step, max_points,
             adapt_every, params, generalised_hopf, cycles, margin, dense_tol, gh_tol=2e-3,
             max_dp=0.04) -> list[FoldCurve]:
