@@ -111,7 +111,8 @@ def test_c_core_reads_no_uninitialised_memory(c_core_program):
     passed to the kernels with the delay gate closed were never written)."""
     r = subprocess.run(["valgrind", "-q", "--error-exitcode=9", "--leak-check=full",
                         "--errors-for-leak-kinds=definite", str(c_core_program)],
-                       capture_output=True, text=True, env=dict(os.environ, DDE_TEST_QUICK="1"))
+                       # every check, shorter runs where their length only repeats the same steps
+                       capture_output=True, text=True, env=dict(os.environ, DDE_TEST_QUICK="2"))
     assert r.returncode == 0, r.stderr[-3000:]
     assert "FAIL" not in r.stdout
 

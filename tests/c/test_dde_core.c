@@ -8,8 +8,11 @@
  *       -o /tmp/test_dde_core && /tmp/test_dde_core
  *
  * One line per check; exit status 0 when all pass.  Optional argument: a
- * method name to restrict the per-method checks.  DDE_TEST_QUICK=1 (used for
- * valgrind runs) shortens the long-horizon run and skips wall-clock limits.
+ * method name to restrict the per-method checks.  DDE_TEST_QUICK=1 shortens the
+ * long-horizon run and skips wall-clock limits; DDE_TEST_QUICK=2 (for valgrind
+ * runs, which check memory, not numbers: every check still runs, on the same
+ * code paths) also shortens the runs whose length only repeats the same steps
+ * (the stiff 2-state problem, the dopri5 runs of the reference-path check).
  *
  * Model kernels are written by hand here, in the layout of dde_kernel.h.
  */
@@ -26,7 +29,7 @@
 #include "dde_solver.h"
 #include "dde_tangent.h"
 
-static int g_fail = 0, g_checks = 0, g_quick = 0;
+static int g_fail = 0, g_checks = 0, g_quick = 0, g_short = 0;
 
 static void check(int ok, const char *name, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
@@ -866,22 +869,43 @@ static void stiff_run(int method, double rtol, dde_result *r,
     memset(r, 0, sizeof(*r));
     dde_solve(m, p, 0.0, t1, &hs, &o, r);
 }
+/* The stiff 2-state problem in closed form (t >= 1), from the constant past
+ * (1, 0):  u0' = -k (u0 - cos t)  gives  u0 = A cos t + B sin t + C e^{-k t}
+ * with A = k^2/(k^2+1), B = k/(k^2+1), C = 1 - A;  u1' = u0(t-1) - u1 gives
+ * u1 = 1 - e^{-t} on [0, 1] (u0(t-1) = 1 there) and, for t >= 1,
+ * u1(t) = e^{-t} (u1(1) e + G(t) - G(1)) with G' = e^s u0(s-1). */
+static void stiff_exact(double t, double *u)
+{
+    const double k = 1e5, A = k * k / (k * k + 1.0), B = k / (k * k + 1.0), C = 1.0 - A;
+    double g1, gt;
+#define STIFF_G(s) (A * exp(s) * (cos((s) - 1.0) + sin((s) - 1.0)) / 2.0 \
+                    + B * exp(s) * (sin((s) - 1.0) - cos((s) - 1.0)) / 2.0 \
+                    + C * exp((s) - k * ((s) - 1.0)) / (1.0 - k))
+    g1 = STIFF_G(1.0);
+    gt = STIFF_G(t);
+#undef STIFF_G
+    u[0] = A * cos(t) + B * sin(t) + C * exp(-k * t);
+    u[1] = exp(-t) * ((1.0 - exp(-1.0)) * exp(1.0) + gt - g1);
+}
 static void test_stiff(void)
 {
     int ro = dde_method_lookup("rodas4"), dp = dde_method_lookup("dopri5");
     const double p[] = {1.0}, y0[] = {1.0, 0.0};
+    /* dopri5 is held to ~3e4 steps per unit time by stability: under valgrind
+     * (g_short) two units, crossing the delay's discontinuities at 1 and 2 */
+    const double t1 = g_short ? 2.0 : 10.0;
     dde_result rr, rd, ref;
-    double e;
-    stiff_run(dp, 1e-11, &ref, &model_s, p, y0, 10.0);
-    stiff_run(ro, 1e-6, &rr, &model_s, p, y0, 10.0);
-    stiff_run(dp, 1e-6, &rd, &model_s, p, y0, 10.0);
-    e = (ref.status || rr.status) ? INFINITY
-        : fmax(fabs(rr.y_final[0] - ref.y_final[0]),
-               fabs(rr.y_final[1] - ref.y_final[1]));
+    double e, exact[2];
+    char lbl[64];
+    stiff_exact(t1, exact);
+    stiff_run(ro, 1e-6, &rr, &model_s, p, y0, t1);
+    stiff_run(dp, 1e-6, &rd, &model_s, p, y0, t1);
+    e = rr.status ? INFINITY
+        : fmax(fabs(rr.y_final[0] - exact[0]), fabs(rr.y_final[1] - exact[1]));
+    snprintf(lbl, sizeof lbl, "[rodas4] stiff 2-state (lambda=-1e5), t1=%g", t1);
     check(rr.status == DDE_OK && rd.status == DDE_OK && e < 1e-5 &&
               rr.nsteps < 300 && rd.nsteps > 20 * rr.nsteps,
-          "[rodas4] stiff 2-state (lambda=-1e5)",
-          "rodas4 steps=%ld rej=%ld njev=%ld nlu=%ld err=%.1e; dopri5 "
+          lbl, "rodas4 steps=%ld rej=%ld njev=%ld nlu=%ld err=%.1e (closed form); dopri5 "
           "steps=%ld", rr.nsteps, rr.nreject, rr.njev, rr.nlu, e, rd.nsteps);
     /* J at the start, then at each step's end (the check before acceptance, kept
      * for the next step); an LU per attempt and one for each check */
@@ -891,12 +915,12 @@ static void test_stiff(void)
           rr.nsteps, rr.nsteps + rr.nreject);
     dde_result_free(&rr);
     dde_result_free(&rd);
-    dde_result_free(&ref);
 
     /* LuGre friction oscillator: kinks at v_r = 0, stiffness ~1e4 */
     {
         const double x0[] = {0.0, 0.0, 0.0};
-        double t1 = 20.0;
+        /* under valgrind (g_short) to t = 9, into the first stick phase */
+        double t1 = g_short ? 9.0 : 20.0;
         stiff_run(dp, 1e-10, &ref, &model_l, lugre_p, x0, t1);
         stiff_run(ro, 1e-6, &rr, &model_l, lugre_p, x0, t1);
         stiff_run(dp, 1e-6, &rd, &model_l, lugre_p, x0, t1);
@@ -907,7 +931,7 @@ static void test_stiff(void)
                   rd.nsteps > 5 * rr.nsteps,
               "[rodas4] LuGre friction oscillator",
               "rodas4 steps=%ld rej=%ld err(x,v)=%.1e; dopri5 steps=%ld; "
-              "x(20)=%.6f", rr.nsteps, rr.nreject, e, rd.nsteps,
+              "x(%g)=%.6f", rr.nsteps, rr.nreject, e, rd.nsteps, t1,
               ref.status == DDE_OK ? ref.y_final[0] : NAN);
         dde_result_free(&rr);
         dde_result_free(&rd);
@@ -1204,11 +1228,15 @@ static void test_reuse(void)
             p[L_KD] = gain ? 0.2 : 0.0;
             memset(&a, 0, sizeof a);
             memset(&b, 0, sizeof b);
-            dde_solve(&lg, p, 0.0, 20.0, &hs, &o, &a);
+            /* dopri5 is held by stability to thousands of steps per unit time once
+             * sticking: under valgrind (g_short) to t = 9, into the first stick
+             * phase with either gain (9e3 and 3e4 steps instead of 9e4) */
+            double t1 = g_short && methods[mi] == dde_method_lookup("dopri5") ? 9.0 : 20.0;
+            dde_solve(&lg, p, 0.0, t1, &hs, &o, &a);
             o.reference = 1;
-            dde_solve(&lg, p, 0.0, 20.0, &hs, &o, &b);
+            dde_solve(&lg, p, 0.0, t1, &hs, &o, &b);
             char lbl[80];
-            snprintf(lbl, sizeof lbl, "[%s] kd=%g same as the reference path", name, p[L_KD]);
+            snprintf(lbl, sizeof lbl, "[%s] kd=%g same as the reference path, t1=%g", name, p[L_KD], t1);
             /* rodas4: J at each step's end (the check, kept for the next step) on both
              * paths; the reference path evaluates it again for every retry */
             int njev_ok = mi == 1 ? a.njev == 0 && b.njev == 0
@@ -1345,6 +1373,7 @@ int main(int argc, char **argv)
     const char *only = argc > 1 ? argv[1] : NULL;
     g_quick = getenv("DDE_TEST_QUICK") != NULL &&
               strcmp(getenv("DDE_TEST_QUICK"), "0") != 0;
+    g_short = g_quick && strcmp(getenv("DDE_TEST_QUICK"), "2") == 0;
     test_api();
     test_bad_input();
     for (m = 0; m < dde_method_count(); ++m) {
