@@ -198,7 +198,8 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
     else:
         prev[-1] = side
         t = tangent(ctx, orb, prev)
-    ev = evaluate_switched if switched else (lambda c, o, a, _: evaluate(c, o, a))
+    lu_own: dict = {}       # the LU of the last own-mesh correction (for the tangent on that mesh)
+    ev = evaluate_switched if switched else (lambda c, o, a, _: evaluate(c, o, a, info=lu_own, chord=True))
     try:
         bp, nun, rest = ev(ctx, orb, adapt, t)
     except OrbitSolveError:
@@ -221,9 +222,10 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
             h = max(min_step, dv_cap / abs(t[-1]))
         new, natural = None, False
         try:
+            lu_step: dict = {}
             new, its = correct(ctx.ext, m, from_z(ctx, z + h * t, orb), ivary=ctx.iv,
-                               plane=(z + h * t, t), ref=orb, maxiter=10)
-            t_new = tangent(ctx, new, t)
+                               plane=(z + h * t, t), ref=orb, maxiter=10, out=lu_step)
+            t_new = tangent(ctx, new, t, lu_step)
             cosang = float(np.sum(weights(orb, m.n) * t * t_new))
             if cosang < 0.9 and h > min_step * 2:
                 raise OrbitSolveError(f"tangent turned too fast (cos = {cosang:.3f})")
@@ -288,6 +290,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
                                              {s: 0.0 for s in m.states}, {"omega": float(hp.omega)}))
                 reason = f"reached the Hopf point {vary} = {hp.value:.10g}"
                 break
+        lu_own.clear()
         try:
             bpn, nun_new, rest_new = ev(ctx, new, adapt, t_new)
         except OrbitSolveError:
@@ -345,7 +348,7 @@ def orbit_branch(model, params: Mapping[str, float] | None = None, vary: str | N
             e[-1] = dirv
             t_new = tangent(ctx, new_orb, e)
         elif new_orb is not new:
-            tc = carry_tangent(ctx, new, t_new, new_orb)
+            tc = carry_tangent(ctx, new, t_new, new_orb, lu_own if lu_own else None)
             # on the orbit's own mesh (a short stick phase resolved) the profile part of the tangent can
             # change a lot; the direction of travel in the parameter is the one seen on the branch mesh
             t_new = -tc if tc[-1] * t_new[-1] < 0 and abs(t_new[-1]) > 0.1 else tc

@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 import numpy as np
-import scipy.sparse as sps
 
 from ...build.extension import extension_for_model
 from .branch_data import BranchPoint
@@ -28,6 +27,7 @@ from .collocation import (
     OrbitSolveError,
     adapt_mesh,
     assemble,
+    bordered,
     correct,
     interpolate_orbit,
     phase_row,
@@ -35,6 +35,7 @@ from .collocation import (
     unit_tangent,
 )
 from .floquet import multipliers, split_multipliers
+from .linsolve import refined_solve
 from .special import switching_functions, switching_times
 
 __all__ = ["Ctx", "TRIVIAL_TOL", "evaluate", "measures", "own_mesh", "structure_change", "tangent"]
@@ -80,15 +81,26 @@ def verdict(mu: np.ndarray, tol: float) -> tuple[bool | None, int, float, np.nda
     return nun == 0, nun, err, rest
 
 
-def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4,
-             direction: np.ndarray | None = None) -> tuple[Orbit, np.ndarray]:
+def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4, direction: np.ndarray | None = None,
+             info: dict | None = None, chord: bool = False) -> tuple[Orbit, np.ndarray]:
     """``orb`` corrected on a mesh adapted to itself (switching times snapped) and its multipliers.
 
     Adapt and correct at the same parameter until the trivial multiplier is
     within ``ctx.trivial_tol / 100`` of 1 (each round also moves the snapped
     mesh points onto the corrected orbit's kinks), at most ``rounds`` times;
     the round with the smallest trivial error is returned (the verdict needs
-    ``ctx.trivial_tol``).
+    ``ctx.trivial_tol``).  Once that error meets ``ctx.trivial_tol``, a round
+    that does not at least halve it ends the rounds: the mesh is then adapted
+    to the orbit's kinks and the error has reached its floor on this number
+    of intervals (measured on the P0 branch at ``Kc = 0.1``: 1.4e-8, 2.9e-8,
+    9.2e-9 in rounds 2-4).  ``info``: a dict that receives the LU of the
+    returned round's correction (``correct(out=...)``, for :func:`tangent`).
+    ``chord``: the corrections at the fixed parameter with eager chord steps
+    (``correct(eager_chord=True)``: one factorisation instead of two per
+    round); not next to a period doubling of a doubled branch, where an old LU
+    lets Newton at the fixed parameter fall onto the cycle of half the period
+    (measured: the period-2 branch of ``tests/test_stick_slip.py`` then ended
+    at 18 of its 69 points).
 
     With ``direction`` (a unit vector in ``z = (profile, period, parameter)``
     on ``orb``'s mesh) each correction is made with the parameter free in the
@@ -102,17 +114,20 @@ def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4,
     # miss a short stick phase while the other multipliers are wrong by O(1) (measured just below
     # grazing, P0, Kc = 0): at least one adaptation to the orbit itself
     best = None
+    pending = None          # a first round's orbit whose multipliers were skipped
     cur = orb
-    for _ in range(rounds):
+    for k in range(rounds):
         # aim well below the verdict's tolerance: near a period doubling a trivial error just under
         # it can leave a nontrivial multiplier 1e-4 off (measured at 60 intervals, P0, Kc = 0)
         if best is not None and best[0] <= 1e-2 * ctx.trivial_tol:
             break
-        nm = adapt_mesh(cur, L, snap=switching_times(ctx.m, cur, ctx.switch))
+        snap = switching_times(ctx.m, cur, ctx.switch)
+        nm = adapt_mesh(cur, L, snap=snap)
         guess = Orbit(dict(cur.params), nm, cur.degree, interpolate_orbit(cur, nm), cur.period)
+        out: dict = {}
         try:
             if direction is None:
-                cur, _ = correct(ctx.ext, ctx.m, guess, maxiter=15)
+                cur, _ = correct(ctx.ext, ctx.m, guess, maxiter=15, eager_chord=chord, out=out)
             else:
                 n, N = ctx.m.n, cur.profile.size
                 tp = Orbit(cur.params, cur.mesh, cur.degree, direction[:N].reshape(-1, n), 1.0)
@@ -122,23 +137,42 @@ def own_mesh(ctx: Ctx, orb: Orbit, rounds: int = 4,
                 cur, _ = correct(ctx.ext, ctx.m, guess, ivary=ctx.iv, plane=(zg, direction), maxiter=15)
         except OrbitSolveError:
             break
+        if k == 0 and len(snap) and rounds > 1:
+            # an orbit with kinks: the first mesh snaps them where the incoming orbit, on a mesh that
+            # does not resolve them, has them; they move with the correction and a second round
+            # follows (its trivial error 1e-7..1e-4 on the P0 branch at Kc = 0.1, measured): no
+            # multipliers for this round unless it stays the only one
+            pending = (cur, out)
+            continue
+        pending = None
         mu = multipliers(ctx.ext, ctx.m, cur)
         err = abs(split_multipliers(mu)[0] - 1.0)
+        if best is not None and best[0] <= ctx.trivial_tol and not err < 0.5 * best[0]:
+            if err < best[0]:
+                best = (err, cur, mu, out)
+            break
         if best is None or err < best[0]:
-            best = (err, cur, mu)
+            best = (err, cur, mu, out)
         elif err > 10 * best[0]:
             break
+    if best is None and pending is not None:
+        mu = multipliers(ctx.ext, ctx.m, pending[0])
+        best = (abs(split_multipliers(mu)[0] - 1.0), pending[0], mu, pending[1])
     if best is None:
         raise OrbitSolveError("no orbit on its own mesh")
+    if info is not None:
+        info.clear()
+        info.update(best[3])
     return best[1], best[2]
 
 
-def evaluate(ctx: Ctx, orb: Orbit, remesh: bool = True,
-             direction: np.ndarray | None = None) -> tuple[BranchPoint, int, np.ndarray]:
+def evaluate(ctx: Ctx, orb: Orbit, remesh: bool = True, direction: np.ndarray | None = None,
+             info: dict | None = None, chord: bool = False) -> tuple[BranchPoint, int, np.ndarray]:
     """The branch point of ``orb`` (on its own mesh when ``remesh``, corrected in the plane orthogonal
-    to ``direction`` when given, see :func:`own_mesh`), its unstable count and multipliers."""
+    to ``direction`` when given, see :func:`own_mesh`, which fills ``info`` and takes ``chord``), its
+    unstable count and multipliers."""
     if remesh:
-        orb, mu = own_mesh(ctx, orb, direction=direction)
+        orb, mu = own_mesh(ctx, orb, direction=direction, info=info, chord=chord)
     else:
         mu = multipliers(ctx.ext, ctx.m, orb)
     stable, nun, err, rest = verdict(mu, ctx.trivial_tol)
@@ -163,29 +197,54 @@ def weights(orb: Orbit, n: int) -> np.ndarray:
     return np.concatenate([profile_weights(orb.mesh, orb.degree, n), [1.0, 1.0]])
 
 
-def tangent(ctx: Ctx, orb: Orbit, prev: np.ndarray) -> np.ndarray:
-    """Unit tangent (weighted norm) of the branch at ``orb``, oriented along ``prev``."""
+def tangent(ctx: Ctx, orb: Orbit, prev: np.ndarray, lu_info: dict | None = None) -> np.ndarray:
+    """Unit tangent (weighted norm) of the branch at ``orb``, oriented along ``prev``.
+
+    ``lu_info``: the ``out`` of the :func:`~.collocation.correct` that gave
+    ``orb`` (its last LU): the tangent then costs solves with that LU
+    (:func:`~.linsolve.refined_solve`, to the backward error of a direct
+    solve) instead of a factorisation.  From a pseudo-arclength corrector
+    with the plane of ``prev`` the matrix is the tangent system's but for the
+    phase row; from a correction at a fixed parameter it is the system
+    without the parameter column, and the tangent is ``(-A0^-1 dpar, 1)``
+    normalised (bordering; a singular ``A0``, i.e. a fold, falls back to the
+    factorisation of the whole system).
+    """
     m, d, mesh = ctx.m, orb.degree, orb.mesh
     n = m.n
     Ld = (len(mesh) - 1) * d
+    N = Ld * n
     a = assemble(ctx.ext, m, ctx.pvec(orb.params), mesh, d, orb.profile, orb.period, ctx.iv)
-    J = a.periodic_matrix(Ld, n)
     prow = phase_row(mesh, d, orb.profile)
     W = weights(orb, n)
-    A = sps.vstack([sps.hstack([J, sps.csc_matrix(a.dP.reshape(-1, 1)),
-                                sps.csc_matrix(a.dpar.reshape(-1, 1))]),
-                    sps.csc_matrix(np.concatenate([prow, [0.0, 0.0]])[None, :]),
-                    sps.csc_matrix((W * prev)[None, :])]).tocsc()
+    A = bordered(a, Ld, n, [a.dP, a.dpar], [np.concatenate([prow, [0.0, 0.0]]), W * prev])
+    if lu_info is not None and lu_info.get("plane") and lu_info["prow"].size == N and \
+            np.array_equal(lu_info["last_row"], W * prev):
+        delta = np.concatenate([prow - lu_info["prow"], [0.0, 0.0]])
+        return unit_tangent(A, W, prev, "tangent", solve=lambda b: refined_solve(
+            lu_info["lu"], A, b, "tangent system", row=N, delta=delta))
+    if lu_info is not None and lu_info.get("plane") is False and lu_info["prow"].size == N:
+        A0 = bordered(a, Ld, n, [a.dP], [np.concatenate([prow, [0.0]])])
+        x0 = refined_solve(lu_info["lu"], A0, np.concatenate([a.dpar, [0.0]]), "tangent system", row=N,
+                           delta=np.concatenate([prow - lu_info["prow"], [0.0]]))
+        t = np.concatenate([-x0, [1.0]])
+        r = W * prev
+        nrm = float(np.sqrt(np.sum(W * t * t)))
+        # (r @ t) / |t| is the cosine to prev (the full system is singular when it is 0)
+        if np.all(np.isfinite(t)) and abs(float(r @ t)) > 1e-8 * nrm * float(np.sqrt(r @ prev)):
+            t /= nrm
+            return -t if float(r @ t) < 0 else t
     return unit_tangent(A, W, prev, "tangent")
 
 
-def carry_tangent(ctx: Ctx, old: Orbit, t: np.ndarray, new: Orbit) -> np.ndarray:
-    """The tangent ``t`` of ``old`` carried to ``new``'s mesh and recomputed there."""
+def carry_tangent(ctx: Ctx, old: Orbit, t: np.ndarray, new: Orbit, lu_info: dict | None = None) -> np.ndarray:
+    """The tangent ``t`` of ``old`` carried to ``new``'s mesh and recomputed there (with the LU of the
+    correction that gave ``new`` when ``lu_info``, see :func:`tangent`)."""
     n = ctx.m.n
     N = old.profile.size
     tp = Orbit(old.params, old.mesh, old.degree, t[:N].reshape(-1, n), 1.0)
     ty = interpolate_orbit(tp, new.mesh).ravel()
-    return tangent(ctx, new, np.concatenate([ty, t[N:]]))
+    return tangent(ctx, new, np.concatenate([ty, t[N:]]), lu_info)
 
 
 def switch_values(ctx: Ctx, orb: Orbit) -> list[tuple[float, float]]:

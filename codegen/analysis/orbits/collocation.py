@@ -24,7 +24,7 @@ from functools import lru_cache
 import numpy as np
 import scipy.sparse as sps
 
-from .linsolve import chord_next, factorize, finite, settings
+from .linsolve import chord_next, coo_to_csc, factorize, finite, settings
 
 __all__ = ["Orbit", "OrbitSolveError", "adapt_mesh", "assemble", "correct", "eval_profile", "gauss",
            "interpolate_orbit", "phase_row", "uniform_mesh", "MIN_INTERVALS", "MAX_INTERVALS"]
@@ -188,7 +188,7 @@ class Assembly:
 
     def periodic_matrix(self, Ld: int, n: int) -> sps.csc_matrix:
         cols = (self.pos % Ld) * n + self.comp
-        return sps.csc_matrix((self.vals, (self.rows, cols)), shape=(Ld * n, Ld * n))
+        return coo_to_csc(self.rows, cols, self.vals, (Ld * n, Ld * n))
 
 
 def assemble(ext, model, p: np.ndarray, mesh: np.ndarray, d: int, y: np.ndarray, P: float,
@@ -225,17 +225,20 @@ def bordered(a: Assembly, Ld: int, n: int, cols: list[np.ndarray], rows: list[np
         c.append(nz)
         v.append(row[nz])
     M = N + len(rows)
-    return sps.csc_matrix((np.concatenate(v), (np.concatenate(r), np.concatenate(c))), shape=(M, N + k))
+    return coo_to_csc(np.concatenate(r), np.concatenate(c), np.concatenate(v), (M, N + k))
 
 
-def unit_tangent(A, w: np.ndarray, prev: np.ndarray, system: str) -> np.ndarray:
+def unit_tangent(A, w: np.ndarray, prev: np.ndarray, system: str, solve=None) -> np.ndarray:
     """The tangent of a continuation: ``A t = e_last`` (the last row of ``A`` is ``(w * prev)^T``),
     scaled to unit weighted norm ``sum(w t^2) = 1`` and oriented along ``prev``.
 
-    OrbitSolveError naming ``system`` when ``A`` is singular or ``t`` not finite or zero."""
+    ``solve``: ``b -> A^-1 b`` when an LU is at hand (e.g. :func:`.linsolve.refined_solve`), else a
+    new factorisation.  OrbitSolveError naming ``system`` when ``A`` is singular or ``t`` not finite
+    or zero."""
     rhs = np.zeros(A.shape[0])
     rhs[-1] = 1.0
-    t = sparse_newton_step(A, rhs, f"{system} system", system)
+    t = sparse_newton_step(A, rhs, f"{system} system", system) if solve is None else \
+        finite(solve(rhs), system)
     nrm = math.sqrt(float(np.sum(w * t * t)))
     if not nrm > 0:
         raise OrbitSolveError(f"{system} is zero")
@@ -252,7 +255,7 @@ def profile_weights(mesh: np.ndarray, d: int, n: int) -> np.ndarray:
 
 def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1,
             plane: tuple[np.ndarray, np.ndarray] | None = None, tol: float = 1e-10,
-            maxiter: int = 12) -> tuple[Orbit, int]:
+            maxiter: int = 12, eager_chord: bool = False, out: dict | None = None) -> tuple[Orbit, int]:
     """Newton on collocation + phase (+ a pseudo-arclength plane when ``plane`` is given).
 
     Without ``plane`` the parameters are fixed (unknowns: profile and
@@ -261,6 +264,15 @@ def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1
     P, p[ivary])`` with the weights of :func:`profile_weights`.
 
     Returns the converged orbit and the number of iterations.
+
+    ``eager_chord``: keep an LU as soon as a Newton step is below
+    ``chord_start`` (a correction whose iteration count nobody reads, e.g. on
+    a new mesh at the same parameter: from an interpolated guess the second
+    step is then a chord step and the solve costs one factorisation).
+    ``out``: a dict that receives the last LU (``"lu"``, of the matrix at the
+    last or, after chord steps, an earlier iterate) and its phase row
+    (``"prow"``), for solves with the Jacobian at the solution
+    (:func:`.linsolve.refined_solve`).
 
     Raises
     ------
@@ -320,6 +332,8 @@ def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1
         if not (P > 0 and math.isfinite(P)):
             raise OrbitSolveError(f"the period left the positive numbers (P = {P:g})")
         if step < tol:
+            if out is not None:
+                out.update(lu=lu, prow=prow, plane=free, last_row=wt if free else None)
             vals = dict(orb.params)
             vals.update({k: float(v) for k, v in zip(names, p)})
             return Orbit(vals, mesh, d, y.reshape(Ld, n), P), it
@@ -328,8 +342,11 @@ def correct(ext, model, orb: Orbit, *, ref: Orbit | None = None, ivary: int = -1
         # chord: keep this LU when the next step is predicted to be the last (linsolve.chord_next), and
         # the step is small against the orbit's amplitude (near a Hopf point the Jacobian changes on it)
         was = reuse
-        reuse = chord_next(step, last, was, tol) and dy < opt.chord_start * amp
-        if not was:
+        if eager_chord and opt.chord:
+            reuse = step < opt.chord_start and dy < opt.chord_start * amp
+        else:
+            reuse = chord_next(step, last, was, tol) and dy < opt.chord_start * amp
+        if not was or eager_chord:                  # eager: each chord step must contract on the last
             last = step                             # the rate is that of the Newton steps
     raise OrbitSolveError(f"Newton did not converge in {maxiter} iterations (last step {last:.3g})")
 

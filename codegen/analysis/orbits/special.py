@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["illinois", "switching_functions", "switching_times", "classify_crossing"]
+__all__ = ["illinois", "illinois_many", "switching_functions", "switching_times", "classify_crossing"]
 
 
 def illinois(fun: Callable[[float], float], a: float, fa: float, b: float, fb: float,
@@ -53,12 +53,50 @@ def switching_functions(model) -> list[tuple[str, Callable]]:
     return model.switching_functions()
 
 
+def illinois_many(fun: Callable[[np.ndarray, np.ndarray], np.ndarray], a: np.ndarray, fa: np.ndarray,
+                  b: np.ndarray, fb: np.ndarray, xtol: float, maxiter: int = 30) -> np.ndarray:
+    """:func:`illinois` on many brackets at once, element by element the same iterates.
+
+    ``fun(x, idx)`` evaluates the functions of brackets ``idx`` at ``x``
+    (arrays of equal length): one vectorised call per iteration instead of
+    one per bracket and iteration.
+    """
+    a, fa, b, fb = (np.array(v, float) for v in (a, fa, b, fb))
+    x = b.copy()
+    side = np.zeros(len(a), int)
+    act = np.arange(len(a))
+    for _ in range(maxiter):
+        if not len(act):
+            break
+        A, FA, B, FB = a[act], fa[act], b[act], fb[act]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            X = np.where(FB != FA, B - FB * (B - A) / (FB - FA), 0.5 * (A + B))
+        bad = ~((np.minimum(A, B) < X) & (X < np.maximum(A, B)))
+        X[bad] = 0.5 * (A[bad] + B[bad])
+        FX = np.asarray(fun(X, act), float)
+        x[act] = X
+        done = (FX == 0) | (np.abs(B - A) < xtol)
+        flip = FX * FB < 0
+        keep = ~done
+        i = act[keep & flip]
+        a[i], fa[i] = b[i], fb[i]
+        side[i] = 0
+        j = act[keep & ~flip]
+        fa[j] = np.where(side[j] == -1, 0.5 * fa[j], fa[j])
+        side[j] = -1
+        k = act[keep]
+        b[k], fb[k] = X[keep], FX[keep]
+        act = act[keep]
+    return x
+
+
 def switching_times(model, orb, switch=None, per_interval: int = 16) -> np.ndarray:
     """Where the orbit crosses a switching surface: sorted times in ``[0, 1)`` (scaled time).
 
     Each switching function (:meth:`DDEModel.switching_functions`, on the current and
     delayed states of the profile) is sampled ``per_interval`` times per mesh
-    interval; every sign change is refined by Illinois to 1e-13 in ``s``.
+    interval; every sign change is refined by Illinois to 1e-13 in ``s``
+    (:func:`illinois_many`: all sign changes of a function together).
     """
     switch = switching_functions(model) if switch is None else switch
     if not switch:
@@ -77,11 +115,11 @@ def switching_times(model, orb, switch=None, per_interval: int = 16) -> np.ndarr
     out = []
     for _, fn in switch:
         g = np.asarray(fn(u, ud, p), float)
-        for k in np.nonzero(g[:-1] * g[1:] < 0)[0]:
-            def gs(x, fn=fn):
-                a, b = states(np.array([x]))
-                return float(fn(a, b, p)[0])
-            out.append(illinois(gs, s[k], g[k], s[k + 1], g[k + 1], xtol=1e-13) % 1.0)
+        k = np.nonzero(g[:-1] * g[1:] < 0)[0]
+        if len(k):
+            def gs(x, idx, fn=fn):
+                return np.broadcast_to(np.asarray(fn(*states(x), p), float), (len(x),))
+            out.extend(illinois_many(gs, s[k], g[k], s[k + 1], g[k + 1], xtol=1e-13) % 1.0)
     return np.unique(np.asarray(out, float))
 
 
