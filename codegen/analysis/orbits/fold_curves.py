@@ -407,8 +407,10 @@ def fold_curve(model, fold_orbit: Orbit, x: tuple, y: tuple, *, direction: int =
     Parameters
     ----------
     direction : int
-        +1 or -1: keep only the way from the start towards larger (+1) or
-        smaller (-1) ``y``; 0: both ways, joined into one curve.
+        +1 or -1: only the way from the start towards larger (+1) or
+        smaller (-1) ``y`` (the way the start's tangent points; a start
+        outside the box is traced both ways and the part from it kept); 0:
+        both ways, joined into one curve.
 
     Returns
     -------

@@ -15,6 +15,9 @@ residual is exact, so the fold is located to the Newton tolerance and only
 Newton's rate depends on the difference step.
 The system is regular at a nondegenerate fold and singular at a generalised
 Hopf point (the fold's amplitude vanishes there), where a curve must stop.
+Newton's linear systems are solved by block elimination on one LU of the
+bordered collocation matrix (:mod:`.fold_linear`), the LU of the whole
+extended matrix kept as the fallback and as the old path (``linsolve.OLD``).
 """
 
 from __future__ import annotations
