@@ -25,7 +25,7 @@ def _chatter() -> DDEModel:
     """Regenerative (machine-tool chatter) oscillator: x'' + 2 zeta x' + x = -w (x - x(t - tau)) - x^3."""
     x, v = state_symbol("x"), state_symbol("v")
     zeta, w = param_symbol("zeta"), param_symbol("w")
-    return DDEModel("fq_chatter", states=["x", "v"],
+    return DDEModel("chatter", states=["x", "v"],
                     params=[Param("zeta", 0.05), Param("w", 0.1), Param("tau", 10.0)], delays=["tau"],
                     rhs=[v, -2 * zeta * v - x - w * (x - delayed_symbol("x", "tau")) - x ** 3])
 
