@@ -66,6 +66,59 @@ PyObject *dde_py_bytes_of(const double *x, Py_ssize_t count)
     return PyBytes_FromStringAndSize((const char *)x, count * (Py_ssize_t)sizeof(double));
 }
 
+/* -- an owned array of doubles behind the buffer protocol (results without a second copy) -- */
+
+typedef struct {
+    PyObject_HEAD
+    double *data;
+    Py_ssize_t count;
+} dde_py_doubles;
+
+static void doubles_dealloc(PyObject *self)
+{
+    free(((dde_py_doubles *)self)->data);
+    Py_TYPE(self)->tp_free(self);
+}
+
+static int doubles_getbuffer(PyObject *self, Py_buffer *view, int flags)
+{
+    dde_py_doubles *b = (dde_py_doubles *)self;
+    static double empty;
+    return PyBuffer_FillInfo(view, self, b->data != NULL ? (void *)b->data : (void *)&empty,
+                             b->count * (Py_ssize_t)sizeof(double), 0, flags);
+}
+
+static PyBufferProcs doubles_as_buffer = {doubles_getbuffer, NULL};
+
+static PyTypeObject doubles_type = {
+    PyVarObject_HEAD_INIT(NULL, 0)
+    .tp_name = "dde.doubles",
+    .tp_basicsize = sizeof(dde_py_doubles),
+    .tp_dealloc = doubles_dealloc,
+    .tp_as_buffer = &doubles_as_buffer,
+    .tp_flags = Py_TPFLAGS_DEFAULT,
+    .tp_doc = "an array of doubles owned by the extension, read through the buffer protocol",
+};
+
+PyObject *dde_py_adopt_doubles(double **x, Py_ssize_t count)
+{
+    if (PyType_Ready(&doubles_type) < 0)
+        return NULL;
+    dde_py_doubles *b = PyObject_New(dde_py_doubles, &doubles_type);
+    if (b == NULL)
+        return NULL;
+    b->data = NULL;
+    b->count = 0;
+    if (count > 0 && *x != NULL) {
+        /* give back the growth reserve of the doubling buffers (shrinking does not copy) */
+        double *fit = realloc(*x, (size_t)count * sizeof(double));
+        b->data = fit != NULL ? fit : *x;
+        b->count = count;
+        *x = NULL;
+    }
+    return (PyObject *)b;
+}
+
 PyObject *dde_py_names_tuple(const char *const *names, int count)
 {
     PyObject *t = PyTuple_New(count);

@@ -27,6 +27,10 @@ const dde_model *dde_py_char_model_or_raise(const char *name);
  * ValueError naming `what` otherwise. Returns 0 or -1. */
 int dde_py_get_doubles(PyObject *obj, Py_buffer *view, Py_ssize_t want, const char *what);
 PyObject *dde_py_bytes_of(const double *x, Py_ssize_t count);
+/* A buffer object that takes over the malloc'd array *x of count doubles (no
+ * copy: *x is set to NULL and freed with the object; NumPy reads it through
+ * the buffer protocol).  NULL with an exception set, *x untouched, on failure. */
+PyObject *dde_py_adopt_doubles(double **x, Py_ssize_t count);
 PyObject *dde_py_names_tuple(const char *const *names, int count);
 
 /* The (u, ud, p) buffers of a kernel call, acquired together and released

@@ -97,18 +97,21 @@ static int history_call(void *vctx, double t, double *u_out)
     return rc;
 }
 
-static PyObject *result_dict(const dde_result *r, int n, const char *extra_msg)
+/* The result as a dict; its large arrays are handed over, not copied (r gives them up). */
+static PyObject *result_dict(dde_result *r, int n, const char *extra_msg)
 {
     char msg[512];
     if (extra_msg != NULL && extra_msg[0] != '\0')
         snprintf(msg, sizeof msg, "%s (%s)", r->message, extra_msg);
     else
         snprintf(msg, sizeof msg, "%s", r->message);
-    PyObject *t = dde_py_bytes_of(r->tout, r->nout);
-    PyObject *y = dde_py_bytes_of(r->yout, r->nout * n);
-    PyObject *pt = dde_py_bytes_of(r->piece_t, r->npieces);
-    PyObject *ph = dde_py_bytes_of(r->piece_h, r->npieces);
-    PyObject *pc = dde_py_bytes_of(r->piece_c, r->npieces * DDE_NCOEF * n);
+    /* the output and the dense pieces can fill max_output_bytes: adopted, so that the peak
+     * memory is that of one copy (a copy into bytes doubled it) */
+    PyObject *t = dde_py_adopt_doubles(&r->tout, r->nout);
+    PyObject *y = dde_py_adopt_doubles(&r->yout, r->nout * n);
+    PyObject *pt = dde_py_adopt_doubles(&r->piece_t, r->npieces);
+    PyObject *ph = dde_py_adopt_doubles(&r->piece_h, r->npieces);
+    PyObject *pc = dde_py_adopt_doubles(&r->piece_c, r->npieces * DDE_NCOEF * n);
     PyObject *yf = dde_py_bytes_of(r->y_final, r->y_final ? n : 0);
     PyObject *out = NULL;
     if (t && y && pt && ph && pc && yf)

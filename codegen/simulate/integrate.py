@@ -33,6 +33,12 @@ DEFAULT_MAX_OUTPUT_BYTES = float(2**30)
 MAX_STEPS_LIMIT = 2**62
 
 
+def _owned(buf) -> np.ndarray:
+    """The doubles of a result buffer of the extension, without a copy when it hands them over."""
+    a = np.frombuffer(buf, dtype=float)
+    return a if a.flags.writeable else a.copy()     # bytes (an extension built before): copied
+
+
 def physical_memory() -> float | None:
     """Bytes of physical memory of this machine (None where the OS does not say)."""
     import os
@@ -168,7 +174,10 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         dense pieces); default :data:`DEFAULT_MAX_OUTPUT_BYTES` (1 GiB).  When a step
         would exceed it, the integration stops with ``status=-10`` (``output_full``)
         and the partial result.  ``t_eval`` that cannot fit, or a cap larger than the
-        machine's memory, is refused up front.  ``math.inf``: no cap.
+        machine's memory, is refused up front.  ``math.inf``: no cap.  The arrays
+        are handed from the C core to NumPy without a copy, so the peak memory is
+        about one cap (plus one copy of the output samples ``y``, transposed to
+        rows per state).
     disc_order : int, optional
         Track the initial discontinuity at ``t0 + sum m_k T_k`` for
         ``sum m_k <= disc_order`` (default: the method's order).
@@ -257,13 +266,14 @@ def integrate(model: str | DDEModel, params: Mapping[str, float] | None = None,
         check_accuracy = ratio > CHECK_STIFFNESS
     r = ext.solve(m.name, p, t0, t1, hist, rtol, atol_arr, fs, max_step, int(max_steps), method,
                   int(bool(dense_output)), disc, te, not shortcuts, 0.0 if math.isinf(cap) else cap)
-    tout = np.frombuffer(r["t"], dtype=float).copy()
-    yout = np.frombuffer(r["y"], dtype=float).reshape(len(tout), n).T.copy()
+    # the extension hands over its arrays (no copy): a copy here would double the peak memory
+    tout = _owned(r["t"])
+    yout = np.frombuffer(r["y"], dtype=float).reshape(len(tout), n).T.copy()   # rows per state
     sol = None
     if dense_output:
-        pt = np.frombuffer(r["piece_t"], dtype=float).copy()
-        ph = np.frombuffer(r["piece_h"], dtype=float).copy()
-        pc = np.frombuffer(r["piece_c"], dtype=float).reshape(len(pt), r["ncoef"], n).copy()
+        pt = _owned(r["piece_t"])
+        ph = _owned(r["piece_h"])
+        pc = _owned(r["piece_c"]).reshape(len(pt), r["ncoef"], n)
         sol = DenseSolution(pt, ph, pc)
     yf = np.frombuffer(r["y_final"], dtype=float).copy()
     status, message = r["status"], r["message"]
