@@ -3,7 +3,7 @@
 The model is written here: an oscillator with delayed *velocity* feedback and
 a destabilising cubic, stabilising quintic velocity damping,
 
-    x'' + 2 zeta x' + x = k x'(t - tau) + a x'^3 - x'^5,
+    x'' + 2 zeta x' + x = k x'(t - tau) + a x'^3 - b x'^5,   b = 1,
 
 so that its Hopf curve in ``(zeta, a)`` is subcritical (``a > 0``: the cubic
 term feeds small cycles) and a fold of cycles bounds a bistable band on the
@@ -24,11 +24,13 @@ import codegen
 from codegen.model import DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 
 _x, _v = state_symbol("x"), state_symbol("v")
-_zeta, _a, _k = (param_symbol(s) for s in ("zeta", "a", "k"))
-MODEL = DDEModel("dg_vfb", states=["x", "v"],
-                 params=[Param("zeta", 0.1), Param("a", 1.0), Param("k", 0.2), Param("tau", 1.0)],
+_zeta, _a, _k, _b = (param_symbol(s) for s in ("zeta", "a", "k", "b"))
+# the equations (and name) of tests/test_danger.py's model, other defaults: one build for both
+MODEL = DDEModel("dz_vfb_osc", states=["x", "v"],
+                 params=[Param("zeta", 0.1), Param("k", 0.2), Param("a", 1.0), Param("b", 1.0),
+                         Param("tau", 1.0)],
                  delays=["tau"],
-                 rhs=[_v, -_x - 2 * _zeta * _v + _k * delayed_symbol("v", "tau") + _a * _v**3 - _v**5])
+                 rhs=[_v, -2 * _zeta * _v - _x + _k * delayed_symbol("v", "tau") + _a * _v**3 - _b * _v**5])
 BOX = (("zeta", 0.0, 0.4), ("a", 0.2, 1.5))
 #: sizes of the constant past x(t <= 0) = amp, v = 0: a small one and three up to beyond the cycles
 AMPS = (0.01, 0.5, 1.0, 2.0)
