@@ -52,3 +52,22 @@ def test_pseudospectral_only_count_refused_when_roots_do_not_settle():
 
 def test_sweep_point_says_not_computable():
     assert unstable_count(codegen.models.get_model("linear_dde"), {"a": 1.0, "b": 0.0, "T": 1e30}) == -1
+
+
+def test_chart_with_a_refused_count_is_unresolved_not_labelled(monkeypatch):
+    """Every caller keeps a refusal: the chart says unresolved, the sweep point -1 (above)."""
+    import codegen.analysis.spectrum as spectrum
+
+    real = spectrum.count_unstable
+
+    def refusing(m, params=None, **kw):
+        if params and params.get("a", 0.0) > 2.0:
+            raise RuntimeError("count_unstable: the count of unstable roots is not certified: test")
+        return real(m, params, **kw)
+
+    monkeypatch.setattr(spectrum, "count_unstable", refusing)
+    ch = codegen.stability_chart("linear_dde", None, ("a", 0.2, 3.0), ("T", 0.1, 3.0), labels=5)
+    assert not ch.certified and ch.unresolved is not None
+    right = ch.gx > 2.0
+    assert ch.unresolved[:, right].all()           # no label where the count was refused
+    assert any("not certified" in n for n in ch.certificate.notes)
