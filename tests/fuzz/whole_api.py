@@ -11,6 +11,8 @@ What a call may do (anything else is a problem, listed by the runner):
 * return a result that passes :func:`check_result` (no NaN behind a success status,
   no count < 0, shapes that agree, fractions in [0, 1]);
 * raise ``ValueError`` (bad input, naming the argument);
+* refuse a count that is not certified (``RuntimeError`` saying ``... is not certified: why``,
+  :func:`codegen.count_unstable`), counted as ``refused``;
 * run past the soft time budget: ``Budget`` (a ``BaseException``, raised by SIGALRM,
   so no ``except Exception`` in the library swallows it) cuts it and the call is
   counted as ``budget`` (long, not hung: the code answered the signal); a call that
