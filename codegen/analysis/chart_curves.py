@@ -303,7 +303,7 @@ def _continue(plane: ChartPlane, xs: float, ys: float, ws: float, cont: tuple) -
         return None
     names = plane.m.param_names
     c = HopfCurve(names[plane.ix], names[plane.iy], x.copy(), y.copy(), w.copy(), msg)
-    return polish_edges(plane, extend_curve(plane, c))
+    return polish_edges(plane, extend_curve(plane, c, cont))
 
 
 _CUT = "output buffer full"
@@ -320,10 +320,10 @@ def _directions(msg: str) -> tuple[str, str, str]:
     return "", "", msg
 
 
-def _outward(plane: ChartPlane, x: float, y: float, w: float, px: float, py: float
+def _outward(plane: ChartPlane, x: float, y: float, w: float, px: float, py: float, cont: tuple
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, str] | None:
     """The continuation from the end ``(x, y, w)`` away from its neighbour ``(px, py)`` (seed excluded)."""
-    h, hmax, tol, maxpts = plane.cont
+    h, hmax, tol, maxpts = cont
     for direction in (1, -1):
         r = plane.ext.hopf_continue(plane.m.name, plane.p(x, y), plane.ix, plane.iy, plane.box, float(w),
                                     direction, (h, min(1e-7, h), hmax), tol, 8, int(maxpts))
@@ -334,15 +334,16 @@ def _outward(plane: ChartPlane, x: float, y: float, w: float, px: float, py: flo
     return None
 
 
-def _closing(plane: ChartPlane, X: np.ndarray, Y: np.ndarray, x0: float, y0: float) -> int | None:
+def _closing(plane: ChartPlane, X: np.ndarray, Y: np.ndarray, x0: float, y0: float,
+             hmax: float) -> int | None:
     """Index of the first point of ``(X, Y)`` back at ``(x0, y0)`` (a loop closed), or None."""
-    tol = 2.0 * plane.cont[1]
+    tol = 2.0 * hmax
     d = np.hypot((X - x0) / plane.L[0], (Y - y0) / plane.L[1])
     k = np.flatnonzero(d < tol)
     return int(k[0]) if len(k) else None
 
 
-def extend_curve(plane: ChartPlane, c: HopfCurve) -> HopfCurve:
+def extend_curve(plane: ChartPlane, c: HopfCurve, cont: tuple | None = None) -> HopfCurve:
     """A curve whose ends were cut at ``maxpts`` continued from them, to ``EXTEND_FACTOR maxpts`` points.
 
     Each cut end (its direction's message says ``output buffer full``) is
@@ -351,24 +352,26 @@ def extend_curve(plane: ChartPlane, c: HopfCurve) -> HopfCurve:
     message still says ``output buffer full`` (``HopfCurve.truncated``).
     Without this, pieces of one branch traced from different seeds
     overlapped (each crossing counted twice) and none reached the box edge.
+    ``cont`` (default ``plane.cont``): the continuation options the curve was traced with.
     """
+    cont = plane.cont if cont is None else cont
     pre, mb, mf = _directions(c.message)
     cut = [_CUT in mb, _CUT in mf]
     if not any(cut) or len(c.x) < 2:
         return c
     x, y, w = c.x, c.y, c.omega
-    limit = EXTEND_FACTOR * int(plane.cont[3])
+    limit = EXTEND_FACTOR * int(cont[3])
     grown = [0, 0]
     while any(cut) and len(x) < limit:
         end = 1 if cut[1] else 0
         if end == 1:
-            got = _outward(plane, x[-1], y[-1], w[-1], x[-2], y[-2])
+            got = _outward(plane, x[-1], y[-1], w[-1], x[-2], y[-2], cont)
         else:
-            got = _outward(plane, x[0], y[0], w[0], x[1], y[1])
+            got = _outward(plane, x[0], y[0], w[0], x[1], y[1], cont)
         if got is None:
             break
         X, Y, W, msg = got
-        k = _closing(plane, X, Y, *((x[0], y[0]) if end == 1 else (x[-1], y[-1])))
+        k = _closing(plane, X, Y, *((x[0], y[0]) if end == 1 else (x[-1], y[-1])), cont[1])
         if k is not None and len(x) > 10:      # back at the other end: a closed curve
             X, Y, W, msg = X[:k], Y[:k], W[:k], "closed curve"
             cut = [False, False]
