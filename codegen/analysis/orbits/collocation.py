@@ -134,14 +134,21 @@ def _locate(mesh: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def eval_profile(mesh: np.ndarray, d: int, y: np.ndarray, s: np.ndarray, deriv: int = 0) -> np.ndarray:
     """Piecewise polynomial (or its ``deriv``-th derivative in ``s``) at ``s`` wrapped modulo 1."""
+    # inlined _locate / lagrange: called for one or two points at a time by the root finders
     L = len(mesh) - 1
     Ld = L * d
-    i, th = _locate(mesh, np.asarray(s, float))
-    B = lagrange(d, th, deriv)
-    idx = (i[:, None] * d + np.arange(d + 1)[None, :]) % Ld
+    s = np.asarray(s, float)
+    r = s - np.floor(s)
+    r[r >= 1.0] = 0.0
+    i = np.searchsorted(mesh, r, side="right") - 1
+    np.minimum(np.maximum(i, 0, out=i), L - 1, out=i)
+    lo, hi = mesh[i], mesh[i + 1]
+    B = (((r - lo) / (hi - lo))[:, None] ** np.arange(d + 1)) @ _lagrange_coef(d, deriv)
+    idx = i[:, None] * d + np.arange(d + 1)
+    idx[:, -1] %= Ld
     out = np.einsum("mk,mkc->mc", B, y[idx])
     if deriv:
-        out /= (mesh[i + 1] - mesh[i])[:, None] ** deriv
+        out /= (hi - lo)[:, None] ** deriv
     return out
 
 

@@ -36,7 +36,7 @@ import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
 from .collocation import Orbit, assemble
-from .linsolve import factorize, one_blas_thread, settings
+from .linsolve import coo_to_csc, factorize, one_blas_thread, settings
 
 __all__ = ["DENSE_MAX", "MonodromySystem", "active_history", "monodromy_system", "multipliers",
            "split_multipliers"]
@@ -83,12 +83,11 @@ def monodromy_system(ext, model, orb: Orbit) -> MonodromySystem:
     p = np.array([orb.params[k] for k in model.param_names], float)
     a = assemble(ext, model, p, mesh, d, orb.profile, orb.period)
     new = a.pos >= 1
-    M1 = sps.csc_matrix((a.vals[new], (a.rows[new], (a.pos[new] - 1) * n + a.comp[new])),
-                        shape=(Ld * n, Ld * n))
+    M1 = coo_to_csc(a.rows[new], (a.pos[new] - 1) * n + a.comp[new], a.vals[new], (Ld * n, Ld * n))
     hmin = int(min(0, a.pos[~new].min())) if np.any(~new) else 0
     H = -hmin + 1                                   # history positions hmin..0
     hc = (a.pos[~new] - hmin) * n + a.comp[~new]
-    M0 = sps.csc_matrix((a.vals[~new], (a.rows[~new], hc)), shape=(Ld * n, H * n))
+    M0 = coo_to_csc(a.rows[~new], hc, a.vals[~new], (Ld * n, H * n))
     M0.eliminate_zeros()
     return MonodromySystem(M1, M0, n, Ld, H)
 

@@ -192,11 +192,12 @@ def coo_to_csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tupl
                 _PATTERNS.clear()
             _PATTERNS[key] = [pat] + cands[:3]
     data = np.bincount(pat[2], weights=vals, minlength=len(pat[4]))
-    return sps.csc_matrix((data, pat[4], pat[3]), shape=shape)
+    # copies of the cached index arrays: in-place methods (eliminate_zeros) must not change the cache
+    return sps.csc_matrix((data, pat[4].copy(), pat[3].copy()), shape=shape)
 
 
 def refined_solve(lu, A, b: np.ndarray, system: str, *, row: int | None = None,
-                  delta: np.ndarray | None = None, rtol: float = 1e-13, maxiter: int = 5) -> np.ndarray:
+                  delta: np.ndarray | None = None, rtol: float = 1e-14, maxiter: int = 5) -> np.ndarray:
     """``A^-1 b`` from the LU of a nearby matrix ``B`` (no new factorisation when it suffices).
 
     ``B`` is the last matrix a Newton iteration factorised (at a point within
