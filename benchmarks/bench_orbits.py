@@ -14,7 +14,9 @@ callable (``linsolve.OLD``: the dense monodromy matrix on the whole history,
 COLAMD, full Newton; ``count_unstable(method="pseudospectral")``), "after"
 the defaults.  Rows: the P0 branch at ``Kc = 0.1, T = 1`` over ``v_b in
 [0.5, 0.95]`` beside ``Kc = 0`` (default 60 intervals, per-point times and
-the share of the Floquet solves), the fold curve per point, a regenerative
+the share of the Floquet solves; below them the LU factorisations per
+point, a count that the load of a shared machine does not change), the fold
+curve per point, a regenerative
 (chatter) model's branch in ``w`` at ``tau = 10`` (delay beyond the period),
 ``count_unstable`` at ``tau = 60``, and the flagship danger chart
 (``v_b in [0.05, 1.5], Kc in [0, 0.5]``, after only: its old path takes
@@ -35,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 import codegen
-from codegen.analysis.orbits import branch_locate, branch_steps, linsolve
+from codegen.analysis.orbits import branch_locate, branch_steps, collocation, floquet, linsolve
 from codegen.model import DDEModel, Param, delayed_symbol, param_symbol, state_symbol
 from codegen.paper.diagrams import hysteresis
 
@@ -50,6 +52,29 @@ def timed(fn, repeats):
         out = fn()
         ts.append(time.perf_counter() - t0)
     return out, statistics.median(ts)
+
+
+class FactorCount:
+    """Sparse LU factorisations during a block (the ``factorize`` the orbit modules call)."""
+
+    def __init__(self):
+        self.n = 0
+
+    def __enter__(self):
+        self.saved = [(mod, mod.factorize) for mod in (collocation, floquet, linsolve)]
+        for mod, fn in self.saved:
+            mod.factorize = self._wrap(fn)
+        return self
+
+    def _wrap(self, fn):
+        def f(*a, **k):
+            self.n += 1
+            return fn(*a, **k)
+        return f
+
+    def __exit__(self, *exc):
+        for mod, fn in self.saved:
+            mod.factorize = fn
 
 
 class FloquetClock:
@@ -78,12 +103,15 @@ class FloquetClock:
             mod.multipliers = fn
 
 
-def run(fn):
-    """(result, wall s, cpu s, Floquet s)."""
-    with FloquetClock() as fc:
+def run(fn, factorisations: list | None = None):
+    """(result, wall s, cpu s, Floquet s); the number of LU factorisations appended to ``factorisations``."""
+    with FloquetClock() as fc, FactorCount() as lu:
         t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
-        return out, time.perf_counter() - t0, time.process_time() - c0, fc.t
+        res = out, time.perf_counter() - t0, time.process_time() - c0, fc.t
+    if factorisations is not None:
+        factorisations.append(lu.n)
+    return res
 
 
 def chatter() -> DDEModel:
@@ -125,11 +153,13 @@ def part_a(m, args):
 def part_b(m, args, br0):
     results = []          # (what, after wall, after cpu, required, limit)
 
+    nlu: dict = {}        # label -> [before, after] LU factorisations
+
     def both(label, fn, per=None):
         out = {}
         for tag, st in (("before", linsolve.OLD), ("after", linsolve.SolverSettings())):
             with linsolve.solver_settings(st):
-                out[tag] = run(fn)
+                out[tag] = run(fn, nlu.setdefault(label, []))
         return out
 
     bounds = (0.5, 0.95)
@@ -146,6 +176,10 @@ def part_b(m, args, br0):
               f"{len(ob.points)} / {len(oa.points)} | {wb / len(ob.points) * 1e3:.1f} / "
               f"{wa / len(oa.points) * 1e3:.1f} ms | "
               f"{fb / wb:.0%} / {fa / wa:.0%} |")
+    for lab, r in (("Kc = 0", b0), ("Kc = 0.1", b1)):
+        nb, na = (len(r[tag][0].points) for tag in ("before", "after"))
+        print(f"\nLU factorisations per point, {lab}: before {nlu[lab][0] / nb:.1f}, "
+              f"after {nlu[lab][1] / na:.1f}")
     # the same branch both ways: folds and multipliers agree
     fb_, fa_ = b1["before"][0].folds(), b1["after"][0].folds()
     if fb_ and fa_:
