@@ -112,7 +112,9 @@ def test_crossing_polynomial_is_modulus_difference(model, seed, w):
 @functools.lru_cache(maxsize=None)
 def _crossing_coeffs(model: str):
     m = get_model(model)
-    cs = sp.Poly(formula(model, "crossing_polynomial"), OMEGA).all_coeffs()
+    # coefficients as expressions (domain EX): SymPy's default domain of rational functions in
+    # every parameter expands the whole formula first (~100 s for friction_lugre_vdamp, not 1.5 s)
+    cs = sp.Poly(formula(model, "crossing_polynomial"), OMEGA, domain=sp.EX).all_coeffs()
     return sp.lambdify([list(m.param_symbols)], cs, "numpy")
 
 

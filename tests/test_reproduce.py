@@ -47,6 +47,12 @@ def _run(tmp_path, *extra):
     return r, out
 
 
+def _colours(img: np.ndarray) -> int:
+    """Distinct 8-bit RGB colours of an image (each packed into one integer: a 1-D unique, not rows)."""
+    q = (img[..., :3] * 255).astype(np.uint8).astype(np.uint32)
+    return len(np.unique((q[..., 0] << 16) | (q[..., 1] << 8) | q[..., 2]))
+
+
 @pytest.fixture(scope="module")
 def p0_run(tmp_path_factory):
     return _run(tmp_path_factory.mktemp("p0"))
@@ -59,7 +65,7 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
         # content, not size: a figure whose plotting failed silently is (nearly) blank
         img = mpimg.imread(out / f"{name}.png")[..., :3]
         assert (img < 0.9).any(axis=2).mean() > 0.03, name
-        assert len(np.unique((img * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 20, name
+        assert _colours(img) > 20, name
         assert (out / f"{name}.pdf").read_bytes().startswith(b"%PDF"), name
     text = (out / "report.md").read_text()
     assert text.count("**holds**") == 4
