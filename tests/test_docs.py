@@ -12,7 +12,11 @@ would run it, top to bottom, in a fresh folder of its own under ``tmp_path``:
 - Commands (lines of ``bash``/``console``/``shell`` blocks; ``\\`` continues a
   line, ``&&`` separates commands) that start with ``python -m codegen`` run in
   the same folder, at their place in the document, with the interpreter of
-  the test run.  Every other command (``pip``, ``pytest``) is not run.
+  the test run.  Every other command (``pip``, ``pytest``) is not run.  Each
+  command is a process of its own, forked from one that imported the package's
+  command line before any step of the document ran (a fresh interpreter's
+  state after ``import codegen.cli``, its seconds of imports paid once per
+  document), and runs ``codegen/__main__.py`` as ``python -m codegen`` does.
 - Output folders are redirected into ``tmp_path``: ``CODEGEN_LIB_DIR`` points
   at a folder of the document's own, and ``build --model`` is given
   ``--out``/``--build-dir`` there, so no run writes into the source tree.
@@ -146,8 +150,66 @@ def steps_of(path: Path) -> list[Step]:
 
 # The driver runs one document's steps in order in one interpreter (a reader's session).
 _DRIVER = r'''
-import json, os, shlex, subprocess, sys, time, traceback
+import atexit, json, os, shlex, sys, time, traceback
+
+
+def serve(requests, replies, commands):
+    # the command line imported once, before any step of the document: each command is a fork
+    import importlib
+    import runpy
+    import codegen.cli
+    for name in commands:
+        importlib.import_module(f"codegen.cli.{name}")
+    for line in requests:
+        req = json.loads(line)
+        pid = os.fork()
+        if pid == 0:
+            requests.close()
+            replies.close()
+            for fd, path in ((1, req["out"]), (2, req["err"])):
+                f = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+                os.dup2(f, fd)
+                os.close(f)
+            sys.argv = ["-m", *req["args"]]
+            # as `python -m codegen`: its SystemExit (or an uncaught exception) ends the process
+            runpy.run_module("codegen", run_name="__main__", alter_sys=True)
+            sys.exit(0)
+        _, status = os.waitpid(pid, 0)
+        replies.write(f"{os.waitstatus_to_exitcode(status)}\n")
+        replies.flush()
+    os._exit(0)
+
+
 steps = json.load(open(sys.argv[1]))
+commands = sorted({shlex.split(st["text"])[3] for st in steps if st["kind"] == "command"})
+if commands:
+    req_r, req_w = os.pipe()
+    rep_r, rep_w = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    server = os.fork()
+    if server == 0:
+        os.close(req_w)
+        os.close(rep_r)
+        serve(os.fdopen(req_r), os.fdopen(rep_w, "w"), commands)
+    os.close(req_r)
+    os.close(rep_w)
+    requests, replies = os.fdopen(req_w, "w"), os.fdopen(rep_r)
+
+    @atexit.register
+    def stop():
+        requests.close()   # the server's loop ends
+        os.waitpid(server, 0)
+
+
+def run_command(argv):
+    out, err = os.path.abspath("_cmd.out"), os.path.abspath("_cmd.err")
+    requests.write(json.dumps({"args": argv, "out": out, "err": err}) + "\n")
+    requests.flush()
+    code = int(replies.readline())
+    return code, open(out).read(), open(err).read()
+
+
 ns = {"__name__": "__main__"}
 for st in steps:
     where = f"{st['doc']}:{st['line']}"
@@ -166,14 +228,14 @@ for st in steps:
         print(f"{where} python {time.perf_counter() - t0:.1f} s", flush=True)
         continue
     argv = shlex.split(st["text"])
-    argv[0] = sys.executable
+    assert argv[:3] == ["python", "-m", "codegen"], argv
     if argv[3:4] == ["build"] and "--model" in argv:
         argv += ["--out", os.path.join(st["tmp"], "generated"),
                  "--build-dir", os.path.join(st["tmp"], "cmake")]
-    r = subprocess.run(argv, capture_output=True, text=True)
-    if r.returncode != 0:
-        print(f"FAILED command at {where} (exit {r.returncode}): {st['text']}\n{r.stdout[-3000:]}\n"
-              f"{r.stderr[-5000:]}", file=sys.stderr)
+    code, out, err = run_command(argv[3:])
+    if code != 0:
+        print(f"FAILED command at {where} (exit {code}): {st['text']}\n{out[-3000:]}\n"
+              f"{err[-5000:]}", file=sys.stderr)
         sys.exit(1)
     print(f"{where} {st['text'][:40]} {time.perf_counter() - t0:.1f} s", flush=True)
 print(f"ran {len(steps)} steps")
