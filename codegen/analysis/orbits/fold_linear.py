@@ -23,9 +23,10 @@ right-hand side and a 3 x 3 system in ``(p1, p2, beta)``.  One LU of size
 ``N + 2`` instead of one of the ``2N + 4`` extended matrix (about 4x less
 fill and time on the P0 fold curve); the columns of ``p1, p2, beta`` are
 solved once per factorisation, so a chord step or another closing row (the
-tangent) costs two solves.  Every solution is checked against the blocks
-(residual of the whole system); a failed check raises :class:`BlockFailed`
-and the caller falls back to the LU of the extended matrix.
+tangent) costs two solves.  The first solution with each closing row is
+checked against the blocks (residual of the whole system); a failed check
+raises :class:`BlockFailed` and the caller falls back to the LU of the
+extended matrix.
 """
 
 from __future__ import annotations
@@ -145,6 +146,7 @@ class FoldBlocks:
         S2 = self.lu.solve(H)
         self.X, self.s1 = S1[:n1], S1[n1]
         self.Q, self.s2 = S2[:n1], S2[n1]
+        self._checked: list[np.ndarray] = []       # closing rows whose first solve passed the check
 
     def _kx(self, X):
         kx = self.K @ X
@@ -180,7 +182,10 @@ class FoldBlocks:
         dz = np.concatenate([X, c[:2], Q])
         if not np.all(np.isfinite(dz)):
             raise BlockFailed("not finite")
-        # the residual of the whole system (the border must not have spoilt the solve)
+        if any(e is extra for e in self._checked):
+            return dz
+        # the residual of the whole system (the border must not have spoilt the solve), once per
+        # closing row: the accuracy is the factorisation's and the 3 x 3 system's, not the rhs's
         p = c[:2]
         res = np.concatenate([self._gh(X) + self.B @ p - r1,
                               self._kx(X) + self.D @ p + self._gh(Q) - r2,
@@ -188,6 +193,7 @@ class FoldBlocks:
         lim = 1e-10 * (float(np.abs(rhs).max()) + self.anorm * float(np.abs(dz).max()))
         if not float(np.abs(res).max()) <= lim:
             raise BlockFailed(f"residual {float(np.abs(res).max()):.3g} above {lim:.3g}")
+        self._checked.append(extra)
         return dz
 
 
