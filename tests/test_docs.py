@@ -30,11 +30,14 @@ Sphinx build (``test_sphinx_site_builds_with_warnings_as_errors``).
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import re
 import subprocess
 import sys
+from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -299,10 +302,59 @@ def test_the_documents_with_examples_are_found():
     assert {d.name for d in _runnable()} >= {"README.md", "models.rst", "commands.rst"}
 
 
+SPHINX_TEST = "test_sphinx_site_builds_with_warnings_as_errors"
+
+
+class LongRuns:
+    """The documents' runs and the Sphinx build on two threads: ``get(name)`` waits for one."""
+
+    def __init__(self, folder: Path):
+        self.folder, self.runs = folder, {}  # name -> Future
+        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="docs")
+
+    def start(self, name: str) -> None:
+        if name in self.runs:
+            return
+        if name == "sphinx":
+            out = self.folder / "site" / "html"
+            self.runs[name] = self.pool.submit(lambda: (_sphinx(DOCS, out), out))
+        else:
+            doc = next(d for d in _runnable() if d.name == name)
+            self.runs[name] = self.pool.submit(run_document, doc, self.folder / doc.stem)
+
+    def get(self, name: str):
+        self.start(name)       # a run no selected test announced (started on demand)
+        return self.runs[name].result()
+
+
+@pytest.fixture(scope="module")
+def long_runs(request, tmp_path_factory) -> Iterator[LongRuns]:
+    """The long runs of the selected tests, started together by the first test needing one.
+
+    The suite runs one test at a time; these runs are subprocesses independent of each other
+    (each document in a folder and with a ``CODEGEN_LIB_DIR`` of its own), so two at a time
+    share the two cores.  The longest first: README, then the site, then the others.
+    """
+    wanted = []
+    for item in request.session.items:
+        if item.module is not request.module:
+            continue
+        if item.originalname == "test_document_runs_as_written":
+            wanted.append(item.callspec.params["doc"].name)
+        elif item.originalname == SPHINX_TEST and importlib.util.find_spec("sphinx") is not None:
+            wanted.append("sphinx")
+    runs = LongRuns(tmp_path_factory.mktemp("docs"))
+    order = {"README.md": 0, "sphinx": 1}
+    for name in sorted(wanted, key=lambda n: order.get(n, 2)):
+        runs.start(name)
+    yield runs
+    runs.pool.shutdown(wait=True)
+
+
 @pytest.mark.parametrize("doc", _runnable(), ids=lambda p: p.name)
-def test_document_runs_as_written(doc, tmp_path):
+def test_document_runs_as_written(doc, long_runs):
     steps = steps_of(doc)
-    r = run_document(doc, tmp_path / doc.stem)
+    r = long_runs.get(doc.name)
     assert r.returncode == 0, r.stderr[-8000:]
     assert f"ran {len(steps)} steps" in r.stdout
 
@@ -323,13 +375,12 @@ def _sphinx(src: Path, out: Path) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=300, env=dict(os.environ, MPLBACKEND="Agg"))
 
 
-def test_sphinx_site_builds_with_warnings_as_errors(tmp_path):
+def test_sphinx_site_builds_with_warnings_as_errors(long_runs):
     pytest.importorskip("sphinx")
     import codegen
 
-    r = _sphinx(DOCS, tmp_path / "html")
+    r, html = long_runs.get("sphinx")
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-5000:]
-    html = tmp_path / "html"
     tutorial = (html / "tutorial.html").read_text()
     # the tutorial ran at build time: its printed results and its two figures are in the page
     assert "generalised Hopf point: v_b = 0.63" in tutorial
