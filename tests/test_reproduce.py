@@ -8,6 +8,7 @@ import pty
 import subprocess
 import sys
 import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import matplotlib.image as mpimg
 import numpy as np
@@ -53,9 +54,29 @@ def _colours(img: np.ndarray) -> int:
     return len(np.unique((q[..., 0] << 16) | (q[..., 1] << 8) | q[..., 2]))
 
 
+#: the variant without the Stribeck drop (mu_s close to mu_k), quiet
+NO_DROP = ("--set", "mu_s=0.26", "--quiet")
+
+
 @pytest.fixture(scope="module")
-def p0_run(tmp_path_factory):
-    return _run(tmp_path_factory.mktemp("p0"))
+def runs(request, tmp_path_factory):
+    """P0's reproduction and, when its test is selected, the variant's, at once on two threads.
+
+    The suite runs one test at a time; the two runs are subprocesses independent of each other
+    (each in a folder of its own), so they share the two cores.
+    """
+    selected = {item.originalname for item in request.session.items if item.module is request.module}
+    pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="reproduce")
+    futures = {"p0": pool.submit(_run, tmp_path_factory.mktemp("p0"))}
+    if "test_report_follows_the_computation" in selected:
+        futures["no_drop"] = pool.submit(_run, tmp_path_factory.mktemp("no_drop"), *NO_DROP)
+    yield futures
+    pool.shutdown(wait=True)
+
+
+@pytest.fixture(scope="module")
+def p0_run(runs):
+    return runs["p0"].result()
 
 
 def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
@@ -104,10 +125,10 @@ def test_quick_reproduction_writes_every_figure_and_the_report(p0_run):
     assert "bifurcation sweep in v_b" in r.stderr
 
 
-def test_report_follows_the_computation(tmp_path, p0_run):
+def test_report_follows_the_computation(tmp_path, runs, p0_run):
     """Without the Stribeck drop (mu_s close to mu_k) there is no negative damping: the
     uncontrolled system has no Hopf point and finding 1 must be reported as not holding."""
-    r, out = _run(tmp_path, "--set", "mu_s=0.26", "--quiet")
+    r, out = runs["no_drop"].result() if "no_drop" in runs else _run(tmp_path, *NO_DROP)
     assert r.returncode == 0, r.stderr[-3000:]
     assert "reproduce:" not in r.stderr and "bifurcation sweep" not in r.stderr    # --quiet
     text = (out / "report.md").read_text()
