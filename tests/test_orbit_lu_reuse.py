@@ -69,6 +69,7 @@ def test_refined_solve_falls_back_when_the_lu_is_far():
     x = linsolve.refined_solve(spla.splu(B), A, b, "test system")
     ref = spla.spsolve(A, b)
     assert np.max(np.abs(x - ref)) <= 1e-10 * np.max(np.abs(ref))
+    assert linsolve.refined_solve(spla.splu(B), A, b, "test system", fallback=False) is None
 
 
 def test_coo_to_csc_equals_scipy_and_keeps_its_cache():

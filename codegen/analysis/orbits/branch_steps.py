@@ -225,15 +225,17 @@ def tangent(ctx: Ctx, orb: Orbit, prev: np.ndarray, lu_info: dict | None = None)
             lu_info["lu"], A, b, "tangent system", row=N, delta=delta))
     if lu_info is not None and lu_info.get("plane") is False and lu_info["prow"].size == N:
         A0 = bordered(a, Ld, n, [a.dP], [np.concatenate([prow, [0.0]])])
+        # no fallback to a factorisation of A0 (singular at a fold): then that of the whole system
         x0 = refined_solve(lu_info["lu"], A0, np.concatenate([a.dpar, [0.0]]), "tangent system", row=N,
-                           delta=np.concatenate([prow - lu_info["prow"], [0.0]]))
-        t = np.concatenate([-x0, [1.0]])
-        r = W * prev
-        nrm = float(np.sqrt(np.sum(W * t * t)))
-        # (r @ t) / |t| is the cosine to prev (the full system is singular when it is 0)
-        if np.all(np.isfinite(t)) and abs(float(r @ t)) > 1e-8 * nrm * float(np.sqrt(r @ prev)):
-            t /= nrm
-            return -t if float(r @ t) < 0 else t
+                           delta=np.concatenate([prow - lu_info["prow"], [0.0]]), fallback=False)
+        if x0 is not None:
+            t = np.concatenate([-x0, [1.0]])
+            r = W * prev
+            nrm = float(np.sqrt(np.sum(W * t * t)))
+            # (r @ t) / |t| is the cosine to prev (the full system is singular when it is 0)
+            if np.all(np.isfinite(t)) and abs(float(r @ t)) > 1e-8 * nrm * float(np.sqrt(r @ prev)):
+                t /= nrm
+                return -t if float(r @ t) < 0 else t
     return unit_tangent(A, W, prev, "tangent")
 
 

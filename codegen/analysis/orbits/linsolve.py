@@ -197,7 +197,8 @@ def coo_to_csc(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, shape: tupl
 
 
 def refined_solve(lu, A, b: np.ndarray, system: str, *, row: int | None = None,
-                  delta: np.ndarray | None = None, rtol: float = 1e-14, maxiter: int = 5) -> np.ndarray:
+                  delta: np.ndarray | None = None, rtol: float = 1e-14, maxiter: int = 5,
+                  fallback: bool = True) -> np.ndarray | None:
     """``A^-1 b`` from the LU of a nearby matrix ``B`` (no new factorisation when it suffices).
 
     ``B`` is the last matrix a Newton iteration factorised (at a point within
@@ -208,7 +209,8 @@ def refined_solve(lu, A, b: np.ndarray, system: str, *, row: int | None = None,
     backward error ``|b - A x|_inf <= rtol (|A|_inf |x|_inf + |b|_inf)`` --
     that of a direct solve, near the rounding level -- and a fresh LU of ``A``
     is used when it does not get there in ``maxiter`` steps (``B`` too far
-    from ``A``, e.g. next to a fold for the fixed-parameter matrix).
+    from ``A``, e.g. next to a fold for the fixed-parameter matrix); without
+    ``fallback`` None is returned then.
     """
     solve = lu.solve
     if row is not None:
@@ -233,4 +235,6 @@ def refined_solve(lu, A, b: np.ndarray, system: str, *, row: int | None = None,
             if np.max(np.abs(r)) <= rtol * (anorm * float(np.max(np.abs(x))) + bnorm):
                 return x
             x = x + solve(r)
+    if not fallback:
+        return None
     return finite(factorize(A, system).solve(b), system)
