@@ -173,6 +173,9 @@ def serve(requests, replies, commands):
                 f = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
                 os.dup2(f, fd)
                 os.close(f)
+            os.chdir(req["cwd"])              # the reader's folder and environment at this step
+            os.environ.clear()
+            os.environ.update(req["env"])
             sys.argv = ["-m", *req["args"]]
             # as `python -m codegen`: its SystemExit (or an uncaught exception) ends the process
             runpy.run_module("codegen", run_name="__main__", alter_sys=True)
@@ -207,7 +210,8 @@ if commands:
 
 def run_command(argv):
     out, err = os.path.abspath("_cmd.out"), os.path.abspath("_cmd.err")
-    requests.write(json.dumps({"args": argv, "out": out, "err": err}) + "\n")
+    requests.write(json.dumps({"args": argv, "out": out, "err": err, "cwd": os.getcwd(),
+                               "env": dict(os.environ)}) + "\n")
     requests.flush()
     code = int(replies.readline())
     return code, open(out).read(), open(err).read()
