@@ -9,10 +9,10 @@ exports the public API documented in the README.
 
 import sys as _sys
 
-if _sys.argv[:1] == ["-m"]:  # `python -m codegen`: Ctrl-C during the imports below is one line, exit 130
-    from .startup import quiet_ctrl_c as _quiet_ctrl_c
+if _sys.argv[:1] == ["-m"]:  # `python -m codegen`: Ctrl-C or kill during the imports below: exit 130 or 143
+    from .startup import quiet_start as _quiet_start
 
-    _quiet_ctrl_c()
+    _quiet_start()
 
 from . import models
 from .analysis import (
