@@ -1,4 +1,6 @@
-"""Ctrl-C while ``python -m codegen`` is still importing: one line on stderr, exit 130, no traceback."""
+"""Ctrl-C while ``python -m codegen`` is still importing: one line on stderr, exit 130, no traceback.
+
+And ``kill`` (SIGTERM) then: exit 143 at once, nothing on stderr, as during a command."""
 
 from __future__ import annotations
 
@@ -21,8 +23,8 @@ def _mapped(pid: int, name: str) -> bool:
         return False
 
 
-def sigint_while_importing(cwd, after: float) -> tuple[int, str, float]:
-    """Start a command, send SIGINT ``after`` s once NumPy's core is mapped (the package is importing).
+def sigint_while_importing(cwd, after: float, sig: int = signal.SIGINT) -> tuple[int, str, float]:
+    """Start a command, send ``sig`` ``after`` s once NumPy's core is mapped (the package is importing).
 
     Returns the exit code, stderr and the seconds from the signal to the exit.
     """
@@ -36,7 +38,7 @@ def sigint_while_importing(cwd, after: float) -> tuple[int, str, float]:
         time.sleep(after)
         assert proc.poll() is None and not _mapped(proc.pid, "/_dde."), "the command started its work"
         sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         err = proc.communicate(timeout=30)[1]
         return proc.returncode, err, time.monotonic() - sent
     finally:
@@ -54,3 +56,9 @@ def test_sigint_while_importing_prints_one_line(after, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("interrupted:"), err
     assert delay < 2.0, delay
     assert os.listdir(tmp_path) == []
+
+
+def test_sigterm_while_importing_exits_143_quietly(tmp_path):
+    code, err, delay = sigint_while_importing(tmp_path, 0.1, signal.SIGTERM)
+    assert code == 128 + signal.SIGTERM and err == "", (code, err)
+    assert delay < 2.0 and os.listdir(tmp_path) == []
