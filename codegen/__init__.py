@@ -16,6 +16,7 @@ if _sys.argv[:1] == ["-m"]:  # `python -m codegen`: Ctrl-C or kill during the im
 
 from . import models
 from .analysis import (
+    CountNotCertified,
     DangerChart,
     DangerVerification,
     FoldCurve,
@@ -53,7 +54,7 @@ __all__ = [
     "from_simulation", "orbit_branch",
     "DDEModel", "DDEResult", "DenseSolution", "FrictionLaw", "HopfCurve", "HopfPoint",
     "HopfTask", "LyapunovResult", "Param", "SimulationTask", "StabilityChart", "bifurcation_sweep",
-    "count_unstable",
+    "CountNotCertified", "count_unstable",
     "criticality_along", "delay_switches", "delayed_symbol", "equilibrium", "friction_oscillator",
     "gain_delay_curves", "get_model", "hopf_curves", "hopf_points", "integrate", "lyapunov_coefficient",
     "lyapunov_exponents",

@@ -235,3 +235,18 @@ def test_basin_task_refuses_unknown_options():
     from codegen.sweep.basin import BasinTask
     with pytest.raises(ValueError, match="not_an_option"):
         BasinTask("friction_lugre", {}, options={"not_an_option": 1.0})
+
+
+def test_a_refused_stability_count_gives_no_margin_and_says_why(monkeypatch):
+    import codegen.sweep.basin as sb
+
+    def refusing(m, params=None, **kw):
+        raise codegen.CountNotCertified("count_unstable: the count of unstable roots is not certified: test")
+
+    monkeypatch.setattr(sb, "count_unstable", refusing)
+    # one sample that returns, one that reaches the stick-slip cycle: an escaping sample, yet no margin
+    r = basin_stability(LUGRE, BISTABLE, perturbations=[[0.02, 0.0, 0.0], [0.0, 0.8, 0.0]], margin_rays=1,
+                        workers=1)
+    assert list(r.labels) == ["equilibrium", "cycle0"]
+    assert r.margin is None and r.rays == [] and r.status == "partial"
+    assert "not certified" in r.message and "no margin" in r.message

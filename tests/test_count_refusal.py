@@ -46,7 +46,7 @@ def test_argument_principle_refuses_a_huge_delay_without_arithmetic_errors():
 
 def test_pseudospectral_only_count_refused_when_roots_do_not_settle():
     """``method='pseudospectral'`` used to return 0 (or 2) with only a warning."""
-    with pytest.raises(RuntimeError, match="not certified"):
+    with pytest.raises(codegen.CountNotCertified, match="not certified"):
         codegen.count_unstable("linear_dde", {"T": 1e30}, method="pseudospectral")
 
 
@@ -62,7 +62,8 @@ def test_chart_with_a_refused_count_is_unresolved_not_labelled(monkeypatch):
 
     def refusing(m, params=None, **kw):
         if params and params.get("a", 0.0) > 2.0:
-            raise RuntimeError("count_unstable: the count of unstable roots is not certified: test")
+            raise codegen.CountNotCertified("count_unstable: the count of unstable roots is not "
+                                            "certified: test")
         return real(m, params, **kw)
 
     monkeypatch.setattr(spectrum, "count_unstable", refusing)

@@ -39,7 +39,7 @@ from .orbits import (
            orbit_branch,
            verify_danger,
 )
-from .spectrum import count_unstable, crossing_direction, linearization, rightmost_roots
+from .spectrum import CountNotCertified, count_unstable, crossing_direction, linearization, rightmost_roots
 
 __all__ = ["Criticality", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "OrbitSolveError",
            "danger_zone", "fold_curve", "from_simulation", "orbit_branch", "GeneralisedHopf",
@@ -48,4 +48,5 @@ __all__ = ["Criticality", "DangerChart", "FoldCurve", "Orbit", "OrbitBranch", "O
            "hopf_points", "linearization", "lyapunov_coefficient", "mms_coefficients", "rightmost_roots",
            "stability_chart", "stability_surface"]
 __all__ += ["DangerVerification", "verify_danger"]
+__all__ += ["CountNotCertified"]
 __all__ += ["EquilibriumBranch", "EquilibriumFold", "equilibrium_branch", "equilibrium_near"]

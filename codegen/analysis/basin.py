@@ -245,7 +245,10 @@ class BasinResult:
         Smallest perturbation norm found to leave the basin: the bisected
         boundary (escaping end) along rays through the nearest escaping samples,
         an upper bound of the true margin.  None when no sample escaped (then
-        every sampled norm up to ``returned_max`` returned).
+        every sampled norm up to ``returned_max`` returned), or when the
+        equilibrium's linear stability could not be certified
+        (:class:`codegen.CountNotCertified`; status ``"partial"``, the message
+        says why).
     margin_samples : float or None
         Norm of the nearest escaping sample (before bisection).
     returned_max : float

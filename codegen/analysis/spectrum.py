@@ -537,8 +537,8 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         for delays so long that ``tau_max Omega eps > 1/4`` (``Omega`` bounds
         the unstable roots' modulus: ``exp(-lam tau)`` is not resolved in
         double precision; e.g. ``T = 1e308``), naming the delays.
-    RuntimeError
-        When the count is not certified: the argument principle refused (or
+    CountNotCertified
+        (a ``RuntimeError``) when the count is not certified: the argument principle refused (or
         was not tried) and the rightmost roots did not settle up to ``N_MAX``
         or outnumber the largest discretisation (e.g. ``T = 1e30`` for
         ``y' = -y(t - T)``, about ``T / pi`` unstable roots).  The message
@@ -597,11 +597,21 @@ def count_unstable(model: str | DDEModel, params: Mapping[str, float] | None = N
         k *= 2
 
 
+class CountNotCertified(RuntimeError):
+    """A count of unstable roots that could not be certified (:func:`count_unstable` refuses it).
+
+    Raised for valid input where neither the argument principle nor the
+    pseudospectral discretisation gives a count that checks itself; the
+    message names the delays and why.  Callers that label regions or points
+    turn it into "unresolved" / "not computable", never into a number.
+    """
+
+
 def _not_certified(m: DDEModel, params: Mapping[str, float] | None, why: str) -> None:
     """Raise the refusal of a count, naming the delays (their size sets what can be resolved)."""
     vals = m.resolve(params, scope="equilibrium")
     delays = ", ".join(f"{d}={vals[d]:.6g}" for d in m.delays)
-    raise RuntimeError(f"count_unstable: the count of unstable roots of {m.name} at {delays} is not "
+    raise CountNotCertified(f"count_unstable: the count of unstable roots of {m.name} at {delays} is not "
                        f"certified: {why}")
 
 

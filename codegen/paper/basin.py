@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.orbits import orbit_at
-from ..analysis.spectrum import count_unstable
+from ..analysis.spectrum import CountNotCertified, count_unstable
 from ..simulate.equilibrium import equilibrium
 from ..sweep.basin import basin_map, basin_stability
 from .figures import DANGER_COLOURS, DANGER_NAMES, danger_raster
@@ -75,7 +75,12 @@ def compute_basin(m, quick: bool, branches: list, bistable: tuple | None, *,
     out["controlled"] = []
     for v in s["b_vb"]:
         pb = {**CONTROLLED, "v_b": v}
-        if count_unstable(m, pb) == 0:          # only in the linearly stable range
+        try:
+            stable = count_unstable(m, pb) == 0     # only in the linearly stable range
+        except CountNotCertified as e:
+            out.setdefault("skipped", []).append(f"v_b = {v}: {e}")
+            continue
+        if stable:
             out["controlled"].append(basin_stability(m, pb, samples=s["b"], amplitude=amp, workers=workers))
     (xn, xlo, xhi), (yn, ylo, yhi) = MAP_BOX
     out["map_samples"] = s["map"]
@@ -231,6 +236,8 @@ def report_basin(rep: Report, bs: dict, agreement: dict | None = None) -> None:
         rep.p(f"- (b) controlled (Kc = {c.params['Kc']:g}, T = {c.params['T']:g}), v_b = {c.params['v_b']:g} "
               f"(linearly stable): {n_ret} of {c.samples} samples with |x - x*|, |v| <= {A:g} returned "
               f"(fraction {_frac(c, 'equilibrium')})" + (f"; {c.message}" if c.status != "ok" else "") + ".")
+    for why in bs.get("skipped", []):
+        rep.p(f"- (b) skipped, the linear stability is not certified: {why}.")
     ds = bs["map"]
     xn, yn = ds.fraction.dims
     rep.p(f"- (c) basin map in ({xn}, {yn}) at T = {CONTROLLED['T']:g}: {ds.sizes[xn]} x {ds.sizes[yn]} "

@@ -33,7 +33,7 @@ from ..analysis.basin import (
     run_samples,
     wilson_interval,
 )
-from ..analysis.spectrum import count_unstable
+from ..analysis.spectrum import CountNotCertified, count_unstable
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium
@@ -259,9 +259,13 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
         attractors.insert(0, BasinAttractor("equilibrium", int(np.sum(labels == "equilibrium")), math.nan,
                                             {s: 0.0 for s in m.states}))
         escaping = [i for i, lab in enumerate(labels) if lab.startswith("cycle") or lab == "steady"]
-        unstable = count_unstable(m, vals) > 0
+        try:
+            unstable = count_unstable(m, vals) > 0
+        except CountNotCertified as e:    # stability unknown: no margin claimed, the result says why
+            unstable = None
+            settings["count_refused"] = str(e)
         rays = []
-        if margin_rays and escaping and not unstable:
+        if margin_rays and escaping and unstable is False:
             near = sorted(escaping, key=lambda i: norms[i])[:margin_rays]
             known = [(recs[i][1], recs[i][2]) for i in escaping if recs[i][0] == "cycle"]
             rays = run(run_ray, [(ref, vals, u_eq, perts[i], opts, eq_tol, margin_tol, known, cycle_tol)
@@ -298,9 +302,12 @@ def _assemble(vals, u_eq, perts, labels, norms, t_used, escaping, rays, attracto
     margin = None
     if unstable:
         margin = 0.0
-    elif escaping:
+    elif escaping and unstable is False:
         margin = min([r["escaped"] for r in rays] + [margin_samples])
     notes = []
+    if unstable is None:
+        notes.append(f"the equilibrium's linear stability is not certified ({settings['count_refused']}): "
+                     "no margin")
     apart = {k: int(np.sum(labels == k)) for k in APART if np.any(labels == k)}
     if apart:
         notes.append(", ".join(f"{v} {k}" for k, v in apart.items()) + " (counted apart)")
@@ -312,7 +319,7 @@ def _assemble(vals, u_eq, perts, labels, norms, t_used, escaping, rays, attracto
     status = "unstable" if unstable else ("partial" if notes else "ok")
     if unstable:
         notes.insert(0, "the equilibrium is linearly unstable: margin 0")
-    if not escaping and not unstable:
+    if not escaping and unstable is False:
         notes.append(f"no sample left the basin: margin > {float(ret.max()) if len(ret) else 0.0:.6g}")
     offsets = np.array([d[1][:, -1] if isinstance(d, tuple) else d for d in perts], dtype=float)
     return BasinResult(params=dict(vals), equilibrium=u_eq, labels=labels, offsets=offsets, norms=norms,

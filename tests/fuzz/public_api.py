@@ -87,7 +87,7 @@ def _call(what: str, fn, check=None, limit: int = 60, soft: bool = False):
             PROBLEMS.append(f"hang: {what}")
         return
     except Exception as e:  # noqa: BLE001 - anything else is a finding
-        if isinstance(e, RuntimeError) and " is not certified: " in str(e):
+        if isinstance(e, codegen.CountNotCertified):
             COUNTS["refused"] += 1     # count_unstable's documented refusal: no number given as if true
             return
         COUNTS["other_exceptions"] += 1

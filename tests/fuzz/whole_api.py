@@ -11,7 +11,7 @@ What a call may do (anything else is a problem, listed by the runner):
 * return a result that passes :func:`check_result` (no NaN behind a success status,
   no count < 0, shapes that agree, fractions in [0, 1]);
 * raise ``ValueError`` (bad input, naming the argument);
-* refuse a count that is not certified (``RuntimeError`` saying ``... is not certified: why``,
+* refuse a count that is not certified (``codegen.CountNotCertified``, a ``RuntimeError`` saying why,
   :func:`codegen.count_unstable`), counted as ``refused``;
 * run past the soft time budget: ``Budget`` (a ``BaseException``, raised by SIGALRM,
   so no ``except Exception`` in the library swallows it) cuts it and the call is
@@ -38,7 +38,7 @@ RESULT_TYPES = {"DDEResult", "DenseSolution", "LyapunovResult", "StabilityChart"
                 "DangerChart", "DangerVerification", "FoldCurve", "Orbit", "OrbitBranch", "EquilibriumBranch",
                 "BasinResult"}
 #: not callables of the API
-SKIP = {"models"}
+SKIP = {"models", "CountNotCertified"}   # the package itself; an exception class
 
 nums = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-5, 5),
                  st.sampled_from([0.0, -0.0, 1e-300, 1e-20, 1e308, -1e308, 2.0**63, 1.0, 0.5, -1.0]))
