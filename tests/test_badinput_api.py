@@ -66,6 +66,12 @@ CASES = [
     ("atol", lambda: codegen.bifurcation_sweep("wright", None, "a", [1.2], atol=None, progress=False)),
     ("transient", lambda: codegen.lyapunov_exponents("wright", None, [0.1], (0, 10), transient=[1.0])),
     ("Hopf point", lambda: codegen.lyapunov_coefficient("wright", None, 1e308)),
+    # a sample step far below its window: a MemoryError from the C core before (by-hand fuzzer run)
+    ("dt_eval", lambda: codegen.basin_stability("linear_dde", None, samples=4, amplitude=3000.0, t_settle=0.5,
+                                                window=2.0, t_max=20.0, dt_eval=1e-10, workers=1)),
+    ("dt_hist", lambda: codegen.basin_stability("wright", None, samples=2, dt_hist=1e-12, workers=1)),
+    ("dt_eval", lambda: codegen.bifurcation_sweep("wright", None, "a", [1.2], dt_eval=1e-12, progress=False)),
+    ("dt_eval", lambda: codegen.SimulationTask("wright", None, dt_eval=1e-12)),
 ]
 
 

@@ -132,6 +132,15 @@ def check_memory(nbytes: float, name: str, what: str = "") -> None:
                          f"over the memory budget of {_human(budget)} (CODEGEN_MEMORY_BUDGET sets it)")
 
 
+def check_grid(length: float, step: float, name: str, rows: int = 1, what: str = "samples") -> None:
+    """Refuse a grid of ``length / step`` points of ``rows`` doubles each over :func:`memory_budget`.
+
+    ``name`` is the step's argument (``dt_eval``, ``dt_hist``): a step far below
+    the length it samples asks for more memory than the machine has.
+    """
+    check_memory((length / step + 1) * rows * 8.0, name, f"{what} every {step:g} over {length:g}")
+
+
 def check_options(options: Mapping[str, object], allowed: Iterable[str], where: str) -> None:
     """Refuse keyword arguments of ``options`` not in ``allowed``, naming them and the known ones."""
     known = set(allowed)

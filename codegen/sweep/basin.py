@@ -39,7 +39,7 @@ from ..models import as_model
 from ..simulate.equilibrium import equilibrium
 from ..simulate.integrate import METHODS, integrate, parse_atol, solver_setup
 from ..simulate.settle import settle
-from ..simulate.validate import check_int, check_mapping, finite_array, positive
+from ..simulate.validate import check_grid, check_int, check_mapping, finite_array, positive
 from .backends import connect, is_cluster
 
 __all__ = ["BasinTask", "basin_map", "basin_stability"]
@@ -222,6 +222,8 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
         seed = check_int(seed, "seed", 0)
         perts = draw_perturbations(m, _amplitude(m, amplitude), samples, history, seed, tau, dt_hist)
     cands = orbit_candidates(orbits, vals, m.states[0])      # checked before any work
+    check_grid(window, dt_eval, "dt_eval", 2 * m.n, "window samples")     # before any sample is run
+    check_grid(tau, dt_hist, "dt_hist", 2 * m.n, "history samples")
     u_eq = equilibrium(m, vals)
     opts = _settle_options(m, vals, u_eq, t_settle=t_settle, window=window, t_max=t_max, tol=tol,
                            eq_tol=eq_tol, rtol=rtol, atol=atol, method=method, dt_eval=dt_eval,

@@ -13,7 +13,7 @@ import numpy as np
 from ..model import DDEModel
 from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
-from ..simulate.validate import check_mapping, positive
+from ..simulate.validate import check_grid, check_mapping, positive
 from .dataset import annotate
 from .describe import canonical, import_xarray, package_version
 from .points import cover, settle_point, unstable_count
@@ -305,6 +305,7 @@ def bifurcation_sweep(model: str | DDEModel, params: Mapping[str, float] | None,
         tau = max((vals[d] for d in m.delays), default=0.0)
         if window < tau:
             raise ValueError(f"window must be >= the largest delay ({tau:g}), got {window:g}")
+    check_grid(window, dt_eval, "dt_eval", 2 * m.n, "window samples")
     opts = dict(t_settle=t_settle, t_max=t_max, window=window, tol=tol, amp_tol=amp_tol,
                 rtol=positive(rtol, "rtol"), atol=positive(atol, "atol"), method=method, dt_eval=dt_eval,
                 dt_hist=dt_eval)

@@ -14,7 +14,7 @@ from ..models import as_model
 from ..simulate.equilibrium import equilibrium, state_offsets
 from ..simulate.integrate import METHODS, integrate
 from ..simulate.measures import window_measures, window_times
-from ..simulate.validate import check_mapping, check_pair, check_real, positive
+from ..simulate.validate import check_grid, check_mapping, check_pair, check_real, positive
 
 __all__ = ["HopfTask", "SimulationTask"]
 
@@ -78,6 +78,7 @@ class SimulationTask:
         if self.window > self.t_end:
             raise ValueError(f"window must be <= t_end, got window={self.window}, t_end={self.t_end}")
         self.dt_eval = positive(self.dt_eval, "dt_eval")
+        check_grid(self.window, self.dt_eval, "dt_eval", 2 * m.n, "window samples")
         self.rtol = positive(self.rtol, "rtol")
         self.atol = positive(self.atol, "atol")
         if self.method not in METHODS:
