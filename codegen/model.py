@@ -174,6 +174,11 @@ class DDEModel:
         self.delays = tuple(self.delays)
         self.rhs = tuple(sp.sympify(e) for e in self.rhs)
         self.constraints = tuple(self.constraints)
+        for nm, kind in (("states", str), ("params", Param), ("delays", str), ("constraints", Constraint)):
+            bad = [x for x in getattr(self, nm) if not isinstance(x, kind)]
+            if bad:
+                raise ValueError(f"DDEModel {nm} must hold {kind.__name__} items, "
+                                 f"got {type(bad[0]).__name__}")
         if not self.name.isidentifier():
             raise ValueError(f"model name must be an identifier, got {self.name!r}")
         names = list(self.states) + [p.name for p in self.params]

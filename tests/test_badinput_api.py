@@ -72,6 +72,9 @@ CASES = [
     ("dt_hist", lambda: codegen.basin_stability("wright", None, samples=2, dt_hist=1e-12, workers=1)),
     ("dt_eval", lambda: codegen.bifurcation_sweep("wright", None, "a", [1.2], dt_eval=1e-12, progress=False)),
     ("dt_eval", lambda: codegen.SimulationTask("wright", None, dt_eval=1e-12)),
+    # the last by-hand fuzzer run: a TypeError and an AttributeError before
+    ("perturbations", lambda: codegen.basin_stability("wright", None, perturbations={"a": 1}, workers=1)),
+    ("params", lambda: codegen.DDEModel("x", {"a": 1}, {"a": 1}, {"a": 1}, {"a": 1})),
 ]
 
 

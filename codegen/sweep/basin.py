@@ -213,7 +213,10 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
     if perturbations is not None:
         if history != "constant":
             raise ValueError("perturbations are constant offsets: history must be 'constant' with them")
-        arr = np.asarray(perturbations, dtype=float) if not isinstance(perturbations, str) else None
+        try:
+            arr = np.asarray(perturbations, dtype=float) if not isinstance(perturbations, str) else None
+        except (TypeError, ValueError):
+            arr = None
         if arr is None or arr.ndim != 2 or arr.shape[1] != m.n or arr.shape[0] < 1:
             raise ValueError(f"perturbations must be an array of shape (k, {m.n}) with k >= 1")
         perts = list(finite_array(arr, "perturbations"))
