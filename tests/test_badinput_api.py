@@ -75,6 +75,8 @@ CASES = [
     # the last by-hand fuzzer run: a TypeError and an AttributeError before
     ("perturbations", lambda: codegen.basin_stability("wright", None, perturbations={"a": 1}, workers=1)),
     ("params", lambda: codegen.DDEModel("x", {"a": 1}, {"a": 1}, {"a": 1}, {"a": 1})),
+    ("window", lambda: codegen.basin_stability("wright", None, samples=4, t_settle=2.4e-35, window=2.4e-35,
+                                               t_max=3000.0, workers=1)),      # 1e38 windows: a hang before
 ]
 
 

@@ -225,6 +225,9 @@ def basin_stability(model: str | DDEModel, params: Mapping[str, float] | None = 
         seed = check_int(seed, "seed", 0)
         perts = draw_perturbations(m, _amplitude(m, amplitude), samples, history, seed, tau, dt_hist)
     cands = orbit_candidates(orbits, vals, m.states[0])      # checked before any work
+    if (t_max - t_settle) / window > 1e7:   # each window is one pass of the settle loop
+        raise ValueError(f"window must be >= (t_max - t_settle) / 1e7 = {(t_max - t_settle) / 1e7:g} "
+                         f"(at most 1e7 windows per sample), got {window:g}")
     check_grid(window, dt_eval, "dt_eval", 2 * m.n, "window samples")     # before any sample is run
     check_grid(tau, dt_hist, "dt_hist", 2 * m.n, "history samples")
     u_eq = equilibrium(m, vals)
